@@ -1,0 +1,35 @@
+"""wallbot_mjx: design search for a four-legged suction-cup wall-climbing robot in MuJoCo MJX.
+
+Importing the package makes JAX safe on the CPU: XLA's concurrency-optimised CPU
+scheduler deadlocks batched MJX rollouts of 64+ variants with jax >= 0.10 (all threads
+asleep, no error), so its flag is switched off here, appended to the user's own
+XLA_FLAGS, before JAX starts its backend. A user who wants it can set the flag to true.
+"""
+
+import os
+import sys
+
+_SAFE_CPU_FLAG = "--xla_cpu_enable_concurrency_optimized_scheduler"
+
+
+def _make_cpu_safe() -> None:
+    flags = os.environ.get("XLA_FLAGS", "")
+    if _SAFE_CPU_FLAG in flags:
+        return
+    if "jax" in sys.modules:
+        from jax._src import xla_bridge
+
+        if xla_bridge.backends_are_initialized():
+            import warnings
+
+            warnings.warn(
+                "wallbot_mjx was imported after JAX started its backend, so XLA_FLAGS can no longer "
+                f"be changed; set XLA_FLAGS={_SAFE_CPU_FLAG}=false before importing jax or batched "
+                "CPU rollouts may deadlock", RuntimeWarning, stacklevel=3)
+            return
+    os.environ["XLA_FLAGS"] = f"{flags} {_SAFE_CPU_FLAG}=false".strip()
+
+
+_make_cpu_safe()
+
+__version__ = "0.1.0"
