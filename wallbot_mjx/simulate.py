@@ -22,8 +22,14 @@ def _template() -> tuple[mjx.Model, model.Index]:
 
 
 def _models(designs: list[Design]) -> mjx.Model:
-    """A batch of mjx.Models, one per design (leading axis on every traced field)."""
+    """A batch of mjx.Models, one per design (leading axis on every traced field).
+
+    The only static (numpy) field that differs between designs is geom_rbound_hfield,
+    used for height fields alone; the template's keeps every design on one compile."""
+    template, _ = _template()
+    hfield = template._impl.geom_rbound_hfield
     mxs = [mjx.put_model(model.compile_model(d)) for d in designs]
+    mxs = [mx.replace(_impl=mx._impl.replace(geom_rbound_hfield=hfield)) for mx in mxs]
     return jax.tree.map(lambda *xs: jnp.stack(xs), *mxs)
 
 
