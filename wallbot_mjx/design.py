@@ -86,6 +86,13 @@ class Design:
         base = base or cls.baseline()
         return validate(dataclasses.replace(base, **{k: _coerce(k, v) for k, v in values.items()}))
 
+    def to_toml(self) -> str:
+        """The design as a TOML `[design]` table that `from_toml` reads back."""
+        lines = ["[design]"]
+        for key, value in self.to_dict().items():
+            lines.append(f'{key} = "{value}"' if isinstance(value, str) else f"{key} = {value!r}")
+        return "\n".join(lines) + "\n"
+
     @classmethod
     def from_toml(cls, path) -> "Design":
         with open(path, "rb") as f:

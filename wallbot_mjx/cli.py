@@ -1,0 +1,42 @@
+"""`wallbot COMMAND ...`: each command lives in its own module, which provides
+`add_arguments(parser)` and `main(args) -> int`; bad input ends as a one-line error."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+COMMANDS = {
+    "simulate": ("wallbot_mjx.simulate_cli", "run one design at one or more inclinations"),
+    "sweep": ("wallbot_mjx.sweep", "run a design sweep from a sweeps/*.toml config"),
+    "search": ("wallbot_mjx.search", "optimise designs with an evolution-strategy gradient and optax"),
+    "export": ("wallbot_mjx.export", "write a design as MJCF with its gait for plain MuJoCo"),
+    "replay": ("wallbot_mjx.replay", "run an exported model and its gait.csv in MuJoCo C"),
+    "render": ("wallbot_mjx.render", "render an exported model climbing to a GIF, MP4 or PNG"),
+    "report": ("wallbot_mjx.report", "write a Markdown design report for a results folder"),
+    "bench": ("wallbot_mjx.bench", "benchmark MJX against MuJoCo C"),
+}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="wallbot", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    argv = sys.argv[1:] if argv is None else argv
+    chosen = next((a for a in argv if not a.startswith("-")), None)
+    for name, (module, help_text) in COMMANDS.items():
+        command = sub.add_parser(name, help=help_text)
+        if name == chosen:
+            mod = importlib.import_module(module)
+            mod.add_arguments(command)
+            command.set_defaults(func=mod.main)
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except (ValueError, FileNotFoundError) as err:
+        print(f"wallbot {args.command}: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
