@@ -111,10 +111,12 @@ def solve(p: Params, leg: int, target: jnp.ndarray) -> LegAngles:
 
 
 def forward(p: Params, theta: jnp.ndarray) -> jnp.ndarray:
-    """Cup face centre in the hip frame (3,) for joint angles `theta` (4,), cup hanging level."""
+    """Cup face centre in the hip frame (3,) for joint angles `theta` (4,), the passive cup
+    joint at rest (the cup tilts with link a4 when theta3 + theta4 differs from k)."""
     t1, t2, t3, t4 = theta[0], theta[1], theta[2], theta[3]
-    reach34 = p.a3_m * jnp.cos(t3) + p.a4_m * jnp.cos(t3 + t4)
-    drop = p.a3_m * jnp.sin(t3) + p.a4_m * jnp.sin(t3 + t4)
+    tilt = t3 + t4 - p.approach_angle_rad
+    reach34 = p.a3_m * jnp.cos(t3) + p.a4_m * jnp.cos(t3 + t4) - p.cup_height_m * jnp.sin(tilt)
+    drop = p.a3_m * jnp.sin(t3) + p.a4_m * jnp.sin(t3 + t4) + p.cup_height_m * (jnp.cos(tilt) - 1.0)
     elbow = p.a1_m * jnp.stack([jnp.cos(t1), jnp.sin(t1)])
     tip = elbow + (p.a2_m + reach34) * jnp.stack([jnp.cos(t1 + t2), jnp.sin(t1 + t2)])
     return jnp.stack([tip[0], tip[1], -drop - p.cup_height_m])

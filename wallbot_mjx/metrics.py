@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import math
+
 import jax.numpy as jnp
+import numpy as np
 
 from wallbot_mjx import adhesion, components, gait, mass
 from wallbot_mjx.design import Params
@@ -69,3 +72,18 @@ def summarize(p: Params, acc, y_end, start, end) -> dict:
         "reachable": acc.reachable,
         "finite": finite,
     }
+
+
+def records(out: dict, inclinations_deg, design) -> list[dict]:
+    """metrics.json rows: one per inclination, JSON-ready (inf -> None), with the design's fields.
+
+    out: metric -> array (n_inclinations,), as `simulate` returns."""
+    rows = []
+    for i, angle in enumerate(np.asarray(inclinations_deg).reshape(-1)):
+        row = {"inclination_deg": float(angle)}
+        for key in METRICS:
+            value = np.asarray(out[key])[i].item()
+            row[key] = None if isinstance(value, float) and not math.isfinite(value) else value
+        row["design"] = design.to_dict()
+        rows.append(row)
+    return rows

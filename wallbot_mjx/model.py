@@ -120,7 +120,7 @@ def build_spec(design: Design, inclination_deg: float = 90.0, native_adhesion: b
             parent, pos, quat = body, [length, 0, 0], [1, 0, 0, 0]
         # The cup hangs level when link a4 is at the approach angle k.
         cup = parent.add_body(name=name(leg, "cup"), pos=pos, quat=_quat_y(-float(p.approach_angle_rad)))
-        _set_inertial(cup, links[4])
+        _set_inertial(cup, links[4]._replace(mass=links[4].mass - SEAL_MASS_KG))  # the seal is part of the cup
         cup.add_joint(name=name(leg, "cup"), type=mujoco.mjtJoint.mjJNT_BALL,
                       stiffness=components.constant("cups", "joint_stiffness_nm_rad"),
                       damping=components.constant("cups", "joint_damping_nms_rad"), armature=CUP_ARMATURE)

@@ -9,7 +9,7 @@ import jax.numpy as jnp
 import numpy as np
 from mujoco import mjx
 
-from wallbot_mjx import model
+from wallbot_mjx import build, model
 from wallbot_mjx.design import Design, Params
 from wallbot_mjx.rollout import RunConfig, rollout
 
@@ -21,16 +21,16 @@ def _template() -> tuple[mjx.Model, model.Index]:
     return mjx.put_model(m), model.index(m)
 
 
-def _models(designs: list[Design]) -> mjx.Model:
-    """A batch of mjx.Models, one per design (leading axis on every traced field).
+_model_batch = jax.jit(build.model_batch)
 
-    The only static (numpy) field that differs between designs is geom_rbound_hfield,
-    used for height fields alone; the template's keeps every design on one compile."""
+
+def _models(params: Params) -> mjx.Model:
+    """A batch of mjx.Models, params leaves (n,) -> every traced field with a leading (n,) axis.
+
+    Built on device from the baseline's template (build.py): one compile per batch size,
+    no host compile per design, and every batch shares the template's static fields."""
     template, _ = _template()
-    hfield = template._impl.geom_rbound_hfield
-    mxs = [mjx.put_model(model.compile_model(d)) for d in designs]
-    mxs = [mx.replace(_impl=mx._impl.replace(geom_rbound_hfield=hfield)) for mx in mxs]
-    return jax.tree.map(lambda *xs: jnp.stack(xs), *mxs)
+    return _model_batch(template, params)
 
 
 @functools.cache
@@ -50,7 +50,7 @@ def simulate_batch(designs: list[Design], inclinations_deg, cfg: RunConfig = Run
     """
     params = Params.from_designs(list(designs))
     angles = jnp.asarray(np.asarray(inclinations_deg, np.float32).reshape(-1))
-    out, trace = _batched(cfg)(_models(list(designs)), params, angles)
+    out, trace = _batched(cfg)(_models(params), params, angles)
     return jax.tree.map(np.asarray, out), (None if trace is None else jax.tree.map(np.asarray, trace))
 
 

@@ -1,0 +1,134 @@
+"""The on-device model builder (build.py) against MjSpec-compiling the same designs."""
+
+from __future__ import annotations
+
+import functools
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from mujoco import mjx
+
+from wallbot_mjx import build, components, model, simulate
+from wallbot_mjx.design import CATEGORICAL_FIELDS, NUMERIC_FIELDS, Design, Params
+from wallbot_mjx.rollout import RunConfig
+
+# Sensible ranges around the baseline for every numeric design field; all give valid designs
+# (vacuum below every pump's maximum, tube wall below half the width).
+RANGES = {
+    "a1_m": (0.05, 0.09), "a2_m": (0.05, 0.09), "a3_m": (0.04, 0.06), "a4_m": (0.05, 0.07),
+    "approach_angle_deg": (45.0, 75.0), "standoff_m": (0.06, 0.08), "reach_fraction": (0.4, 0.8),
+    "body_length_m": (0.16, 0.24), "body_width_m": (0.11, 0.17), "body_thickness_m": (0.003, 0.006),
+    "link_width_m": (0.015, 0.025), "link_wall_m": (0.001, 0.003),
+    "cup_diameter_m": (0.03, 0.06), "cup_height_m": (0.008, 0.016), "vacuum_kpa": (30.0, 60.0),
+    "cup_area_factor": (0.6, 0.9), "friction": (0.4, 1.0), "n_pumps": (1, 4), "payload_kg": (0.0, 0.3),
+    "stride_m": (0.02, 0.06), "period_s": (3.0, 6.0), "lift_height_m": (0.01, 0.03),
+    "attach_dwell_s": (0.2, 0.4), "release_dwell_s": (0.1, 0.2), "cup_press_m": (0.0, 0.002),
+}
+
+# (rtol, atol) per field the builder sets. Both sides start from the same float32 Params and
+# model.py evaluates mass.py / ik.py in float32 too (jnp without x64), so what is left is
+# float32 rounding order against MuJoCo's float64 storage and derivations.
+SPEC = (1e-6, 1e-9)  # the same float32 formulas: a few ulp (1.2e-7 each); atol for zeros that come out 1e-10
+SUMS = (1e-5, 1e-9)  # sums of float32 products over the tree (CRB, subtree masses): observed < 3e-6
+INVERSE = (1e-4, 0.0)  # through M^-1 at qpos0: cond(M) ~ 2e4 bounds the float32 error by ~1e-3; observed
+# < 2e-6, so 1e-4 has margin yet catches a wrong formula (a missing armature or grouping moves them > 1e-2)
+TOLERANCES = {
+    "body_pos": SPEC, "body_quat": SPEC, "body_mass": SPEC, "body_ipos": SPEC, "body_iquat": SPEC,
+    "body_inertia": SPEC, "geom_size": SPEC, "geom_pos": SPEC, "site_pos": SPEC,
+    "geom_friction": SPEC, "pair_friction": SPEC, "jnt_range": SPEC, "dof_damping": SPEC,
+    "dof_armature": SPEC, "actuator_ctrlrange": SPEC, "actuator_forcerange": SPEC,
+    "actuator_gainprm": SPEC, "actuator_biasprm": SPEC, "qpos0": SPEC, "qpos_spring": SPEC,
+    "geom_rbound": SPEC, "geom_aabb": SPEC, "stat.meanmass": SPEC,
+    "body_subtreemass": SUMS, "dof_M0": SUMS, "stat.meaninertia": SUMS,
+    "body_invweight0": INVERSE, "dof_invweight0": INVERSE, "actuator_acc0": INVERSE,
+}
+# Design-dependent fields the builder leaves at the template's: MJX reads none of them.
+UNSET = {"stat.meansize", "stat.extent", "stat.center"}
+
+
+def random_designs(n: int, seed: int) -> list[Design]:
+    rng = np.random.default_rng(seed)
+    designs = []
+    for _ in range(n):
+        values = {k: (int(rng.integers(lo, hi + 1)) if isinstance(lo, int) else float(rng.uniform(lo, hi)))
+                  for k, (lo, hi) in RANGES.items()}
+        values.update({k: str(rng.choice(components.choices(k))) for k in CATEGORICAL_FIELDS})
+        designs.append(Design.from_dict(values))
+    return designs
+
+
+def compiled(design: Design) -> mjx.Model:
+    """The host path: MjSpec-compile, put on device, with the template's one static field that
+    differs between designs (geom_rbound_hfield, for height fields alone)."""
+    mx = mjx.put_model(model.compile_model(design))
+    hfield = simulate._template()[0]._impl.geom_rbound_hfield
+    return mx.replace(_impl=mx._impl.replace(geom_rbound_hfield=hfield))
+
+
+def fields(mx: mjx.Model) -> dict:
+    """Traced fields by dotted name, e.g. 'body_pos', 'stat.meaninertia'."""
+    leaves = jax.tree_util.tree_flatten_with_path(mx)[0]
+    return {".".join(k.name for k in path): np.asarray(leaf) for path, leaf in leaves}
+
+
+DESIGNS = random_designs(5, seed=3)
+
+
+@functools.cache
+def built() -> list[mjx.Model]:
+    """The builder's models of DESIGNS (through simulate's jitted path), one per design."""
+    batch = simulate._models(Params.from_designs(DESIGNS))
+    return [jax.tree.map(lambda x, i=i: x[i], batch) for i in range(len(DESIGNS))]
+
+
+def test_ranges_cover_every_numeric_field():
+    assert set(RANGES) == set(NUMERIC_FIELDS)
+
+
+@pytest.mark.parametrize("i", range(len(DESIGNS)))
+def test_fields_match_compiled_model(i):
+    want, got = compiled(DESIGNS[i]), built()[i]
+    # Same static fields (topology, types, addresses) and so the same compiled functions.
+    assert jax.tree.structure(got) == jax.tree.structure(want)
+    want_fields, got_fields = fields(want), fields(got)
+    for name, (rtol, atol) in TOLERANCES.items():
+        assert got_fields[name].shape == want_fields[name].shape, name
+        np.testing.assert_allclose(got_fields[name], want_fields[name], rtol=rtol, atol=atol, err_msg=name)
+
+
+def test_every_design_dependent_field_is_set():
+    """Whatever differs between compiled designs is a field the builder sets (or a documented one
+    MJX does not read); a new design-dependent field in model.py fails here."""
+    base = fields(compiled(Design.baseline()))
+    changed = {name for d in DESIGNS for name, value in fields(compiled(d)).items()
+               if not np.array_equal(value, base[name])}
+    assert changed <= set(TOLERANCES) | UNSET, changed - set(TOLERANCES) - UNSET
+
+
+def test_two_design_batches_share_one_trace():
+    template, _ = simulate._template()
+    traces = []
+
+    @jax.jit
+    def body_positions(template, params):
+        traces.append(None)  # runs only while tracing
+        mx = build.model_batch(template, params)
+        return jax.vmap(lambda m: mjx.kinematics(m, mjx.make_data(m).replace(qpos=m.qpos0)).xpos)(mx)
+
+    a = body_positions(template, Params.from_designs(random_designs(3, seed=11)))
+    b = body_positions(template, Params.from_designs(random_designs(3, seed=12)))
+    assert len(traces) == 1
+    assert not np.allclose(a, b)  # the designs' numbers did reach the model
+
+
+def test_batched_rollout_matches_host_compiled_models():
+    designs = [Design.baseline(), Design.baseline().replace(material="carbon_fibre", a1_m=0.08, cup_diameter_m=0.045)]
+    cfg = RunConfig(duration_s=2.0, hold=True)
+    angles = np.array([90.0])
+    got, _ = simulate.simulate_batch(designs, angles, cfg)
+    host = jax.tree.map(lambda *xs: jnp.stack(xs), *[compiled(d) for d in designs])
+    want, _ = simulate._batched(cfg)(host, Params.from_designs(designs), jnp.asarray(angles, jnp.float32))
+    for name, value in got.items():
+        np.testing.assert_allclose(value, np.asarray(want[name]), rtol=1e-3, atol=1e-6, err_msg=name)

@@ -1,0 +1,219 @@
+"""Sweeps: files, flags, one batch shape, resume after a kill; and real MJX batches.
+
+The file and resume tests use `fake_evaluate`, a fast function with simulate_batch's
+signature whose numbers follow the design the way the physics does; the tests marked
+below run the real MJX rollout, briefly.
+"""
+
+import dataclasses
+import functools
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from wallbot_mjx import config, results, sweep
+from wallbot_mjx.design import Design
+from wallbot_mjx.metrics import METRICS
+from wallbot_mjx.rollout import RunConfig
+from wallbot_mjx.simulate import simulate, simulate_batch
+
+FAKE = config.parse({
+    "name": "fake", "samples": 40, "sampler": "sobol", "inclinations_deg": [0, 45, 90], "duration_s": 1.0,
+    "chunk_size": 16,
+    "design": {"a1_m": [0.05, 0.09], "link_wall_m": [0.001, 0.012], "cup_diameter_m": [0.02, 0.05],
+               "stride_m": [0.02, 0.06], "material": ["aluminium_6061", "carbon_fibre"]},
+})
+NAN_ABOVE_A1_M = 0.086  # fake_evaluate goes NaN for longer links, as a diverging rollout would
+
+
+def fake_evaluate(designs, inclinations_deg, cfg, calls=None, delay_s=0.0):
+    """simulate_batch's signature and output, in microseconds: climbing slows and costs more
+    with the angle and the mass; a cup too small for the mass slips off steep walls."""
+    if calls is not None:
+        calls.append([dataclasses.asdict(d) for d in designs])
+    time.sleep(delay_s)
+    n, angle = len(designs), np.radians(np.asarray(inclinations_deg, float))[None, :]
+    col = lambda f: np.array([getattr(d, f) for d in designs], float)[:, None]  # noqa: E731
+    mass = 1.6 + 0.3 * np.array([d.material == "aluminium_6061" for d in designs], float)[:, None]
+    cup_force = col("vacuum_kpa") * 1e3 * np.pi * (col("cup_diameter_m") / 2) ** 2 * 0.8
+    margin = 3 * cup_force * col("friction") / (mass * 9.8 * np.sin(angle) + 1e-3)
+    speed = col("stride_m") / col("period_s") * (1 - 0.5 * np.sin(angle) * mass / 2)
+    power = 16 + 12 * np.sin(angle) * mass + 300 * speed
+    out = {m: np.zeros((n, angle.size), np.float32) for m in METRICS}
+    out.update(climb_speed_m_s=speed, mean_power_w=power, min_adhesion_margin=np.minimum(margin, 100.0),
+               peak_torque_ratio=0.3 + 0.3 * np.sin(angle) * mass + 0 * speed, mass_kg=mass + 0 * angle,
+               fell=margin < 1.0, peeled=margin < 1.2, reachable=np.ones((n, angle.size), bool))
+    diverged = (col("a1_m") > NAN_ABOVE_A1_M) & (angle >= 0)
+    out = {m: np.where(diverged, np.nan, v).astype(np.float32) if m not in results.FLAGS else v
+           for m, v in out.items()}
+    out["finite"] = ~diverged
+    out["fell"] = out["fell"] | diverged
+    out["min_attached_cups"] = np.full((n, angle.size), 3, np.int32)
+    return out, None
+
+
+def final_files(folder: Path) -> dict:
+    """Every file of a results folder but the manifest (its timings differ), by relative path."""
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*"))
+            if p.is_file() and p.name != "manifest.json"}
+
+
+@pytest.fixture(scope="module")
+def fake_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("fake")
+    calls = []
+    table = sweep.run(FAKE, out, evaluate=functools.partial(fake_evaluate, calls=calls))
+    return out, table, calls
+
+
+def test_one_shape_padding_dropped(fake_run):
+    out, table, calls = fake_run
+    assert [len(c) for c in calls] == [16, 16, 16]  # 40 designs: the last chunk padded
+    rows = results.read_csv(out / "results.csv")
+    assert len(rows) == 40 * 3 and list(rows[0]) == list(results.RESULT_COLUMNS)
+    assert [int(r["design_id"]) for r in rows] == [i for i in range(40) for _ in range(3)]
+    assert sorted(p.name for p in (out / "chunks").iterdir()) == ["chunk_00000.csv", "chunk_00001.csv", "chunk_00002.csv"]
+
+
+def test_rows_flagged_and_baseline_first(fake_run):
+    out, table, _ = fake_run
+    designs = results.read_csv(out / "designs.csv")
+    assert len(designs) == 40 and list(designs[0]) == list(results.DESIGN_COLUMNS)
+    assert {k: results.typed(designs[0])[k] for k in Design.baseline().to_dict()} == Design.baseline().to_dict()
+    invalid = [d for d in table if d["link_wall_m"] * 2 >= d["link_width_m"]]
+    assert invalid and all(not d["feasible"] and d["reason"].startswith("invalid design: link_wall_m")
+                           and d["climb_speed_m_s"] is None for d in invalid)
+    diverged = [d for d in table if d["a1_m"] > NAN_ABOVE_A1_M and d not in invalid]
+    assert diverged and all(not d["finite"] and not d["feasible"] and "not finite at 0, 45, 90 deg" in d["reason"]
+                            for d in diverged)
+    slipped = [d for d in table if d["finite"] and not d["feasible"]]
+    assert slipped and all("at 90 deg" in d["reason"] for d in slipped)
+    feasible = [d for d in table if d["feasible"]]
+    assert feasible and all(d["pareto_rank"] >= 0 for d in feasible)
+
+
+def test_pareto_csv_is_the_front_fastest_first(fake_run):
+    out, table, _ = fake_run
+    front = [results.typed(r) for r in results.read_csv(out / "pareto.csv")]
+    assert len(front) >= 2 and all(d["pareto_rank"] == 0 and d["feasible"] for d in front)
+    assert front == results.front(table)
+    speeds = [d["climb_speed_m_s"] for d in front]
+    assert speeds == sorted(speeds, reverse=True)
+
+
+def test_manifest_and_plots(fake_run):
+    import json
+
+    out, _, _ = fake_run
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["config"] == FAKE.to_dict() and manifest["seed"] == 0
+    assert {"jax", "mujoco", "mujoco-mjx", "numpy", "scipy"} <= set(manifest["packages"])
+    assert manifest["device"].startswith("cpu") and "git_commit" in manifest
+    assert manifest["timings"]["designs_computed"] == 40 and manifest["timings"]["designs_per_s"] > 0
+    pngs = sorted(p.name for p in (out / "plots").iterdir())
+    assert pngs == ["pareto.png", "power_by_parameter.png", "power_vs_angle.png", "speed_by_parameter.png",
+                    "speed_vs_angle.png"]
+    assert all((out / "plots" / p).read_bytes()[:4] == b"\x89PNG" for p in pngs)
+
+
+KILLED_RUN = """
+import functools, sys
+sys.path.insert(0, {tests!r})
+from test_sweep import FAKE, fake_evaluate
+from wallbot_mjx import sweep
+sweep.run(FAKE, {out!r}, evaluate=functools.partial(fake_evaluate, delay_s=2.0))
+"""
+
+
+def test_resume_after_kill_gives_identical_files(fake_run, tmp_path):
+    reference, _, reference_calls = fake_run
+    out = tmp_path / "killed"
+    script = KILLED_RUN.format(tests=str(Path(__file__).parent), out=str(out))
+    child = subprocess.Popen([sys.executable, "-c", script], stderr=subprocess.DEVNULL)
+    first = out / "chunks" / "chunk_00000.csv"
+    deadline = time.monotonic() + 120
+    while not first.exists() and child.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    os.kill(child.pid, signal.SIGKILL)  # mid-way through the second chunk's 2 s
+    child.wait()
+    finished = sorted(p.name for p in (out / "chunks").glob("*.csv"))
+    assert 1 <= len(finished) < 3, finished
+    assert not (out / "results.csv").exists()
+    (out / "chunks" / "chunk_00002.csv.tmp").write_text("half a chunk")  # killed mid-write
+
+    calls = []
+    sweep.run(FAKE, out, evaluate=functools.partial(fake_evaluate, calls=calls))
+    assert calls == reference_calls[len(finished):]  # finished chunks are not computed again
+    assert not list((out / "chunks").glob("*.tmp"))
+    assert final_files(out) == final_files(reference)
+
+
+def test_a_folder_of_another_config_is_refused(fake_run):
+    out, _, _ = fake_run
+    before = final_files(out)
+    with pytest.raises(ValueError, match="holds a sweep of another config"):
+        sweep.run(dataclasses.replace(FAKE, seed=1), out, evaluate=fake_evaluate)
+    assert final_files(out) == before
+
+
+def test_cli_runs_a_sweep_and_prints_the_best(tmp_path, monkeypatch, capsys):
+    from wallbot_mjx import cli
+
+    path = tmp_path / "s.toml"
+    path.write_text('name = "cli"\nsamples = 6\nsampler = "lhs"\ninclinations_deg = [0, 90]\nduration_s = 1.0\n'
+                    '[design]\ncup_diameter_m = [0.03, 0.05]\nstride_m = [0.02, 0.06]\n')
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(sweep, "run", functools.partial(sweep.run, evaluate=fake_evaluate))
+    assert cli.main(["sweep", str(path)]) == 0
+    captured = capsys.readouterr()
+    assert "6 designs" in captured.out and "results in results/cli/" in captured.out
+    assert "designs/s" in captured.err
+    assert (tmp_path / "results" / "cli" / "pareto.csv").exists()
+
+
+# ---- real MJX, kept short: each distinct batch shape costs one jit compile (~1 min here) ----
+
+VARIANTS = config.parse({
+    "name": "variants", "samples": 64, "sampler": "sobol", "inclinations_deg": [90], "duration_s": 1.0,
+    "design": {"a1_m": [0.06, 0.08], "cup_diameter_m": [0.035, 0.05], "stride_m": [0.03, 0.05],
+               "material": ["aluminium_6061", "carbon_fibre"], "servo": ["mg996r", "ds3218"]},
+})
+HOLD = RunConfig(duration_s=1.0, hold=True)  # on the wall, cups loaded, no gait: quasi-static
+
+
+@pytest.fixture(scope="module")
+def variants():
+    from wallbot_mjx import sampling
+
+    designs = [Design.from_dict(p) for p in sampling.points(VARIANTS)]
+    metrics, _ = simulate_batch(designs, VARIANTS.inclinations_deg, HOLD)
+    return designs, metrics
+
+
+def test_a_batch_of_64_variants_runs_on_the_cpu(variants):
+    designs, metrics = variants
+    assert len(designs) == 64 and len({d for d in designs}) == 64
+    assert all(metrics[m].shape == (64, 1) for m in METRICS)
+    assert metrics["finite"].all() and not metrics["fell"].any()
+    assert np.unique(metrics["mean_power_w"]).size > 32  # the variants differ
+
+
+def test_batch_gives_each_design_its_own_metrics(variants):
+    designs, batch = variants
+    for i in (0, 17, 42):
+        alone, _ = simulate(designs[i], VARIANTS.inclinations_deg, HOLD)
+        for m in METRICS:
+            if batch[m].dtype == bool or m == "min_attached_cups":
+                assert alone[m][0] == batch[m][i, 0], (i, m)
+            else:
+                # float32 through 500 contact steps: a batch of 64 and a batch of one may
+                # vectorise sums differently (last-bit differences), which the contact solver
+                # carries along but does not amplify in the quasi-static hold; 1e-4 relative
+                # is well below any difference between designs (> 1e-2 here).
+                np.testing.assert_allclose(alone[m][0], batch[m][i, 0], rtol=1e-4, atol=1e-7, err_msg=f"{i} {m}")

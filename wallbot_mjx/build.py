@@ -1,0 +1,220 @@
+"""Design -> mjx.Model on device: the numbers `model.build_spec` writes and the compiler derives, in JAX.
+
+Every design shares the baseline's topology, so one compiled model (the template) holds
+everything that is not a number of the design: ids, types, addresses, the static numpy
+fields. `model_fields` overwrites the traced fields that depend on the design, first those
+the spec sets (positions, sizes, masses, gains, limits), then those MuJoCo's compiler derives
+from them (mj_setConst: subtree masses, inverse weights and M0 at qpos0, bounding radii).
+`model_batch` vmaps it, so ten thousand designs cost one compile and no host work each.
+
+Left at the template's: stat.meansize, stat.extent and stat.center (MJX reads none of them;
+MuJoCo uses them for rendering scale), and `_impl.geom_rbound_hfield`, used by height
+fields alone and static, so that every design keeps one compiled function.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+from mujoco import mjx
+from mujoco.mjx._src import math as mjx_math
+from mujoco.mjx._src.smooth import solve_m
+
+from wallbot_mjx import ik, mass, model
+from wallbot_mjx.design import Params
+
+_OBJ = mujoco.mjtObj
+
+
+class _Layout(NamedTuple):
+    """Static ids of the parts a design changes, leg-major: (4,) per leg, (4, 4) per leg and joint."""
+
+    torso: int
+    plate: int  # torso box geom
+    links: np.ndarray  # (4, 4) bodies link1..link4
+    link_geoms: np.ndarray  # (4, 4) capsules
+    cups: np.ndarray  # (4,) bodies
+    cup_geoms: np.ndarray  # (4,) cylinders
+    seals: np.ndarray  # (4,) bodies
+    cup_sites: np.ndarray  # (4,) cup faces
+    servos: np.ndarray  # (4, 4) hinge joints M1..M4
+    actuators: np.ndarray  # (4, 4) their position servos
+
+
+def _layout(m: mjx.Model) -> _Layout:
+    def ids(obj, part):
+        return np.array([[mjx.name2id(m, obj, model.name(leg, p)) for p in part] for leg in range(ik.N_LEGS)])
+
+    links = [f"link{j + 1}" for j in range(len(model.JOINTS))]
+    return _Layout(
+        torso=mjx.name2id(m, _OBJ.mjOBJ_BODY, "torso"),
+        plate=mjx.name2id(m, _OBJ.mjOBJ_GEOM, "torso_plate"),
+        links=ids(_OBJ.mjOBJ_BODY, links),
+        link_geoms=ids(_OBJ.mjOBJ_GEOM, links),
+        cups=ids(_OBJ.mjOBJ_BODY, ["cup"])[:, 0],
+        cup_geoms=ids(_OBJ.mjOBJ_GEOM, ["cup"])[:, 0],
+        seals=ids(_OBJ.mjOBJ_BODY, ["seal"])[:, 0],
+        cup_sites=ids(_OBJ.mjOBJ_SITE, ["cup_face"])[:, 0],
+        servos=ids(_OBJ.mjOBJ_JOINT, model.JOINTS),
+        actuators=ids(_OBJ.mjOBJ_ACTUATOR, model.JOINTS),
+    )
+
+
+def model_batch(template: mjx.Model, params: Params) -> mjx.Model:
+    """Models of n designs: params leaves (n,) -> every traced field of `template` with a leading (n,) axis."""
+    return jax.vmap(model_fields, in_axes=(None, 0))(template, params)
+
+
+def model_fields(template: mjx.Model, p: Params) -> mjx.Model:
+    """The model of one design (p with scalar leaves): `template` with every design-dependent field set."""
+    return _derived(_spec_fields(template, p, _layout(template)))
+
+
+def _vec(x, y, z) -> jnp.ndarray:
+    """(3,) from scalars, some of them Python zeros."""
+    return jnp.stack(jnp.broadcast_arrays(x, y, z))
+
+
+def _spec_fields(m: mjx.Model, p: Params, ids: _Layout) -> mjx.Model:
+    """The fields `model.build_spec` sets (the spec's numbers as the compiler stores them)."""
+    lengths = [getattr(p, n) for n in mass.LINKS]
+    h, r = p.cup_height_m, p.cup_diameter_m / 2
+    leg_bodies = np.append(ids.links, ids.cups[:, None], axis=1)  # (4, 5): link1..link4, cup
+
+    body_pos = m.body_pos.at[ids.torso].set(_vec(0, 0, p.standoff_m))
+    body_pos = body_pos.at[ids.links[:, 0]].set(jnp.stack([ik.hip_position(p, leg) for leg in range(ik.N_LEGS)]))
+    for j, length in enumerate(lengths):  # each link's child (the next link, or the cup) sits at its tip
+        body_pos = body_pos.at[leg_bodies[:, j + 1]].set(_vec(length, 0, 0))
+    body_pos = body_pos.at[ids.seals].set(_vec(0, 0, -h + model.SEAL_RADIUS_M))
+    # The cup hangs level when link a4 is at the approach angle k.
+    cup_quat = mjx_math.axis_angle_to_quat(jnp.array([0.0, 1.0, 0.0]), -p.approach_angle_rad)
+    body_quat = m.body_quat.at[ids.cups].set(cup_quat)
+
+    # Inertias are diagonal in the body frame (mass.py), so body_iquat stays the identity. The
+    # seal body is part of the cup: its mass comes off the cup body's, as in model.build_spec.
+    *links, cup = mass.leg_links(p)
+    cup = cup._replace(mass=cup.mass - model.SEAL_MASS_KG)
+    parts = [(ids.torso, mass.torso(p))] + [(leg_bodies[:, j], body) for j, body in enumerate([*links, cup])]
+    body_mass, body_ipos, body_inertia = m.body_mass, m.body_ipos, m.body_inertia
+    for bodies, body in parts:
+        body_mass = body_mass.at[bodies].set(body.mass)
+        body_ipos = body_ipos.at[bodies].set(body.com)
+        body_inertia = body_inertia.at[bodies].set(body.inertia)
+
+    # Capsules from (0,0,0) to (L,0,0): half-length L/2 at the midpoint; the cylinder's
+    # face is the cup face, h below the joint.
+    geom_size = m.geom_size.at[ids.plate].set(_vec(p.body_width_m, p.body_length_m, p.body_thickness_m) / 2)
+    geom_pos = m.geom_pos
+    for j, length in enumerate(lengths):
+        geom_size = geom_size.at[ids.link_geoms[:, j]].set(_vec(p.link_width_m / 2, length / 2, 0))
+        geom_pos = geom_pos.at[ids.link_geoms[:, j]].set(_vec(length / 2, 0, 0))
+    geom_size = geom_size.at[ids.cup_geoms].set(_vec(r, h / 2, 0))
+    geom_pos = geom_pos.at[ids.cup_geoms].set(_vec(0, 0, -h / 2))
+    site_pos = m.site_pos.at[ids.cup_sites].set(_vec(0, 0, -h))
+
+    # The wall and every geom paired with it carry the design's sliding friction.
+    touching = np.unique(np.concatenate([m.pair_geom1, m.pair_geom2]))
+    geom_friction = m.geom_friction.at[touching, 0].set(p.friction)
+    pair_friction = m.pair_friction.at[:, :2].set(p.friction)
+
+    # Servo range centred on the stance pose; back-EMF damping stall / no-load speed, so that
+    # with the force limit at stall torque the servo follows its torque-speed line.
+    centre = ik.stance_angles(p)
+    half = p.servo_range_rad / 2
+    limits = jnp.stack([centre - half, centre + half], axis=-1)  # (4, 4, 2)
+    dofs = m.jnt_dofadr[ids.servos]
+    stall = p.servo_stall_torque_nm
+    kp = p.servo_kp_nm_rad
+
+    # MuJoCo puts a free joint's qpos0 (and spring reference) at its body's pose.
+    qpos0 = m.qpos0
+    for jnt in np.flatnonzero(m.jnt_type == mujoco.mjtJoint.mjJNT_FREE):
+        adr, body = m.jnt_qposadr[jnt], m.jnt_bodyid[jnt]
+        qpos0 = qpos0.at[adr:adr + 7].set(jnp.concatenate([body_pos[body], body_quat[body]]))
+
+    return m.replace(
+        body_pos=body_pos, body_quat=body_quat, body_mass=body_mass, body_ipos=body_ipos,
+        body_inertia=body_inertia, geom_size=geom_size, geom_pos=geom_pos, site_pos=site_pos,
+        geom_friction=geom_friction, pair_friction=pair_friction,
+        jnt_range=m.jnt_range.at[ids.servos].set(limits),
+        dof_damping=m.dof_damping.at[dofs].set(stall / p.servo_no_load_speed_rad_s),
+        dof_armature=m.dof_armature.at[dofs].set(p.servo_armature_kg_m2),
+        actuator_ctrlrange=m.actuator_ctrlrange.at[ids.actuators].set(limits),
+        actuator_forcerange=m.actuator_forcerange.at[ids.actuators].set(jnp.stack([-stall, stall])),
+        actuator_gainprm=m.actuator_gainprm.at[ids.actuators, 0].set(kp),
+        actuator_biasprm=m.actuator_biasprm.at[ids.actuators, 1].set(-kp),
+        qpos0=qpos0, qpos_spring=qpos0,
+    )
+
+
+def _derived(m: mjx.Model) -> mjx.Model:
+    """The fields MuJoCo's compiler derives (mj_setConst), computed at qpos0 like it does."""
+    d = mjx.make_data(m).replace(qpos=m.qpos0)
+    d = mjx.transmission(m, mjx.factor_m(m, mjx.crb(m, mjx.com_pos(m, mjx.kinematics(m, d)))))
+    minv = jax.vmap(lambda e: solve_m(m, d, e))(jnp.eye(m.nv))  # (nv, nv), symmetric
+    m_diag = jnp.diag(mjx.full_m(m, d))  # armature included, as in dof_M0
+
+    def body_weight(body):
+        # Mean diagonal of J M^-1 J' at the body's centre of mass, translation and rotation.
+        jacp, jacr = mjx.jac(m, d, d.xipos[body], body)  # (nv, 3) each
+        return jnp.stack([jnp.trace(jacp.T @ minv @ jacp), jnp.trace(jacr.T @ minv @ jacr)]) / 3
+
+    rbound, aabb = _bounds(m)
+    return m.replace(
+        body_subtreemass=jnp.asarray(_subtree(m)) @ m.body_mass,
+        body_invweight0=jax.vmap(body_weight)(jnp.arange(m.nbody)),
+        dof_invweight0=jnp.asarray(_dof_groups(m)) @ jnp.diag(minv),
+        dof_M0=m_diag,
+        actuator_acc0=jnp.linalg.norm(d._impl.actuator_moment @ minv, axis=1),
+        geom_rbound=rbound, geom_aabb=aabb,
+        stat=m.stat.replace(meaninertia=m_diag.mean(), meanmass=m.body_mass[1:].mean()),
+    )
+
+
+def _subtree(m: mjx.Model) -> np.ndarray:
+    """(nbody, nbody) 1 where the column body lies in the row body's subtree (itself included)."""
+    out = np.eye(m.nbody, dtype=np.float32)
+    for body in range(m.nbody - 1, 0, -1):  # children come after their parents
+        out[m.body_parentid[body]] += out[body]
+    return out
+
+
+def _dof_groups(m: mjx.Model) -> np.ndarray:
+    """(nv, nv) averaging over the dofs MuJoCo gives one inverse weight: a free joint's
+    translations, its rotations, a ball joint's rotations; a hinge or slide alone."""
+    groups = []
+    for jnt, adr in enumerate(m.jnt_dofadr):
+        typ = m.jnt_type[jnt]
+        if typ == mujoco.mjtJoint.mjJNT_FREE:
+            groups += [range(adr, adr + 3), range(adr + 3, adr + 6)]
+        elif typ == mujoco.mjtJoint.mjJNT_BALL:
+            groups.append(range(adr, adr + 3))
+        else:
+            groups.append(range(adr, adr + 1))
+    out = np.zeros((m.nv, m.nv), np.float32)
+    for group in groups:
+        out[np.ix_(group, group)] = 1.0 / len(group)
+    return out
+
+
+def _bounds(m: mjx.Model) -> tuple[jnp.ndarray, jnp.ndarray]:
+    """geom_rbound (ngeom,) and geom_aabb (ngeom, 6: centre, half-sizes in the geom frame)
+    from geom_size, for the primitive types of the robot; others (the wall plane) keep the template's."""
+    s = m.geom_size
+    g = mujoco.mjtGeom
+    rules = {  # type: (bounding radius, half-sizes)
+        g.mjGEOM_SPHERE: (s[:, 0], jnp.stack([s[:, 0]] * 3, axis=1)),
+        g.mjGEOM_CAPSULE: (s[:, 0] + s[:, 1], jnp.stack([s[:, 0], s[:, 0], s[:, 0] + s[:, 1]], axis=1)),
+        g.mjGEOM_CYLINDER: (jnp.hypot(s[:, 0], s[:, 1]), jnp.stack([s[:, 0], s[:, 0], s[:, 1]], axis=1)),
+        g.mjGEOM_BOX: (jnp.linalg.norm(s, axis=1), s),
+    }
+    rbound, aabb = m.geom_rbound, m.geom_aabb
+    for typ, (radius, half) in rules.items():
+        mask = m.geom_type == typ
+        rbound = jnp.where(mask, radius, rbound)
+        aabb = jnp.where(mask[:, None], jnp.concatenate([jnp.zeros_like(half), half], axis=1), aabb)
+    return rbound, aabb

@@ -1,0 +1,258 @@
+"""`wallbot export`: one design as MJCF in the MuJoCo Menagerie layout, with its gait, for plain MuJoCo.
+
+The folder holds `robot.xml` (the robot, its servos and native adhesion actuators, the
+start keyframe), `scene.xml` (includes the robot; adds the wall, the wall contact pairs,
+gravity for the inclination, lights), `gait.csv` (every actuator's control at every
+physics step, open loop: the gait's IK targets and the vacuum each cup would reach if it
+sealed whenever its valve is open, plus the let-go gravity ramp), `design.toml` and
+`metrics.json` (the MJX prediction, as `wallbot simulate` writes it).
+
+An infeasible design (invalid, out of reach at the stance or during the gait, or falling
+in the MJX prediction) raises ValueError before anything is written.
+"""
+
+from __future__ import annotations
+
+import csv
+import functools
+import io
+import json
+import math
+import xml.etree.ElementTree as ET
+from pathlib import Path
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+
+from wallbot_mjx import adhesion, gait, ik, metrics, model, results
+from wallbot_mjx.design import FIELD_TYPES, Design, Params, parse_overrides
+from wallbot_mjx.rollout import GRAVITY_RAMP_S, RunConfig
+from wallbot_mjx.simulate import simulate
+
+ROBOT_XML, SCENE_XML, GAIT_CSV, DESIGN_TOML, METRICS_JSON = (
+    "robot.xml", "scene.xml", "gait.csv", "design.toml", "metrics.json")
+START_KEY = "start"
+TIME_COLUMN, GRAVITY_COLUMN = "time_s", "gravity_scale"
+
+
+class OpenLoop(NamedTuple):
+    """The gait at every physics step i (t = i * TIMESTEP_S), rows (n, ...)."""
+
+    time_s: np.ndarray  # (n,)
+    servo: np.ndarray  # (n, 16) joint targets, leg-major (the servo actuators' order)
+    vacuum: np.ndarray  # (n, 4) suction ctrl during step i
+    gravity_scale: np.ndarray  # (n,)
+    valve_open: np.ndarray  # (n, 4)
+    loaded: np.ndarray  # (n, 4)
+    body_advance: np.ndarray  # (n,)
+    reachable: np.ndarray  # (n, 4)
+
+    @property
+    def ctrl(self) -> np.ndarray:
+        """(n, 20) every actuator's control in actuator order: 16 servos, then 4 cups."""
+        return np.concatenate([self.servo, self.vacuum], axis=1)
+
+
+def open_loop(p: Params, n_steps: int) -> OpenLoop:
+    """The rollout's controls without the physics: the same gait, IK and vacuum dynamics
+    (rollout.step), with each cup taken as sealed whenever its valve is open."""
+    return OpenLoop(np.arange(n_steps) * model.TIMESTEP_S, *(np.asarray(x) for x in _open_loop(p, n_steps)))
+
+
+@functools.partial(jax.jit, static_argnums=1)
+def _open_loop(p: Params, n_steps: int):
+    times = jnp.arange(n_steps) * model.TIMESTEP_S
+
+    def at(t):
+        cmd = gait.command(p, t)
+        angles = ik.solve_legs(p, cmd.feet)
+        return angles.theta.reshape(-1), angles.reachable, cmd.valve_open, cmd.loaded, cmd.body_advance
+
+    servo, reachable, valve, loaded, advance = jax.vmap(at)(times)
+
+    def pump(vacuum, valve_open):
+        return adhesion.update_vacuum(p, vacuum, valve_open, valve_open, model.TIMESTEP_S), vacuum
+
+    _, vacuum = jax.lax.scan(pump, jnp.ones(ik.N_LEGS), valve)
+    return servo, vacuum, gait.smoothstep(times / GRAVITY_RAMP_S), valve, loaded, advance, reachable
+
+
+def check_reachable(p: Params, table: OpenLoop) -> None:
+    """Raises ValueError if a cup cannot reach its stance foothold or a gait target."""
+    stance = ik.solve_legs(p, ik.stance_feet(p)).reachable
+    if not bool(jnp.all(stance)):
+        leg = int(np.argmin(np.asarray(stance)))
+        raise ValueError(f"unreachable: leg {leg} cannot reach its stance foothold within the servo range")
+    bad = ~table.reachable
+    if bad.any():
+        step, leg = np.argwhere(bad)[0]
+        raise ValueError(f"unreachable: leg {leg} cannot reach its gait target at t = {table.time_s[step]:.3f} s "
+                         "within the servo range")
+
+
+def _scene_spec(design: Design, inclination_deg: float, table: OpenLoop) -> mujoco.MjSpec:
+    """The whole scene as one spec: the robot with its keyframe, the wall, lights."""
+    spec = model.build_spec(design, inclination_deg, native_adhesion=True)
+    # MuJoCo's own solver budget, not the MJX one: at 10 line-search iterations MuJoCo C's
+    # Newton solver can give up with 0 iterations when a cup lands, and kick the robot off.
+    defaults = mujoco.MjSpec().option
+    spec.option.iterations, spec.option.ls_iterations = defaults.iterations, defaults.ls_iterations
+    m = spec.compile()
+    idx = model.index(m)
+    qpos = m.qpos0.copy()
+    qpos[2] = spec.body("torso").pos[2]
+    qpos[idx.leg_qpos.reshape(-1)] = table.servo[0]
+    spec.add_key(name=START_KEY, qpos=qpos.tolist(), ctrl=table.ctrl[0].astype(np.float64).tolist())
+
+    spec.add_texture(name="wall", type=mujoco.mjtTexture.mjTEXTURE_2D, builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+                     mark=mujoco.mjtMark.mjMARK_EDGE, rgb1=[0.78, 0.78, 0.75], rgb2=[0.7, 0.7, 0.67],
+                     markrgb=[0.5, 0.5, 0.5], width=300, height=300)
+    spec.add_material(name="wall", textures=["", "wall"], texuniform=True, texrepeat=[10, 10])
+    spec.geom("wall").material = "wall"
+    spec.add_texture(name="skybox", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+                     rgb1=[0.3, 0.5, 0.7], rgb2=[0, 0, 0], width=512, height=3072)
+    spec.worldbody.add_light(name="key", pos=[0.3, -0.6, 1.2], dir=[-0.2, 0.5, -1.0],
+                              type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
+    spec.visual.headlight.ambient = [0.3, 0.3, 0.3]
+    spec.visual.global_.offwidth, spec.visual.global_.offheight = 1280, 960
+    return spec
+
+
+def _robot_spec(scene: mujoco.MjSpec) -> mujoco.MjSpec:
+    """The scene without what belongs to the world: wall, pairs, lights, assets, gravity, visual."""
+    robot = scene.copy()
+    for element in [*robot.pairs, *robot.lights, *robot.materials, *robot.textures, robot.geom("wall")]:
+        robot.delete(element)
+    robot.option.gravity = mujoco.MjSpec().option.gravity
+    robot.visual = mujoco.MjSpec().visual
+    return robot
+
+
+def _minus(scene: ET.Element, robot: ET.Element) -> ET.Element:
+    """`scene` with what `robot` declares replaced by `<include file=robot.xml>`.
+
+    Named elements that robot.xml has are dropped from each section; unnamed settings
+    (compiler, option) keep only the attributes that differ from robot.xml's."""
+    for section in list(scene):
+        twin = robot.find(section.tag)
+        if twin is None:
+            continue
+        if len(section):
+            names = {(c.tag, c.get("name")) for c in twin}
+            for child in list(section):
+                if (child.tag, child.get("name")) in names:
+                    section.remove(child)
+        else:
+            for key, value in list(section.attrib.items()):
+                if twin.get(key) == value:
+                    del section.attrib[key]
+        if not len(section) and not section.attrib:
+            scene.remove(section)
+    scene.insert(0, ET.Element("include", file=ROBOT_XML))
+    return scene
+
+
+def mjcf(design: Design, inclination_deg: float, table: OpenLoop) -> tuple[str, str]:
+    """(robot.xml, scene.xml) text, both from MjSpec.to_xml."""
+    scene = _scene_spec(design, inclination_deg, table)
+    robot_xml = _robot_spec(scene).to_xml()
+    tree = _minus(ET.fromstring(scene.to_xml()), ET.fromstring(robot_xml))
+    ET.indent(tree)
+    return robot_xml, ET.tostring(tree, encoding="unicode") + "\n"
+
+
+def gait_csv(actuator_names: list[str], table: OpenLoop) -> str:
+    """time_s, every actuator's control (actuator order), gravity_scale; one row per physics step."""
+    out = io.StringIO()
+    out.write(",".join([TIME_COLUMN, *actuator_names, GRAVITY_COLUMN]) + "\n")
+    rows = np.column_stack([table.ctrl, table.gravity_scale])
+    for t, row in zip(table.time_s, rows):
+        out.write(f"{t:.3f}," + ",".join(f"{x:.9g}" for x in row) + "\n")
+    return out.getvalue()
+
+
+def read_gait(path) -> tuple[list[str], np.ndarray, np.ndarray]:
+    """gait.csv -> (actuator names, ctrl (n, nu), gravity_scale (n,))."""
+    with open(path, newline="") as f:
+        header = next(csv.reader(f))
+    if header[0] != TIME_COLUMN or header[-1] != GRAVITY_COLUMN:
+        raise ValueError(f"{path}: expected columns {TIME_COLUMN}, actuators..., {GRAVITY_COLUMN}")
+    values = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    return header[1:-1], values[:, 1:-1], values[:, -1]
+
+
+def files(design: Design, inclination_deg: float = 90.0, duration_s: float = 12.0) -> dict[str, str]:
+    """Every file of the export folder, name -> text; ValueError if the design is infeasible."""
+    cfg = RunConfig(duration_s=duration_s)
+    p = Params.from_designs(design)
+    table = open_loop(p, cfg.n_steps)
+    check_reachable(p, table)
+    robot_xml, scene_xml = mjcf(design, inclination_deg, table)
+    prediction, _ = simulate(design, [inclination_deg], cfg)
+    if bool(prediction["fell"][0]) or not bool(prediction["finite"][0]):
+        raise ValueError(f"infeasible: the design falls at {inclination_deg:g} deg in the MJX prediction")
+    m = model.compile_model(design, inclination_deg, native_adhesion=True)
+    names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, i) for i in range(m.nu)]
+    return {
+        ROBOT_XML: robot_xml,
+        SCENE_XML: scene_xml,
+        GAIT_CSV: gait_csv(names, table),
+        DESIGN_TOML: design.to_toml(),
+        METRICS_JSON: json.dumps(metrics.records(prediction, [inclination_deg], design), indent=2) + "\n",
+    }
+
+
+def write(folder, contents: dict[str, str]) -> Path:
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    for name, text in contents.items():
+        (folder / name).write_text(text)
+    return folder
+
+
+def design_from_row(row: dict) -> Design:
+    """A design from a CSV row of a results folder (extra columns are metrics, ignored)."""
+    return Design.from_dict({k: v for k, v in row.items() if k in FIELD_TYPES})
+
+
+def choose(design_toml=None, pareto_csv=None, row=None) -> tuple[Design, str]:
+    """(design, default folder name) from a design TOML, a pareto.csv row, or the baseline."""
+    if design_toml and pareto_csv:
+        raise ValueError("give --design or --pareto, not both")
+    if design_toml:
+        return Design.from_toml(design_toml), Path(design_toml).stem
+    if pareto_csv:
+        rows = results.read_csv(pareto_csv)
+        if row is None or not 0 <= row < len(rows):
+            raise ValueError(f"--row: give a row of {pareto_csv}, 0 (fastest) to {len(rows) - 1}")
+        chosen = rows[row]
+        return design_from_row(chosen), f"{Path(pareto_csv).parent.name}_{chosen.get('design_id', row)}"
+    if row is not None:
+        raise ValueError("--row needs --pareto")
+    return Design.baseline(), "baseline"
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--design", metavar="TOML", help="a design TOML (default: the baseline)")
+    parser.add_argument("--pareto", metavar="CSV", help="a pareto.csv of a sweep or search")
+    parser.add_argument("--row", type=int, help="row of --pareto, 0 = fastest")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a design field")
+    parser.add_argument("--inclination", type=float, default=90.0, help="climb angle, deg (90 = vertical wall)")
+    parser.add_argument("--duration", type=float, default=12.0, help="simulated seconds of gait.csv and the prediction")
+    parser.add_argument("--out", help="output folder (default models/<name>/)")
+
+
+def main(args) -> int:
+    design, name = choose(args.design, args.pareto, args.row)
+    if args.set:
+        if not args.out:
+            raise ValueError("--set changes the design: give --out for it")
+        design = Design.from_dict(parse_overrides(args.set), base=design)
+    if not (math.isfinite(args.duration) and args.duration > 0):
+        raise ValueError(f"--duration: must be > 0, got {args.duration}")
+    folder = write(args.out or Path("models") / name, files(design, args.inclination, args.duration))
+    print(f"wrote {folder}/: {', '.join([ROBOT_XML, SCENE_XML, GAIT_CSV, DESIGN_TOML, METRICS_JSON])}")
+    return 0
