@@ -31,14 +31,17 @@ RANGES = {
 # model.py evaluates mass.py / ik.py in float32 too (jnp without x64), so what is left is
 # float32 rounding order against MuJoCo's float64 storage and derivations.
 SPEC = (1e-6, 1e-9)  # the same float32 formulas: a few ulp (1.2e-7 each); atol for zeros that come out 1e-10
+ANGLES = (0.0, 2e-6)  # IK angles (|x| < 6 rad, float32 ulp <= 4.8e-7) jitted here, op by op in model.py:
+# arctan2/arcsin differ by a few ulp between the two; observed 9.5e-7
 SUMS = (1e-5, 1e-9)  # sums of float32 products over the tree (CRB, subtree masses): observed < 3e-6
 INVERSE = (1e-4, 0.0)  # through M^-1 at qpos0: cond(M) ~ 2e4 bounds the float32 error by ~1e-3; observed
-# < 2e-6, so 1e-4 has margin yet catches a wrong formula (a missing armature or grouping moves them > 1e-2)
+# < 3e-6, so 1e-4 has margin yet catches a wrong formula (not averaging the free joint's dofs moves
+# them by 5-30 %, a missing cup armature by orders of magnitude)
 TOLERANCES = {
     "body_pos": SPEC, "body_quat": SPEC, "body_mass": SPEC, "body_ipos": SPEC, "body_iquat": SPEC,
     "body_inertia": SPEC, "geom_size": SPEC, "geom_pos": SPEC, "site_pos": SPEC,
-    "geom_friction": SPEC, "pair_friction": SPEC, "jnt_range": SPEC, "dof_damping": SPEC,
-    "dof_armature": SPEC, "actuator_ctrlrange": SPEC, "actuator_forcerange": SPEC,
+    "geom_friction": SPEC, "pair_friction": SPEC, "jnt_range": ANGLES, "dof_damping": SPEC,
+    "dof_armature": SPEC, "actuator_ctrlrange": ANGLES, "actuator_forcerange": SPEC,
     "actuator_gainprm": SPEC, "actuator_biasprm": SPEC, "qpos0": SPEC, "qpos_spring": SPEC,
     "geom_rbound": SPEC, "geom_aabb": SPEC, "stat.meanmass": SPEC,
     "body_subtreemass": SUMS, "dof_M0": SUMS, "stat.meaninertia": SUMS,
@@ -96,6 +99,8 @@ def test_fields_match_compiled_model(i):
     for name, (rtol, atol) in TOLERANCES.items():
         assert got_fields[name].shape == want_fields[name].shape, name
         np.testing.assert_allclose(got_fields[name], want_fields[name], rtol=rtol, atol=atol, err_msg=name)
+    for name in want_fields.keys() - TOLERANCES.keys() - UNSET:  # and nothing else touched
+        np.testing.assert_array_equal(got_fields[name], want_fields[name], err_msg=name)
 
 
 def test_every_design_dependent_field_is_set():
@@ -123,6 +128,15 @@ def test_two_design_batches_share_one_trace():
     assert not np.allclose(a, b)  # the designs' numbers did reach the model
 
 
+# Rollout metrics: contact dynamics amplify the fields' float32 differences (<= 3e-6) over the
+# 1000 steps; perturbing the host model's fields by 3e-7 moves them as much (drift and slip by
+# up to 1e-5, the adhesion margin by 3e-3, power by 5e-5), so these bound that noise, not physics.
+METRIC_TOLERANCES = {  # (rtol, atol); others (1e-4, 0)
+    "climb_speed_m_s": (0.0, 3e-5), "slip_m": (0.0, 3e-5),  # m/s, m: tens of micrometres
+    "min_adhesion_margin": (1e-2, 0.0), "peak_torque_ratio": (5e-3, 0.0),
+}
+
+
 def test_batched_rollout_matches_host_compiled_models():
     designs = [Design.baseline(), Design.baseline().replace(material="carbon_fibre", a1_m=0.08, cup_diameter_m=0.045)]
     cfg = RunConfig(duration_s=2.0, hold=True)
@@ -130,5 +144,7 @@ def test_batched_rollout_matches_host_compiled_models():
     got, _ = simulate.simulate_batch(designs, angles, cfg)
     host = jax.tree.map(lambda *xs: jnp.stack(xs), *[compiled(d) for d in designs])
     want, _ = simulate._batched(cfg)(host, Params.from_designs(designs), jnp.asarray(angles, jnp.float32))
+    assert not got["fell"].any() and (got["min_attached_cups"] == 4).all()  # a run that holds
     for name, value in got.items():
-        np.testing.assert_allclose(value, np.asarray(want[name]), rtol=1e-3, atol=1e-6, err_msg=name)
+        rtol, atol = METRIC_TOLERANCES.get(name, (1e-4, 0.0))
+        np.testing.assert_allclose(value, np.asarray(want[name]), rtol=rtol, atol=atol, err_msg=name)

@@ -1,8 +1,8 @@
 """Sweeps: files, flags, one batch shape, resume after a kill; and real MJX batches.
 
 The file and resume tests use `fake_evaluate`, a fast function with simulate_batch's
-signature whose numbers follow the design the way the physics does; the tests marked
-below run the real MJX rollout, briefly.
+signature whose numbers follow the design the way the physics does; the tests after the
+"real MJX" line run the real rollout, briefly (each batch shape is one jit compile).
 """
 
 import dataclasses
@@ -217,3 +217,34 @@ def test_batch_gives_each_design_its_own_metrics(variants):
                 # carries along but does not amplify in the quasi-static hold; 1e-4 relative
                 # is well below any difference between designs (> 1e-2 here).
                 np.testing.assert_allclose(alone[m][0], batch[m][i, 0], rtol=1e-4, atol=1e-7, err_msg=f"{i} {m}")
+
+
+QUICK_LIKE = dataclasses.replace(
+    config.load(Path(__file__).parent.parent / "sweeps" / "quick.toml"),
+    name="quick_like", samples=9, sampler="grid", inclinations_deg=(0.0, 90.0),
+    ranges={"cup_diameter_m": (0.025, 0.046), "stride_m": (0.03, 0.05)},
+    choices={"material": ("aluminium_6061", "carbon_fibre")}, fixed={"servo": "ds3218"})
+
+
+def test_quick_like_sweep_follows_the_physics(tmp_path):
+    """Real climbs (12 s, the quick sweep's duration) of a 2 x 2 x 2 grid and the baseline,
+    all with the stronger DS3218 servo: carbon fibre is never worse than aluminium of the
+    same geometry, and a 25 mm cup cannot hold the ~2 kg robot on a vertical wall."""
+    table = sweep.run(QUICK_LIKE, tmp_path, evaluate=simulate_batch)
+    rows = [results.typed(r) for r in results.read_csv(tmp_path / "results.csv")]
+    geometry = lambda d: (d["cup_diameter_m"], d["stride_m"])  # noqa: E731
+    carbon = {geometry(d): d for d in table[1:] if d["material"] == "carbon_fibre"}
+    for al in (d for d in table[1:] if d["material"] == "aluminium_6061"):
+        cf = carbon[geometry(al)]
+        assert cf["mass_kg"] < al["mass_kg"]
+        # same gait, lighter robot: no slower (0.2 mm/s: the contact creep between two runs), less power
+        assert cf["climb_speed_m_s"] >= al["climb_speed_m_s"] - 2e-4, (cf, al)
+        assert cf["mean_power_w"] <= al["mean_power_w"], (cf, al)
+        assert cf["feasible"] or not al["feasible"]
+    weak = [r for r in rows if r["cup_diameter_m"] == 0.025 and r["inclination_deg"] == 90.0]
+    assert len(weak) == 4 and not any(r["feasible"] for r in weak)
+    assert any(r["feasible"] for r in rows if r["cup_diameter_m"] == 0.025 and r["inclination_deg"] == 0.0)
+    front = results.front(table)
+    assert any(d["material"] == "carbon_fibre" for d in front)
+    assert all(d["cup_diameter_m"] != 0.025 for d in front)
+    assert 0 < sum(d["feasible"] for d in table) < len(table)

@@ -21,8 +21,8 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 from mujoco import mjx
-from mujoco.mjx._src import math as mjx_math
-from mujoco.mjx._src.smooth import solve_m
+from mujoco.mjx._src import math as mjx_math  # axis_angle_to_quat
+from mujoco.mjx._src.smooth import solve_m  # mj_solveM's counterpart, not exported by mjx
 
 from wallbot_mjx import ik, mass, model
 from wallbot_mjx.design import Params
@@ -130,11 +130,12 @@ def _spec_fields(m: mjx.Model, p: Params, ids: _Layout) -> mjx.Model:
     stall = p.servo_stall_torque_nm
     kp = p.servo_kp_nm_rad
 
-    # MuJoCo puts a free joint's qpos0 (and spring reference) at its body's pose.
-    qpos0 = m.qpos0
+    # MuJoCo puts a free joint's qpos0 and spring reference at its body's pose.
+    qpos0, qpos_spring = m.qpos0, m.qpos_spring
     for jnt in np.flatnonzero(m.jnt_type == mujoco.mjtJoint.mjJNT_FREE):
         adr, body = m.jnt_qposadr[jnt], m.jnt_bodyid[jnt]
-        qpos0 = qpos0.at[adr:adr + 7].set(jnp.concatenate([body_pos[body], body_quat[body]]))
+        pose = jnp.concatenate([body_pos[body], body_quat[body]])
+        qpos0, qpos_spring = qpos0.at[adr:adr + 7].set(pose), qpos_spring.at[adr:adr + 7].set(pose)
 
     return m.replace(
         body_pos=body_pos, body_quat=body_quat, body_mass=body_mass, body_ipos=body_ipos,
@@ -147,7 +148,7 @@ def _spec_fields(m: mjx.Model, p: Params, ids: _Layout) -> mjx.Model:
         actuator_forcerange=m.actuator_forcerange.at[ids.actuators].set(jnp.stack([-stall, stall])),
         actuator_gainprm=m.actuator_gainprm.at[ids.actuators, 0].set(kp),
         actuator_biasprm=m.actuator_biasprm.at[ids.actuators, 1].set(-kp),
-        qpos0=qpos0, qpos_spring=qpos0,
+        qpos0=qpos0, qpos_spring=qpos_spring,
     )
 
 

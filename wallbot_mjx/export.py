@@ -31,8 +31,9 @@ from wallbot_mjx import adhesion, gait, ik, metrics, model, results
 from wallbot_mjx.design import FIELD_TYPES, Design, Params, parse_overrides
 from wallbot_mjx.rollout import GRAVITY_RAMP_S, RunConfig
 from wallbot_mjx.simulate import simulate
+from wallbot_mjx.simulate_cli import validate_inclinations
 
-ROBOT_XML, SCENE_XML, GAIT_CSV, DESIGN_TOML, METRICS_JSON = (
+ROBOT_XML, SCENE_XML, GAIT_CSV, DESIGN_TOML, METRICS_JSON = FILES = (
     "robot.xml", "scene.xml", "gait.csv", "design.toml", "metrics.json")
 START_KEY = "start"
 TIME_COLUMN, GRAVITY_COLUMN = "time_s", "gravity_scale"
@@ -93,7 +94,7 @@ def check_reachable(p: Params, table: OpenLoop) -> None:
                          "within the servo range")
 
 
-def _scene_spec(design: Design, inclination_deg: float, table: OpenLoop) -> mujoco.MjSpec:
+def scene_spec(design: Design, inclination_deg: float, table: OpenLoop) -> mujoco.MjSpec:
     """The whole scene as one spec: the robot with its keyframe, the wall, lights."""
     spec = model.build_spec(design, inclination_deg, native_adhesion=True)
     # MuJoCo's own solver budget, not the MJX one: at 10 line-search iterations MuJoCo C's
@@ -102,8 +103,7 @@ def _scene_spec(design: Design, inclination_deg: float, table: OpenLoop) -> mujo
     spec.option.iterations, spec.option.ls_iterations = defaults.iterations, defaults.ls_iterations
     m = spec.compile()
     idx = model.index(m)
-    qpos = m.qpos0.copy()
-    qpos[2] = spec.body("torso").pos[2]
+    qpos = m.qpos0.copy()  # the body at its stand-off, level; cups at rest
     qpos[idx.leg_qpos.reshape(-1)] = table.servo[0]
     spec.add_key(name=START_KEY, qpos=qpos.tolist(), ctrl=table.ctrl[0].astype(np.float64).tolist())
 
@@ -155,9 +155,8 @@ def _minus(scene: ET.Element, robot: ET.Element) -> ET.Element:
     return scene
 
 
-def mjcf(design: Design, inclination_deg: float, table: OpenLoop) -> tuple[str, str]:
-    """(robot.xml, scene.xml) text, both from MjSpec.to_xml."""
-    scene = _scene_spec(design, inclination_deg, table)
+def mjcf(scene: mujoco.MjSpec) -> tuple[str, str]:
+    """(robot.xml, scene.xml) text of a scene_spec, both from MjSpec.to_xml."""
     robot_xml = _robot_spec(scene).to_xml()
     tree = _minus(ET.fromstring(scene.to_xml()), ET.fromstring(robot_xml))
     ET.indent(tree)
@@ -190,16 +189,15 @@ def files(design: Design, inclination_deg: float = 90.0, duration_s: float = 12.
     p = Params.from_designs(design)
     table = open_loop(p, cfg.n_steps)
     check_reachable(p, table)
-    robot_xml, scene_xml = mjcf(design, inclination_deg, table)
+    scene = scene_spec(design, inclination_deg, table)
+    robot_xml, scene_xml = mjcf(scene)
     prediction, _ = simulate(design, [inclination_deg], cfg)
     if bool(prediction["fell"][0]) or not bool(prediction["finite"][0]):
         raise ValueError(f"infeasible: the design falls at {inclination_deg:g} deg in the MJX prediction")
-    m = model.compile_model(design, inclination_deg, native_adhesion=True)
-    names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, i) for i in range(m.nu)]
     return {
         ROBOT_XML: robot_xml,
         SCENE_XML: scene_xml,
-        GAIT_CSV: gait_csv(names, table),
+        GAIT_CSV: gait_csv([actuator.name for actuator in scene.actuators], table),
         DESIGN_TOML: design.to_toml(),
         METRICS_JSON: json.dumps(metrics.records(prediction, [inclination_deg], design), indent=2) + "\n",
     }
@@ -253,6 +251,7 @@ def main(args) -> int:
         design = Design.from_dict(parse_overrides(args.set), base=design)
     if not (math.isfinite(args.duration) and args.duration > 0):
         raise ValueError(f"--duration: must be > 0, got {args.duration}")
-    folder = write(args.out or Path("models") / name, files(design, args.inclination, args.duration))
-    print(f"wrote {folder}/: {', '.join([ROBOT_XML, SCENE_XML, GAIT_CSV, DESIGN_TOML, METRICS_JSON])}")
+    (angle,) = validate_inclinations([args.inclination])
+    folder = write(args.out or Path("models") / name, files(design, angle, args.duration))
+    print(f"wrote {folder}/: {', '.join(FILES)}")
     return 0

@@ -4,6 +4,9 @@ speed_vs_angle.png, power_vs_angle.png  the baseline and the top designs against
     angle (the paper's Figs. 13 and 14); crosses mark angles where a constraint broke
 pareto.png  feasible designs in speed x power, coloured by mass, the front joined
 speed_by_parameter.png, power_by_parameter.png  each varied field against the objectives
+
+A robot that fell has no meaningful speed (it is the speed of its fall), so designs and
+angles where it fell are left out of the figures; the legends count them.
 """
 
 from __future__ import annotations
@@ -40,7 +43,7 @@ def versus_angle(rows: list[dict], design_ids: list[int], metric: str) -> Figure
         if not mine:
             continue
         angles = np.array([r["inclination_deg"] for r in mine])
-        values = np.array([r[metric] for r in mine]) * scale
+        values = np.array([np.nan if r["fell"] else r[metric] for r in mine]) * scale
         order = np.argsort(angles)
         style = dict(color="black", linestyle="--") if design_id == 0 else {}
         line, = ax.plot(angles[order], values[order], marker="o", label="baseline" if design_id == 0 else
@@ -58,10 +61,10 @@ def front(table: list[dict]) -> Figure:
     fig = Figure(figsize=(6, 4.5), layout="constrained")
     ax = fig.add_subplot()
     feasible = [d for d in table if d["feasible"]]
-    others = [d for d in table if not d["feasible"] and d["finite"]]
+    others = [d for d in table if not d["feasible"] and _on_wall(d)]
     if others:
         ax.scatter([d["climb_speed_m_s"] * 1e3 for d in others], [d["mean_power_w"] for d in others],
-                   marker="x", color="0.75", label="infeasible")
+                   marker="x", color="0.75", label=f"infeasible ({_fell_count(table)} that fell not shown)")
     if feasible:
         dots = ax.scatter([d["climb_speed_m_s"] * 1e3 for d in feasible], [d["mean_power_w"] for d in feasible],
                           c=[d["mass_kg"] for d in feasible], cmap="viridis", edgecolor="k", linewidth=0.3)
@@ -72,7 +75,7 @@ def front(table: list[dict]) -> Figure:
     else:
         ax.text(0.5, 0.5, "no feasible design", transform=ax.transAxes, ha="center")
     baseline = next(d for d in table if d["design_id"] == 0)
-    if baseline["finite"]:
+    if _on_wall(baseline):
         ax.plot(baseline["climb_speed_m_s"] * 1e3, baseline["mean_power_w"], "s", mfc="none", mec="k",
                 markersize=10, label="baseline")
     ax.set(xlabel=OBJECTIVE_AXES["climb_speed_m_s"][0], ylabel=OBJECTIVE_AXES["mean_power_w"][0],
@@ -89,7 +92,7 @@ def by_parameter(table: list[dict], config: SweepConfig, metric: str) -> Figure:
     cols = min(4, len(fields))
     rows = -(-len(fields) // cols)
     fig = Figure(figsize=(3.2 * cols, 2.6 * rows), layout="constrained")
-    simulated = [d for d in table if d["finite"]]
+    simulated = [d for d in table if _on_wall(d)]
     for k, field in enumerate(fields):
         ax = fig.add_subplot(rows, cols, k + 1)
         names = config.choices.get(field)
@@ -97,7 +100,8 @@ def by_parameter(table: list[dict], config: SweepConfig, metric: str) -> Figure:
             group = [d for d in simulated if d["feasible"] == feasible]
             x = [names.index(d[field]) if names else d[field] for d in group]
             ax.plot(x, [d[metric] * scale for d in group], linestyle="none", markersize=4,
-                    label="feasible" if feasible else "infeasible", **style)
+                    label="feasible" if feasible else f"infeasible ({_fell_count(table)} that fell not shown)",
+                    **style)
         if names:
             ax.set_xticks(range(len(names)), names, fontsize=7, rotation=15)
             ax.set_xlim(-0.5, len(names) - 0.5)
@@ -107,6 +111,15 @@ def by_parameter(table: list[dict], config: SweepConfig, metric: str) -> Figure:
     fig.axes[0].legend(fontsize=7)
     fig.suptitle(f"{label.split(' (')[0]} by design parameter ({config.aggregate} over inclinations)")
     return fig
+
+
+def _on_wall(design: dict) -> bool:
+    """Simulated, and stayed on the wall at every angle."""
+    return bool(design["finite"]) and not design["fell"]
+
+
+def _fell_count(table: list[dict]) -> int:
+    return sum(1 for d in table if d["finite"] is not None and not _on_wall(d))
 
 
 def _save(path: Path, fig: Figure) -> None:

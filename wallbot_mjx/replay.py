@@ -22,6 +22,7 @@ import numpy as np
 from wallbot_mjx import adhesion, export, ik, metrics, model, power
 from wallbot_mjx.design import Design, Params
 from wallbot_mjx.rollout import FALL_DROP_M, FALL_LIFT_M, FALL_TILT_COS, SETTLE_S, Accumulator, RunConfig, window
+from wallbot_mjx.simulate_cli import _cell
 
 
 class Export(NamedTuple):
@@ -59,7 +60,7 @@ def load(folder) -> Export:
 
 def inclination_of(m: mujoco.MjModel) -> float:
     """The climb angle of a scene's gravity (inverse of model.gravity)."""
-    return math.degrees(math.atan2(-m.opt.gravity[1], -m.opt.gravity[2]))
+    return round(math.degrees(math.atan2(-m.opt.gravity[1], -m.opt.gravity[2])), 4)  # to_xml keeps 6 digits
 
 
 def start(m: mujoco.MjModel) -> mujoco.MjData:
@@ -128,7 +129,8 @@ def summarize(p: Params, table: export.OpenLoop, rec: Recording) -> dict:
     fell = ((now.torso_pos[:, 2] - float(p.standoff_m) > FALL_LIFT_M)
             | (now.torso_pos[:, 1] - table.body_advance < -FALL_DROP_M)
             | (now.torso_up < FALL_TILT_COS) | ~now.finite)
-    # Body travel from the window's opening to its close (row k is the state at k steps).
+    # Body travel from the window's opening to its close (row k is the state after k steps);
+    # the rollout reads both ends the same way when its window closes with the run.
     y_start, y_end = rec.torso_pos[np.count_nonzero(t < begin), 1], rec.torso_pos[np.count_nonzero(t < end), 1]
     acc = Accumulator(
         y_start=jnp.asarray(y_start, jnp.float32),
@@ -147,13 +149,14 @@ def summarize(p: Params, table: export.OpenLoop, rec: Recording) -> dict:
     return metrics.summarize(p, acc, jnp.asarray(y_end, jnp.float32), jnp.asarray(begin), jnp.asarray(end))
 
 
-def replay(folder, inclination_deg: float | None = None) -> tuple[dict, float]:
-    """(metrics of the MuJoCo C run, inclination) for an export folder; by default at the scene's own angle."""
+def replay(folder, inclination_deg: float | None = None) -> list[dict]:
+    """The MuJoCo C run of an export folder as metrics.json records (one row); by default at
+    the scene's own inclination."""
     run = load(folder)
     angle = inclination_of(run.model) if inclination_deg is None else inclination_deg
     p = Params.from_designs(run.design)
-    table = export.open_loop(p, len(run.ctrl))
-    return summarize(p, table, record(run, angle)), angle
+    values = summarize(p, export.open_loop(p, len(run.ctrl)), record(run, angle))
+    return metrics.records({k: np.asarray(v)[None] for k, v in values.items()}, [angle], run.design)
 
 
 def add_arguments(parser) -> None:
@@ -163,21 +166,14 @@ def add_arguments(parser) -> None:
 
 
 def main(args) -> int:
-    values, angle = replay(args.folder, args.inclination)
-    design = Design.from_toml(Path(args.folder) / export.DESIGN_TOML)
-    rows = metrics.records({k: np.asarray(v)[None] for k, v in values.items()}, [angle], design)
+    (row,) = replay(args.folder, args.inclination)
     predicted = json.loads((Path(args.folder) / export.METRICS_JSON).read_text())
-    mjx_row = next((r for r in predicted if abs(r["inclination_deg"] - angle) < 1e-6), None)
+    mjx_row = next((r for r in predicted if abs(r["inclination_deg"] - row["inclination_deg"]) < 1e-6), None)
     print(f"{'metric':<28}{'MuJoCo C':>14}{'MJX (metrics.json)' if mjx_row else '':>20}")
     for key in metrics.METRICS:
         other = f"{_cell(mjx_row[key]):>20}" if mjx_row else ""
-        print(f"{key:<28}{_cell(rows[0][key]):>14}{other}")
+        print(f"{key:<28}{_cell(row[key]):>14}{other}")
     if args.out:
-        Path(args.out).write_text(json.dumps(rows, indent=2) + "\n")
+        Path(args.out).write_text(json.dumps([row], indent=2) + "\n")
     return 0
 
-
-def _cell(value) -> str:
-    if value is None:
-        return "inf"
-    return str(value) if isinstance(value, bool) else f"{value:.4g}"

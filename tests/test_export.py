@@ -1,0 +1,172 @@
+"""Export to MJCF, replay in MuJoCo C, render and report.
+
+The MJX predictions (the slow part: one compile, then 12 s of simulated climb per design)
+are made once, by the module fixture that exports both designs.
+"""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from wallbot_mjx import cli, export, mass, metrics, model, render, replay, report, results
+from wallbot_mjx.design import FIELD_TYPES, Design, Params
+
+BASELINE_FOLDER = Path(__file__).parents[1] / "models" / "baseline"
+CARBON = Design.baseline().replace(material="carbon_fibre", a1_m=0.06, a2_m=0.06)
+DESIGNS = {"baseline": Design.baseline(), "carbon": CARBON}
+DURATION_S = 12.0  # 3 gait cycles: one of warm-up, two measured (the export's default)
+AGREEMENT = 0.15  # MuJoCo C vs MJX, relative, on climb speed and mean power
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory) -> dict[str, Path]:
+    return {name: export.write(tmp_path_factory.mktemp(name), export.files(design, 90.0, DURATION_S))
+            for name, design in DESIGNS.items()}
+
+
+def test_exporting_the_baseline_again_reproduces_models_baseline(exported):
+    for name in export.FILES:
+        fresh, committed = (exported["baseline"] / name).read_bytes(), (BASELINE_FOLDER / name).read_bytes()
+        assert fresh == committed, f"{name} changed: if the model or MJX did, re-export with `wallbot export`"
+
+
+@pytest.mark.parametrize("name", DESIGNS)
+def test_mujoco_c_replay_agrees_with_mjx(exported, name):
+    (c,) = replay.replay(exported[name], 90.0)
+    mjx = metrics_of(exported[name])
+    assert c.keys() == mjx.keys() and c["inclination_deg"] == mjx["inclination_deg"] == 90.0
+    assert c["fell"] is mjx["fell"] is False
+    assert c["climb_speed_m_s"] > 0.0
+    assert c["climb_speed_m_s"] == pytest.approx(mjx["climb_speed_m_s"], rel=AGREEMENT)
+    assert c["mean_power_w"] == pytest.approx(mjx["mean_power_w"], rel=AGREEMENT)
+
+
+@pytest.mark.parametrize("name", DESIGNS)
+def test_exported_model_has_the_designs_mass_and_link_lengths(exported, name):
+    design, p = DESIGNS[name], Params.from_designs(DESIGNS[name])
+    m = mujoco.MjModel.from_xml_path(str(exported[name] / export.SCENE_XML))
+    assert m.body_mass.sum() == pytest.approx(float(mass.total_mass_kg(p)), rel=1e-6)  # to_xml keeps 6 digits
+    lengths = [design.a1_m, design.a2_m, design.a3_m, design.a4_m]
+    for leg in range(4):
+        for j, length in enumerate(lengths):
+            link = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, model.name(leg, f"link{j + 1}"))
+            child = model.name(leg, f"link{j + 2}" if j < 3 else "cup")
+            assert 2 * m.geom_size[link, 1] == pytest.approx(length, rel=1e-6)
+            assert m.body(child).pos[0] == pytest.approx(length, rel=1e-6)
+
+
+def test_export_folder_layout(exported):
+    folder = exported["baseline"]
+    scene = mujoco.MjModel.from_xml_path(str(folder / export.SCENE_XML))
+    robot = mujoco.MjModel.from_xml_path(str(folder / export.ROBOT_XML))  # loads alone, as in Menagerie
+    assert '<include file="robot.xml"' in (folder / export.SCENE_XML).read_text()
+    assert (robot.nbody, robot.nu, robot.npair, robot.ngeom) == (scene.nbody, scene.nu, 0, scene.ngeom - 1)
+    np.testing.assert_allclose(scene.opt.gravity, model.gravity(90.0), atol=1e-5)
+    names, ctrl, gravity_scale = export.read_gait(folder / export.GAIT_CSV)
+    assert names == [scene.actuator(i).name for i in range(scene.nu)]
+    assert (scene.actuator_trntype[16:] == mujoco.mjtTrn.mjTRN_BODY).all()
+    np.testing.assert_allclose(scene.actuator_gainprm[16:, 0], metrics_of(folder)["cup_force_n"], rtol=1e-5)
+    assert len(ctrl) == round(DURATION_S / model.TIMESTEP_S)
+    assert gravity_scale[0] == 0.0 and gravity_scale[-1] == 1.0
+    np.testing.assert_allclose(scene.key("start").ctrl, ctrl[0], atol=1e-5)
+    assert ((ctrl >= scene.actuator_ctrlrange[:, 0] - 1e-5) & (ctrl <= scene.actuator_ctrlrange[:, 1] + 1e-5)).all()
+    assert Design.from_toml(folder / export.DESIGN_TOML) == Design.baseline()
+    assert set(metrics_of(folder)) == {"inclination_deg", *metrics.METRICS, "design"}
+
+
+def metrics_of(folder: Path) -> dict:
+    (row,) = json.loads((folder / export.METRICS_JSON).read_text())
+    return row
+
+
+@pytest.mark.parametrize("override, message", [
+    ("cup_diameter_m=-0.04", "cup_diameter_m"),  # fails validation
+    ("stride_m=0.3", "unreachable"),  # the gait's footholds are out of reach
+    ("vacuum_kpa=10", "falls"),  # cups too weak: the MJX prediction falls
+])
+def test_infeasible_export_says_so_and_writes_nothing(tmp_path, capsys, override, message):
+    out = tmp_path / "model"
+    assert cli.main(["export", "--set", override, "--out", str(out), "--duration", str(DURATION_S)]) == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_export_chooses_a_pareto_row(tmp_path):
+    folder = fake_results(tmp_path / "results" / "quick")
+    design, name = export.choose(pareto_csv=folder / "pareto.csv", row=0)
+    assert (design, name) == (CARBON, "quick_1")
+    with pytest.raises(ValueError, match="--row"):
+        export.choose(pareto_csv=folder / "pareto.csv", row=2)
+
+
+def test_render_png_shows_the_robot(tmp_path):
+    out = tmp_path / "frame.png"
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    subprocess.run([sys.executable, "-m", "wallbot_mjx.cli", "render", str(BASELINE_FOLDER), "--out", str(out),
+                    "--time", "1.0", "--width", "160", "--height", "120"], check=True, env=env, timeout=300)
+    from PIL import Image
+
+    image = np.asarray(Image.open(out))
+    assert image.shape == (120, 160, 3)
+    centre = image[40:80, 60:100].astype(float)  # the body plate, lighter than the wall's checks
+    assert centre.std() > 1.0 or abs(centre.mean() - image.mean()) > 5.0
+
+
+def test_render_writes_a_gif(tmp_path):
+    out = tmp_path / "climb.gif"
+    render.save([np.full((8, 8, 3), 80 * i, np.uint8) for i in range(3)], out, fps=10)
+    from PIL import Image
+
+    assert Image.open(out).n_frames == 3
+
+
+def fake_results(folder: Path) -> Path:
+    """A results folder in the sweep's layout: the baseline (id 0) and CARBON (id 1) at 45 and 90 deg."""
+    designs, rows = [], []
+    for design_id, (design, speed, watts) in enumerate([(Design.baseline(), 0.0035, 49.6), (CARBON, 0.0052, 38.2)]):
+        p = Params.from_designs(design)
+        values = {m: 0.0 for m in metrics.METRICS}
+        values.update({m: False for m in results.FLAGS}, reachable=True, finite=True,
+                      mass_kg=float(mass.total_mass_kg(p)), climb_speed_m_s=speed, mean_power_w=watts)
+        for angle in (45.0, 90.0):
+            rows.append({"design_id": design_id, "inclination_deg": angle, **design.to_dict(), **values,
+                         "feasible": True, "reason": ""})
+        designs.append({"design_id": design_id, **design.to_dict(), **values, "feasible": True,
+                        "pareto_rank": 1 - design_id, "reason": ""})
+    folder.mkdir(parents=True)
+    (folder / "results.csv").write_text(results.to_csv(rows, results.RESULT_COLUMNS))
+    (folder / "designs.csv").write_text(results.to_csv(designs, results.DESIGN_COLUMNS))
+    (folder / "pareto.csv").write_text(results.to_csv(designs[1:], results.DESIGN_COLUMNS))
+    (folder / "plots").mkdir()
+    (folder / "plots" / "pareto_front.png").write_bytes(b"")
+    return folder
+
+
+def test_report_of_the_fastest_design_on_the_front(tmp_path):
+    folder = fake_results(tmp_path / "quick")
+    assert cli.main(["report", str(folder)]) == 0
+    text = (folder / report.REPORT_MD).read_text()
+    assert text.startswith("# Design 1 of `quick`")
+    for section in ("Where it sits on the front", "Parameters", "Mass budget", "Metrics per inclination", "Plots"):
+        assert f"## {section}" in text
+    assert "number 1 of 1 by climb speed" in text and "--row 0" in text
+    assert "| material | carbon_fibre | aluminium_6061 | changed |" in text
+    assert "| 45° | 90° |" in text
+    assert "![pareto_front](plots/pareto_front.png)" in text
+    total = float(mass.total_mass_kg(Params.from_designs(CARBON)))
+    assert f"| **total** | {total:.4g} | 100 |" in text
+
+
+def test_report_of_a_chosen_design(tmp_path):
+    folder = fake_results(tmp_path / "quick")
+    text = report.render(folder, design_id=0, out=tmp_path / "elsewhere" / "r.md")
+    assert "Pareto rank 1" in text and "](../quick/plots/pareto_front.png)" in text
+    with pytest.raises(ValueError, match="design_id 7"):
+        report.render(folder, design_id=7)
+    assert set(FIELD_TYPES) <= {line.split(" | ")[0].strip("| ") for line in text.splitlines()}

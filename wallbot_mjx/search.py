@@ -1,0 +1,221 @@
+"""`wallbot search sweeps/<x>.toml`: an evolution-strategy search with optax over a sweep's design space.
+
+The simulation has contacts, so the gradient is estimated without `jax.grad`: antithetic
+Gaussian perturbations of the normalised continuous fields (OpenAI-ES, Salimans et al.
+2017), scored with centred ranks, fed to `optax.adam`. Several members search at once, each
+minimising one weighted Chebyshev scalarisation of (-climb speed, mean power), so together
+they trace the front; every member's perturbations go into one batch per iteration.
+Categorical fields are searched by population: each member starts from the design of the
+initial sample that is best for its weights and keeps that design's choices.
+Deterministic for the config's seed.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import optax
+
+from wallbot_mjx import config as sweep_config
+from wallbot_mjx import results, sampling, sweep
+from wallbot_mjx.design import Design
+from wallbot_mjx.simulate import simulate_batch
+
+HISTORY_COLUMNS = ("iteration", "member", "weight_speed", "score", "climb_speed_m_s", "mean_power_w", "feasible",
+                   "best_feasible_speed_m_s")
+# Added to the scalarised score of an infeasible design: above any feasible score, and
+# more the more it breaks (ranks only see the order).
+INFEASIBLE, PER_VIOLATION = 2.0, 1.0
+
+
+@dataclass(frozen=True)
+class SearchOptions:
+    iterations: int = 6
+    members: int = 4  # scalarisations, weights evenly spread over (0, 1)
+    pairs: int = 4  # antithetic perturbation pairs per member and iteration
+    sigma: float = 0.08  # perturbation size in the unit cube of the design space
+    learning_rate: float = 0.05
+
+    def __post_init__(self):
+        for key in ("iterations", "members", "pairs"):
+            if getattr(self, key) < 1:
+                raise ValueError(f"{key}: must be >= 1, got {getattr(self, key)}")
+        for key in ("sigma", "learning_rate"):
+            if not getattr(self, key) > 0:
+                raise ValueError(f"{key}: must be > 0, got {getattr(self, key)}")
+
+    @property
+    def simulations_per_iteration(self) -> int:
+        return self.members * (2 * self.pairs + 1)
+
+
+class _Evaluator:
+    """Simulates points in chunks of the sweep's shape; keeps every row it made."""
+
+    def __init__(self, config, evaluate):
+        self.config, self.evaluate = config, evaluate
+        self.points: list[dict] = []
+        self.rows: list[dict] = []
+
+    def __call__(self, points: list[dict]) -> list[dict]:
+        """Aggregated designs.csv-style rows of `points`, in order."""
+        first = len(self.points)
+        self.points += points
+        checked = [sweep._validated(p) for p in self.points]
+        shape = self.config.chunk_size
+        new = []
+        for start in range(first, len(self.points), shape):
+            ids = range(start, min(start + shape, len(self.points)))
+            new += sweep._chunk_rows(ids, self.points, checked, self.config, self.evaluate, shape)
+        self.rows += new
+        table = {d["design_id"]: d for d in results.designs([results.typed(_text(r)) for r in new], self.config)}
+        return [table[i] for i in range(first, len(self.points))]
+
+
+def _text(row: dict) -> dict:
+    """A result row as it reads back from CSV (the sweep's tables are built from that)."""
+    return {k: results._cell(v) for k, v in row.items()}
+
+
+class _Scalarise:
+    """Weighted Chebyshev scalarisation of (-speed, power), normalised by the initial sample."""
+
+    def __init__(self, table: list[dict]):
+        finite = [d for d in table if d["finite"]] or table
+        speeds = np.array([d["climb_speed_m_s"] for d in finite], float)
+        powers = np.array([d["mean_power_w"] for d in finite], float)
+        self.ideal = np.array([speeds.max(), powers.min()])
+        self.scale = np.maximum(np.array([np.ptp(speeds), np.ptp(powers)]), 1e-9)
+
+    def __call__(self, d: dict, weight: float) -> float:
+        if d["climb_speed_m_s"] is None:  # failed validation: never simulated
+            return INFEASIBLE + 3 * PER_VIOLATION
+        gaps = np.array([self.ideal[0] - d["climb_speed_m_s"], d["mean_power_w"] - self.ideal[1]]) / self.scale
+        w = np.array([weight, 1.0 - weight])
+        score = float(np.max(w * gaps) + 0.05 * np.sum(w * gaps))
+        if not np.isfinite(score):
+            score = INFEASIBLE
+        if not d["feasible"]:
+            score += INFEASIBLE + PER_VIOLATION * len(d["reason"].split("; "))
+        return score
+
+
+def _unit(config, point: dict) -> np.ndarray:
+    return np.array([(point[f] - lo) / (hi - lo) for f, (lo, hi) in _continuous(config).items()])
+
+
+def _point(config, base: dict, u: np.ndarray) -> dict:
+    values = {}
+    for x, (f, (lo, hi)) in zip(np.clip(u, 0.0, 1.0), _continuous(config).items()):
+        values[f] = sampling._round(lo + x * (hi - lo))
+    return {**base, **values}
+
+
+def _continuous(config) -> dict:
+    return {f: r for f, r in config.ranges.items() if isinstance(r[0], float)}
+
+
+def run(config, out_dir, options: SearchOptions = SearchOptions(), evaluate=simulate_batch) -> list[dict]:
+    """Searches the design space of `config`; writes results like a sweep plus history.csv;
+    returns the Pareto front (rows of pareto.csv)."""
+    if not _continuous(config):
+        raise ValueError("design: the search needs at least one numeric range to optimise")
+    started = time.perf_counter()
+    out = Path(out_dir)
+    rng = np.random.default_rng(config.seed)
+    evaluator = _Evaluator(config, evaluate)
+    initial = evaluator(sampling.points(config))
+    scalarise = _Scalarise(initial)
+    weights = (np.arange(options.members) + 0.5) / options.members
+    starts = [min(range(len(initial)), key=lambda i: scalarise(initial[i], w)) for w in weights]
+    bases = [evaluator.points[i] for i in starts]
+    centres = [_unit(config, b) for b in bases]
+    optimiser = optax.adam(options.learning_rate)
+    states = [optimiser.init(c) for c in centres]
+    history, best = [], -np.inf
+
+    for iteration in range(options.iterations):
+        noise = rng.standard_normal((options.members, options.pairs, len(centres[0])))
+        batch = []
+        for k in range(options.members):
+            batch.append(_point(config, bases[k], centres[k]))
+            for eps in noise[k]:
+                batch += [_point(config, bases[k], centres[k] + options.sigma * eps),
+                          _point(config, bases[k], centres[k] - options.sigma * eps)]
+        table = evaluator(batch)
+        per_member = 2 * options.pairs + 1
+        for k, w in enumerate(weights):
+            rows = table[k * per_member:(k + 1) * per_member]
+            scores = np.array([scalarise(d, w) for d in rows])
+            shaped = _centred_ranks(scores[1:]).reshape(options.pairs, 2)
+            grad = ((shaped[:, 0] - shaped[:, 1])[:, None] * noise[k]).sum(0) / (options.pairs * options.sigma)
+            updates, states[k] = optimiser.update(grad, states[k], centres[k])
+            centres[k] = np.clip(np.asarray(optax.apply_updates(centres[k], updates)), 0.0, 1.0)
+            feasible = [d["climb_speed_m_s"] for d in rows if d["feasible"]]
+            best = max([best, *feasible])
+            centre = rows[0]
+            history.append({"iteration": iteration, "member": k, "weight_speed": round(float(w), 6),
+                            "score": scores[0], "climb_speed_m_s": centre["climb_speed_m_s"],
+                            "mean_power_w": centre["mean_power_w"], "feasible": centre["feasible"],
+                            "best_feasible_speed_m_s": best if np.isfinite(best) else None})
+
+    text_rows = [_text(r) for r in evaluator.rows]
+    table = results.designs([results.typed(r) for r in text_rows], config)
+    results.write_tables(out, text_rows, table)
+    results.write_atomic(out / "history.csv", results.to_csv(history, HISTORY_COLUMNS))
+    _plot_history(out / "plots" / "convergence.png", history)
+    results.write_manifest(out, config, {"wall_s": round(time.perf_counter() - started, 3),
+                                         "simulations": len(evaluator.points), "search": asdict(options)})
+    return results.front(table)
+
+
+def _centred_ranks(scores: np.ndarray) -> np.ndarray:
+    """Ranks scaled to [-0.5, 0.5]: robust to the scale and outliers of the scores."""
+    ranks = np.empty(len(scores))
+    ranks[np.argsort(scores, kind="stable")] = np.arange(len(scores))
+    return ranks / max(len(scores) - 1, 1) - 0.5
+
+
+def _plot_history(path: Path, history: list[dict]) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig, (ax_score, ax_speed) = plt.subplots(1, 2, figsize=(10, 4))
+    for k in sorted({h["member"] for h in history}):
+        rows = [h for h in history if h["member"] == k]
+        label = f"weight on speed {rows[0]['weight_speed']:.2f}"
+        ax_score.plot([h["iteration"] for h in rows], [h["score"] for h in rows], marker="o", label=label)
+    ax_score.set(xlabel="iteration", ylabel="scalarised score (lower is better)", title="Search convergence")
+    ax_score.legend(fontsize=8)
+    best = [h["best_feasible_speed_m_s"] for h in history if h["member"] == 0]
+    ax_speed.plot(range(len(best)), [np.nan if b is None else 1e3 * b for b in best], marker="o")
+    ax_speed.set(xlabel="iteration", ylabel="best feasible climb speed (mm/s)", title="Best feasible design")
+    fig.savefig(path, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("config", help="sweep file whose design space, climbs and constraints to search")
+    parser.add_argument("--out", help="results folder (default: results/<name>-search/)")
+    defaults = SearchOptions()
+    for key in ("iterations", "members", "pairs"):
+        parser.add_argument(f"--{key}", type=int, default=getattr(defaults, key))
+    for key in ("sigma", "learning_rate"):
+        parser.add_argument(f"--{key.replace('_', '-')}", dest=key, type=float, default=getattr(defaults, key))
+
+
+def main(args) -> int:
+    config = sweep_config.load(args.config)
+    options = SearchOptions(args.iterations, args.members, args.pairs, args.sigma, args.learning_rate)
+    out = Path(args.out or Path("results") / f"{config.name}-search")
+    front = run(config, out, options)
+    print(f"{len(front)} designs on the front; fastest: "
+          + (f"{front[0]['climb_speed_m_s']:.4g} m/s at {front[0]['mean_power_w']:.4g} W" if front else "none feasible"))
+    print(f"results in {out}/")
+    return 0
