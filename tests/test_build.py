@@ -82,7 +82,7 @@ DESIGNS = random_designs(5, seed=3)
 @functools.cache
 def built() -> list[mjx.Model]:
     """The builder's models of DESIGNS (through simulate's jitted path), one per design."""
-    batch = simulate._models(Params.from_designs(DESIGNS))
+    batch = jax.jit(build.model_batch)(simulate._template()[0], Params.from_designs(DESIGNS))
     return [jax.tree.map(lambda x, i=i: x[i], batch) for i in range(len(DESIGNS))]
 
 
@@ -143,7 +143,7 @@ def test_batched_rollout_matches_host_compiled_models():
     angles = np.array([90.0])
     got, _ = simulate.simulate_batch(designs, angles, cfg)
     host = jax.tree.map(lambda *xs: jnp.stack(xs), *[compiled(d) for d in designs])
-    want, _ = simulate._batched(cfg)(host, Params.from_designs(designs), jnp.asarray(angles, jnp.float32))
+    want, _ = simulate.models_rollout(cfg)(host, Params.from_designs(designs), jnp.asarray(angles, jnp.float32))
     assert not got["fell"].any() and (got["min_attached_cups"] == 4).all()  # a run that holds
     for name, value in got.items():
         rtol, atol = METRIC_TOLERANCES.get(name, (1e-4, 0.0))

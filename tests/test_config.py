@@ -88,9 +88,11 @@ BROKEN = [
     ('payload_kg = 0.1', 'servo = 7', "design.servo: expected a non-empty string"),
     ('[design]', 'chunk_size = 0\n[design]', "chunk_size: must be >= 1"),
     ('[design]', 'aggregate = "median"\n[design]', "aggregate: expected one of mean, worst"),
-    ('[design]', 'objectives = {climb_speed_m_s = "min", mean_power_w = "min"}\n[design]', "objectives: the sweep optimises"),
+    ('[design]', 'objectives = {climb_speed_m_s = "min", mean_power_w = "min"}\n[design]',
+     "objectives: the sweep optimises"),
     ('[design]', 'constraints = {no_fall = "yes"}\n[design]', "constraints.no_fall: expected true or false"),
-    ('[design]', 'constraints = {peak_torque_ratio_below = "1"}\n[design]', "constraints.peak_torque_ratio_below: expected a number"),
+    ('[design]', 'constraints = {peak_torque_ratio_below = "1"}\n[design]',
+     "constraints.peak_torque_ratio_below: expected a number"),
     ('[design]', 'constraints = {adhesion_margin = 2.0}\n[design]', "constraints.adhesion_margin: unknown key"),
 ]
 

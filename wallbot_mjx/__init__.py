@@ -32,4 +32,17 @@ def _make_cpu_safe() -> None:
 
 _make_cpu_safe()
 
+
+def _import_mjx_quietly() -> None:
+    """mujoco.mjx prints 'Failed to import warp' to stdout when its optional Warp backend is
+    absent; that is expected here (the JAX backend is used) and would pollute our output."""
+    import contextlib
+    import io
+
+    with contextlib.redirect_stdout(io.StringIO()):
+        import mujoco.mjx  # noqa: F401
+
+
+_import_mjx_quietly()
+
 __version__ = "0.1.0"

@@ -99,13 +99,14 @@ def wrench(p: Params, vacuum, cups: CupContacts, cup_com) -> jnp.ndarray:
     return jnp.concatenate([f.sum(axis=1), torque.sum(axis=1)], axis=-1)
 
 
-def load_factor(p: Params, applied, cups: CupContacts) -> jnp.ndarray:
+def load_factor(p: Params, applied, cup_force) -> jnp.ndarray:
     """By how much each cup's load could grow before it slips or peels, (4,).
 
-    The leg pulls the cup off the wall with P = suction - N and along it with T; it holds
-    while T <= mu (suction - P), so the margin is lambda = mu F / (T + mu P)."""
-    normal = cups.force[..., 0].sum(axis=1)
-    tangential = jnp.linalg.norm(cups.force[..., 1:].sum(axis=1), axis=-1)
+    applied: (4,) suction force; cup_force: (4, 3) the wall's contact force on each cup
+    (normal, tangent1, tangent2). The leg pulls the cup off the wall with P = suction - N
+    and along it with T; it holds while T <= mu (suction - P), so lambda = mu F / (T + mu P)."""
+    normal = cup_force[..., 0]
+    tangential = jnp.linalg.norm(cup_force[..., 1:], axis=-1)
     pull = applied - normal
     denominator = tangential + p.friction * pull
     margin = p.friction * applied / jnp.maximum(denominator, 1e-9)

@@ -45,26 +45,18 @@ def _block(tree):
 def mjx_run(batch: int, n_steps: int, options: dict | None = None, seed: int = 0) -> dict:
     """Times one batched rollout of `batch` designs x 1 inclination for `n_steps` steps."""
     cfg = RunConfig(duration_s=n_steps * model.TIMESTEP_S, warmup_cycles=0)
-    template, idx = simulate._template()
+    template, _ = simulate._template()
     if options:
         template = template.replace(opt=template.opt.replace(**options))
     params = Params.from_designs(designs_around_baseline(batch, seed))
     angles = jnp.full((1,), BENCH_INCLINATION_DEG, jnp.float32)
-    fn = simulate.batched_rollout(cfg, idx)
-
+    fn = simulate.batched_rollout(cfg)
     start = time.perf_counter()
-    models = _block(simulate.build_models(template, params))
-    build_s = time.perf_counter() - start
-    start = time.perf_counter()
-    compiled = fn.lower(models, params, angles).compile()
+    compiled = fn.lower(template, params, angles).compile()
     compile_s = time.perf_counter() - start
-    _block(compiled(models, params, angles))  # warm (allocations, autotuning)
+    _block(compiled(template, params, angles))  # warm: allocations, autotuning
     start = time.perf_counter()
-    models = _block(simulate.build_models(template, params))
-    out, _ = _block(compiled(models, params, angles))
-    end_to_end_s = time.perf_counter() - start
-    start = time.perf_counter()
-    _block(compiled(models, params, angles))
+    out, _ = _block(compiled(template, params, angles))
     run_s = time.perf_counter() - start
     memory = compiled.memory_analysis()
     per_variant = None
@@ -73,8 +65,9 @@ def mjx_run(batch: int, n_steps: int, options: dict | None = None, seed: int = 0
                        + memory.output_size_in_bytes) / batch
     return {
         "engine": "mjx", "device": str(jax.devices()[0].device_kind), "batch": batch, "steps": n_steps,
-        "first_build_s": build_s, "compile_s": compile_s, "run_s": run_s,
-        "steps_per_s": batch * n_steps / run_s, "evals_per_s": batch / end_to_end_s,
+        "compile_s": compile_s, "run_s": run_s,
+        # run_s covers building the models on device, the rollout and the metrics
+        "steps_per_s": batch * n_steps / run_s, "evals_per_s": batch / run_s,
         "bytes_per_variant": per_variant, "finite_fraction": float(np.mean(np.asarray(out["finite"]))),
         "options": options or {},
     }

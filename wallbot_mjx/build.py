@@ -21,7 +21,6 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 from mujoco import mjx
-from mujoco.mjx._src import math as mjx_math  # axis_angle_to_quat
 from mujoco.mjx._src.smooth import solve_m  # mj_solveM's counterpart, not exported by mjx
 
 from wallbot_mjx import ik, mass, model
@@ -91,14 +90,11 @@ def _spec_fields(m: mjx.Model, p: Params, ids: _Layout) -> mjx.Model:
         body_pos = body_pos.at[leg_bodies[:, j + 1]].set(_vec(length, 0, 0))
     body_pos = body_pos.at[ids.seals].set(_vec(0, 0, -h + model.SEAL_RADIUS_M))
     # The cup hangs level when link a4 is at the approach angle k.
-    cup_quat = mjx_math.axis_angle_to_quat(jnp.array([0.0, 1.0, 0.0]), -p.approach_angle_rad)
-    body_quat = m.body_quat.at[ids.cups].set(cup_quat)
+    body_quat = m.body_quat.at[ids.cups].set(model.cup_mount_quat(p))
 
-    # Inertias are diagonal in the body frame (mass.py), so body_iquat stays the identity. The
-    # seal body is part of the cup: its mass comes off the cup body's, as in model.build_spec.
-    *links, cup = mass.leg_links(p)
-    cup = cup._replace(mass=cup.mass - model.SEAL_MASS_KG)
-    parts = [(ids.torso, mass.torso(p))] + [(leg_bodies[:, j], body) for j, body in enumerate([*links, cup])]
+    # Inertias are diagonal in the body frame (mass.py), so body_iquat stays the identity; the
+    # seal body is massless (the cup carries the assembly).
+    parts = [(ids.torso, mass.torso(p))] + [(leg_bodies[:, j], body) for j, body in enumerate(mass.leg_links(p))]
     body_mass, body_ipos, body_inertia = m.body_mass, m.body_ipos, m.body_inertia
     for bodies, body in parts:
         body_mass = body_mass.at[bodies].set(body.mass)
@@ -121,11 +117,7 @@ def _spec_fields(m: mjx.Model, p: Params, ids: _Layout) -> mjx.Model:
     geom_friction = m.geom_friction.at[touching, 0].set(p.friction)
     pair_friction = m.pair_friction.at[:, :2].set(p.friction)
 
-    # Servo range centred on the stance pose; back-EMF damping stall / no-load speed, so that
-    # with the force limit at stall torque the servo follows its torque-speed line.
-    centre = ik.stance_angles(p)
-    half = p.servo_range_rad / 2
-    limits = jnp.stack([centre - half, centre + half], axis=-1)  # (4, 4, 2)
+    limits = model.servo_limits(p)  # (4, 4, 2)
     dofs = m.jnt_dofadr[ids.servos]
     stall = p.servo_stall_torque_nm
     kp = p.servo_kp_nm_rad
@@ -142,7 +134,7 @@ def _spec_fields(m: mjx.Model, p: Params, ids: _Layout) -> mjx.Model:
         body_inertia=body_inertia, geom_size=geom_size, geom_pos=geom_pos, site_pos=site_pos,
         geom_friction=geom_friction, pair_friction=pair_friction,
         jnt_range=m.jnt_range.at[ids.servos].set(limits),
-        dof_damping=m.dof_damping.at[dofs].set(stall / p.servo_no_load_speed_rad_s),
+        dof_damping=m.dof_damping.at[dofs].set(model.servo_damping(p)),
         dof_armature=m.dof_armature.at[dofs].set(p.servo_armature_kg_m2),
         actuator_ctrlrange=m.actuator_ctrlrange.at[ids.actuators].set(limits),
         actuator_forcerange=m.actuator_forcerange.at[ids.actuators].set(jnp.stack([-stall, stall])),

@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
+from pathlib import Path
 
 COMMANDS = {
     "simulate": ("wallbot_mjx.simulate_cli", "run one design at one or more inclinations"),
@@ -31,11 +33,23 @@ def main(argv=None) -> int:
             mod.add_arguments(command)
             command.set_defaults(func=mod.main)
     args = parser.parse_args(argv)
+    _persistent_compile_cache()
     try:
         return int(args.func(args) or 0)
     except (ValueError, FileNotFoundError) as err:
         print(f"wallbot {args.command}: error: {err}", file=sys.stderr)
         return 2
+
+
+def _persistent_compile_cache() -> None:
+    """A second run with the same shapes reuses the first one's XLA programs (compiles of
+    30-60 s on a CPU). WALLBOT_JAX_CACHE names the folder; an empty value turns it off."""
+    folder = os.environ.get("WALLBOT_JAX_CACHE", str(Path.home() / ".cache" / "wallbot_mjx" / "jax"))
+    if folder:
+        import jax
+
+        jax.config.update("jax_compilation_cache_dir", folder)
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
 
 
 if __name__ == "__main__":

@@ -185,7 +185,8 @@ def _range(where: str, value: list, integer: bool) -> tuple:
 def _choices(where: str, key: str, value: list) -> tuple[str, ...]:
     names = tuple(_choice(f"{where}[{i}]", key, v) for i, v in enumerate(value))
     if len(names) < 2 or len(set(names)) < len(names):
-        raise ValueError(f"{where}: expected two or more distinct choices, got {value!r} (a single name fixes the field)")
+        raise ValueError(f"{where}: expected two or more distinct choices, got {value!r} "
+                         "(a single name fixes the field)")
     return names
 
 

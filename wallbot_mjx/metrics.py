@@ -37,10 +37,10 @@ METRICS = {
 }
 
 
-def summarize(p: Params, acc, y_end, start, end) -> dict:
+def summarize(p: Params, acc, start, end) -> dict:
     """Metrics from the rollout's accumulator; `start`, `end` bound the window (s)."""
     span = jnp.maximum(end - start, 1e-9)
-    speed = (y_end - acc.y_start) / span
+    speed = (acc.y_end - acc.y_start) / span
     watts = acc.energy_j / span
     total = watts.sum()
     total_mass = mass.total_mass_kg(p)

@@ -23,7 +23,6 @@ JOINTS = ("m1", "m2", "m3", "m4")
 JOINT_AXES = ((0, 0, 1), (0, 0, 1), (0, 1, 0), (0, 1, 0))
 CUP_MARGIN_M = 0.0005  # adhesion reaches across this gap (the lip), as MuJoCo C does within a margin
 SEAL_RADIUS_M = 0.002
-SEAL_MASS_KG = 1e-3
 CUP_ARMATURE = 1e-4  # the light passive cup joint: stable at TIMESTEP_S, less contact creep
 # Robot-wall contacts are explicit pairs (no other contact is ever computed). Their friction
 # rows use the shortest safe time constant, 2 steps: MuJoCo's soft friction lets a loaded
@@ -97,9 +96,8 @@ def build_spec(design: Design, inclination_deg: float = 90.0, native_adhesion: b
     torso.add_site(name="torso_centre")
 
     links = mass.leg_links(p)
-    stall, no_load = float(p.servo_stall_torque_nm), float(p.servo_no_load_speed_rad_s)
-    half_range = float(p.servo_range_rad) / 2
-    centre = np.asarray(ik.stance_angles(p), np.float64)
+    stall = float(p.servo_stall_torque_nm)
+    limits = np.asarray(servo_limits(p), np.float64)
     for leg in range(ik.N_LEGS):
         parent = torso
         pos = np.asarray(ik.hip_position(p, leg), np.float64)
@@ -109,18 +107,16 @@ def build_spec(design: Design, inclination_deg: float = 90.0, native_adhesion: b
             _set_inertial(body, links[j])
             body.add_joint(
                 name=name(leg, joint), type=mujoco.mjtJoint.mjJNT_HINGE, axis=JOINT_AXES[j],
-                range=[centre[leg, j] - half_range, centre[leg, j] + half_range], limited=mujoco.mjtLimited.mjLIMITED_TRUE,
-                # back-EMF: with the force limit at stall torque this gives the servo's
-                # torque-speed line tau = tau_stall * (1 - omega / omega_no_load)
-                damping=stall / no_load, armature=float(p.servo_armature_kg_m2))
+                range=limits[leg, j], limited=mujoco.mjtLimited.mjLIMITED_TRUE,
+                damping=float(servo_damping(p)), armature=float(p.servo_armature_kg_m2))
             length = float(getattr(p, mass.LINKS[j]))
             body.add_geom(name=name(leg, f"link{j + 1}"), type=mujoco.mjtGeom.mjGEOM_CAPSULE,
                           fromto=[0, 0, 0, length, 0, 0], size=[float(p.link_width_m) / 2, 0, 0],
                           contype=0, conaffinity=0, rgba=[0.7, 0.72, 0.78, 1])
             parent, pos, quat = body, [length, 0, 0], [1, 0, 0, 0]
         # The cup hangs level when link a4 is at the approach angle k.
-        cup = parent.add_body(name=name(leg, "cup"), pos=pos, quat=_quat_y(-float(p.approach_angle_rad)))
-        _set_inertial(cup, links[4]._replace(mass=links[4].mass - SEAL_MASS_KG))  # the seal is part of the cup
+        cup = parent.add_body(name=name(leg, "cup"), pos=pos, quat=np.asarray(cup_mount_quat(p), np.float64))
+        _set_inertial(cup, links[4])
         cup.add_joint(name=name(leg, "cup"), type=mujoco.mjtJoint.mjJNT_BALL,
                       stiffness=components.constant("cups", "joint_stiffness_nm_rad"),
                       damping=components.constant("cups", "joint_damping_nms_rad"), armature=CUP_ARMATURE)
@@ -131,8 +127,9 @@ def build_spec(design: Design, inclination_deg: float = 90.0, native_adhesion: b
         cup.add_site(name=name(leg, "cup_face"), pos=[0, 0, -h])
         # The vacuum's resultant acts at the face centre, not at the rim where the cylinder
         # touches: suction pulls on a body of its own whose one contact sits there.
+        # Welded to the cup, massless: the cup body carries the assembly's inertia.
         seal = cup.add_body(name=name(leg, "seal"), pos=[0, 0, -h + SEAL_RADIUS_M])
-        _set_inertial(seal, mass.Inertial(SEAL_MASS_KG, np.zeros(3), np.full(3, SEAL_MASS_KG * SEAL_RADIUS_M**2)))
+        _set_inertial(seal, mass.Inertial(np.zeros(()), np.zeros(3), np.zeros(3)))
         seal.add_geom(name=name(leg, "seal"), type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[SEAL_RADIUS_M, 0, 0],
                       contype=0, conaffinity=0, condim=3, friction=friction, margin=CUP_MARGIN_M,
                       rgba=[0.9, 0.3, 0.2, 1])
@@ -148,7 +145,7 @@ def build_spec(design: Design, inclination_deg: float = 90.0, native_adhesion: b
             act = spec.add_actuator(name=name(leg, joint), target=name(leg, joint),
                                     trntype=mujoco.mjtTrn.mjTRN_JOINT)
             act.set_to_position(kp=kp)
-            act.ctrlrange = [centre[leg, j] - half_range, centre[leg, j] + half_range]
+            act.ctrlrange = limits[leg, j]
             act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
             act.forcerange = [-stall, stall]
             act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
@@ -186,6 +183,25 @@ def index(m: mujoco.MjModel) -> Index:
     )
 
 
+def servo_limits(p: Params) -> jnp.ndarray:
+    """(4, 4, 2) joint and control range of each servo: its range centred on the stance pose."""
+    centre = ik.stance_angles(p)
+    half = p.servo_range_rad / 2
+    return jnp.stack([centre - half, centre + half], axis=-1)
+
+
+def servo_damping(p: Params) -> jnp.ndarray:
+    """Back-EMF as joint damping: with the force limit at stall torque the servo follows its
+    torque-speed line tau = tau_stall * (1 - omega / omega_no_load)."""
+    return p.servo_stall_torque_nm / p.servo_no_load_speed_rad_s
+
+
+def cup_mount_quat(p: Params) -> jnp.ndarray:
+    """The cup's frame in link a4's: turned back by k about y, so it hangs level at the stance."""
+    half = -p.approach_angle_rad / 2
+    return jnp.stack([jnp.cos(half), 0.0 * half, jnp.sin(half), 0.0 * half])
+
+
 def gravity(inclination_deg) -> jnp.ndarray:
     """Gravity for a climb angle (traceable): 0 floor, 90 vertical wall, 180 ceiling; up-slope is +y."""
     a = jnp.radians(inclination_deg)
@@ -195,7 +211,3 @@ def gravity(inclination_deg) -> jnp.ndarray:
 
 def _quat_z(angle: float) -> list[float]:
     return [math.cos(angle / 2), 0.0, 0.0, math.sin(angle / 2)]
-
-
-def _quat_y(angle: float) -> list[float]:
-    return [math.cos(angle / 2), 0.0, math.sin(angle / 2), 0.0]

@@ -29,3 +29,18 @@ def ranks(values: np.ndarray, maximize) -> np.ndarray:
         current = (beaten_by == 0) & (rank < 0)
         level += 1
     return rank
+
+
+def hypervolume_2d(values: np.ndarray, maximize, reference) -> float:
+    """Area dominated by the points `values` (n, 2) and bounded by `reference` (2,): the
+    larger, the better the front. Points that do not beat the reference add nothing."""
+    sign = np.where(np.asarray(maximize, bool), 1.0, -1.0)
+    pts = sign * np.asarray(values, float).reshape(-1, 2)  # both objectives to maximise
+    ref = sign * np.asarray(reference, float)
+    pts = pts[(pts > ref).all(axis=1)]
+    area, height = 0.0, ref[1]
+    for x, y in sorted(pts.tolist(), key=lambda p: -p[0]):  # sweep from the best first objective down
+        if y > height:
+            area += (x - ref[0]) * (y - height)
+            height = y
+    return area

@@ -4,11 +4,12 @@ The climb itself needs nothing of this package: load scene.xml, reset to the `st
 keyframe, and before each `mj_step` set `ctrl` to the next gait.csv row and gravity to
 the scene's times the row's gravity_scale. The metrics are those of rollout.py (same
 window, power model and checks), evaluated on arrays recorded after each step and fed
-to power.py, adhesion.py and metrics.summarize.
+to the rollout's own accumulate() and metrics.summarize.
 """
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from pathlib import Path
@@ -19,9 +20,9 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 
-from wallbot_mjx import adhesion, export, ik, metrics, model, power
+from wallbot_mjx import adhesion, export, ik, metrics, model, rollout
 from wallbot_mjx.design import Design, Params
-from wallbot_mjx.rollout import FALL_DROP_M, FALL_LIFT_M, FALL_TILT_COS, SETTLE_S, Accumulator, RunConfig, window
+from wallbot_mjx.rollout import RunConfig
 from wallbot_mjx.simulate_cli import _cell
 
 
@@ -45,7 +46,6 @@ class Recording(NamedTuple):
     face_pos: np.ndarray  # (n, 4, 3)
     axis_cos: np.ndarray  # (n, 4) cup axis . wall normal
     cup_force: np.ndarray  # (n, 4, 3) contact-frame force summed over each cup's contacts
-    in_contact: np.ndarray  # (n, 4)
 
 
 def load(folder) -> Export:
@@ -85,14 +85,13 @@ def observe(m: mujoco.MjModel, d: mujoco.MjData, idx: model.Index) -> tuple:
     con = d.contact
     active = con.dist < con.includemargin
     rows = d.efc_force[con.efc_address[:, None] + np.arange(3)] if d.ncon else np.zeros((0, 3))
-    cup_force, in_contact = np.zeros((ik.N_LEGS, 3)), np.zeros(ik.N_LEGS, bool)
+    cup_force = np.zeros((ik.N_LEGS, 3))
     for leg in range(ik.N_LEGS):
         mine = np.isin(con.geom, [idx.cup_geoms[leg], idx.seal_geoms[leg]]).any(axis=1) & active
         cup_force[leg] = rows[mine].sum(axis=0)
-        in_contact[leg] = mine.any()
     return (d.xpos[idx.torso_body].copy(), d.xmat[idx.torso_body][8], np.isfinite(d.qpos).all(),
             d.actuator_force[idx.servo_actuators].copy(), d.qvel[idx.leg_dof.reshape(-1)].copy(),
-            d.site_xpos[idx.cup_sites].copy(), d.site_xmat[idx.cup_sites][:, 8].copy(), cup_force, in_contact)
+            d.site_xpos[idx.cup_sites].copy(), d.site_xmat[idx.cup_sites][:, 8].copy(), cup_force)
 
 
 def record(run: Export, inclination_deg: float) -> Recording:
@@ -105,48 +104,28 @@ def record(run: Export, inclination_deg: float) -> Recording:
 
 
 def summarize(p: Params, table: export.OpenLoop, rec: Recording) -> dict:
-    """The rollout's Accumulator over the recorded steps, then metrics.summarize."""
+    """The rollout's own accumulate() over the recorded steps, then metrics.summarize."""
     cfg = RunConfig(duration_s=len(table.time_s) * model.TIMESTEP_S)
-    begin, end = (float(x) for x in window(p, cfg))
-    t = table.time_s
-    measuring, settled = (t >= begin) & (t < end), t >= SETTLE_S
     # The rollout applies the vacuum of the step's start and judges holding by the one after it.
     after = np.concatenate([table.vacuum[1:], np.asarray(adhesion.update_vacuum(
         p, table.vacuum[-1], table.valve_open[-1], table.valve_open[-1], model.TIMESTEP_S))[None]])
-    applied = table.vacuum * float(adhesion.cup_force_n(p))
-    holding = table.loaded & (after >= adhesion.LOAD_VACUUM)
     now = Recording(*(x[1:] for x in rec))  # after each step
-    sealed = np.asarray(adhesion.sealed(now.face_pos[..., 2], now.axis_cos))
-    attached = sealed & now.in_contact & (after >= adhesion.ATTACHED_VACUUM)
+    observations = rollout.Observation(
+        t=table.time_s, torso_pos=now.torso_pos, torso_up=now.torso_up, finite=now.finite,
+        servo_force=now.servo_force, servo_speed=now.servo_speed, faces=now.face_pos, axis_cos=now.axis_cos,
+        cup_force=now.cup_force, applied=table.vacuum * float(adhesion.cup_force_n(p)), vacuum=after,
+        valve_open=table.valve_open, loaded=table.loaded, body_advance=table.body_advance,
+        reachable=table.reachable)
+    observations = jax.tree.map(lambda x: jnp.asarray(x, jnp.float32 if x.dtype.kind == "f" else x.dtype),
+                                observations)
+    first = rollout.initial_accumulator(jnp.asarray(rec.face_pos[0], jnp.float32), jnp.ones(ik.N_LEGS, bool))
+    acc = _accumulate_all(p, cfg, first, observations)
+    return metrics.summarize(p, acc, *rollout.window(p, cfg))
 
-    watts = np.asarray(jax.vmap(lambda f, v, valve: jnp.stack(power.power(p, f, v, valve)))(
-        now.servo_force, now.servo_speed, table.valve_open))
-    cups = adhesion.CupContacts(now.in_contact[..., None], np.zeros((len(t), 1, 3)),
-                                np.zeros((len(t), ik.N_LEGS, 1, 3)), now.cup_force[:, :, None, :])
-    load = np.where(holding, np.asarray(jax.vmap(lambda a, c: adhesion.load_factor(p, a, c))(applied, cups)),
-                    adhesion.LOAD_FACTOR_CAP)
-    moved = np.linalg.norm(np.diff(rec.face_pos[:, :, :2], axis=0), axis=-1)
-    fell = ((now.torso_pos[:, 2] - float(p.standoff_m) > FALL_LIFT_M)
-            | (now.torso_pos[:, 1] - table.body_advance < -FALL_DROP_M)
-            | (now.torso_up < FALL_TILT_COS) | ~now.finite)
-    # Body travel from the window's opening to its close (row k is the state after k steps);
-    # the rollout reads both ends the same way when its window closes with the run.
-    y_start, y_end = rec.torso_pos[np.count_nonzero(t < begin), 1], rec.torso_pos[np.count_nonzero(t < end), 1]
-    acc = Accumulator(
-        y_start=jnp.asarray(y_start, jnp.float32),
-        energy_j=jnp.asarray((watts * (measuring * model.TIMESTEP_S)[:, None]).sum(axis=0), jnp.float32),
-        peak_torque_ratio=jnp.asarray(np.max(np.abs(now.servo_force).max(axis=1) * measuring, initial=0.0)
-                                      / float(p.servo_stall_torque_nm), jnp.float32),
-        min_load_factor=jnp.asarray(np.min(load.min(axis=1)[measuring], initial=adhesion.LOAD_FACTOR_CAP),
-                                    jnp.float32),
-        slip_m=jnp.asarray(np.where(measuring[:, None] & holding, moved, 0.0).sum(axis=0), jnp.float32),
-        face_xy=jnp.asarray(rec.face_pos[-1, :, :2], jnp.float32),
-        fell=jnp.asarray(fell.any()),
-        peeled=jnp.asarray((settled[:, None] & holding & ~attached).any()),
-        min_attached=jnp.asarray(np.min(attached.sum(axis=1)[settled], initial=ik.N_LEGS)),
-        reachable=jnp.asarray(table.reachable.all()),
-    )
-    return metrics.summarize(p, acc, jnp.asarray(y_end, jnp.float32), jnp.asarray(begin), jnp.asarray(end))
+
+@functools.partial(jax.jit, static_argnums=1)
+def _accumulate_all(p, cfg, first, observations):
+    return jax.lax.scan(lambda acc, obs: (rollout.accumulate(p, cfg, acc, obs)[0], None), first, observations)[0]
 
 
 def replay(folder, inclination_deg: float | None = None) -> list[dict]:

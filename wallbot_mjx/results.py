@@ -206,10 +206,11 @@ def write_manifest(out: Path, config: SweepConfig, timings: dict) -> None:
 
 def _git_commit() -> str | None:
     """HEAD of the package's checkout, '+dirty' if it has changes; None outside git."""
-    here = Path(__file__).parent
+    def git(*args) -> str:
+        command = ["git", "-C", str(Path(__file__).parent), *args]
+        return subprocess.run(command, capture_output=True, text=True, check=True).stdout.strip()
+
     try:
-        head = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True, text=True, check=True)
-        status = subprocess.run(["git", "-C", str(here), "status", "--porcelain"], capture_output=True, text=True, check=True)
+        return git("rev-parse", "HEAD") + ("+dirty" if git("status", "--porcelain") else "")
     except (OSError, subprocess.CalledProcessError):
         return None
-    return head.stdout.strip() + ("+dirty" if status.stdout.strip() else "")

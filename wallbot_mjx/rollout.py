@@ -41,6 +41,7 @@ class RunConfig(NamedTuple):
 
 class Accumulator(NamedTuple):
     y_start: jnp.ndarray  # body up-slope position when the measurement window opens
+    y_end: jnp.ndarray  # ... and when it closes
     energy_j: jnp.ndarray  # (4,) servos, pumps, valves, electronics, inside the window
     peak_torque_ratio: jnp.ndarray
     min_load_factor: jnp.ndarray
@@ -60,6 +61,27 @@ class Trace(NamedTuple):
     power_w: jnp.ndarray  # (n,)
     vacuum: jnp.ndarray  # (n, 4)
     attached: jnp.ndarray  # (n, 4)
+
+
+class Observation(NamedTuple):
+    """What one physics step leaves behind, as `accumulate` reads it. The MJX step makes one
+    from mjx.Data; replay.py stacks them from a MuJoCo C run."""
+
+    t: jnp.ndarray  # time at the start of the step
+    torso_pos: jnp.ndarray  # (3,) after the step
+    torso_up: jnp.ndarray  # z component of the body's normal
+    finite: jnp.ndarray  # the state stayed finite
+    servo_force: jnp.ndarray  # (16,) actuator forces
+    servo_speed: jnp.ndarray  # (16,) joint speeds
+    faces: jnp.ndarray  # (4, 3) cup face centres
+    axis_cos: jnp.ndarray  # (4,) cup axis . wall normal
+    cup_force: jnp.ndarray  # (4, 3) wall contact force on each cup: normal, tangent1, tangent2
+    applied: jnp.ndarray  # (4,) suction force during the step
+    vacuum: jnp.ndarray  # (4,) vacuum fraction after it
+    valve_open: jnp.ndarray  # (4,)
+    loaded: jnp.ndarray  # (4,) the gait needs this cup to hold
+    body_advance: jnp.ndarray  # commanded up-slope travel
+    reachable: jnp.ndarray  # (4,) the IK reached every target
 
 
 class State(NamedTuple):
@@ -92,13 +114,17 @@ def initial_state(mx: mjx.Model, p: Params, idx: Index, cfg: RunConfig) -> State
     qpos = qpos.at[idx.leg_qpos.reshape(-1)].set(angles.theta.reshape(-1))
     data = mjx.make_data(mx).replace(qpos=qpos, ctrl=angles.theta.reshape(-1))
     data = mjx.forward(mx, data)
-    faces = data.site_xpos[idx.cup_sites]
-    acc = Accumulator(
-        y_start=jnp.zeros(()), energy_j=jnp.zeros(4), peak_torque_ratio=jnp.zeros(()),
+    acc = initial_accumulator(data.site_xpos[idx.cup_sites], angles.reachable)
+    return State(data, jnp.ones(ik.N_LEGS), acc)
+
+
+def initial_accumulator(faces, reachable) -> Accumulator:
+    """Before the first step: cup faces (4, 3) at the start, the start pose's IK reachability (4,)."""
+    return Accumulator(
+        y_start=jnp.zeros(()), y_end=jnp.zeros(()), energy_j=jnp.zeros(4), peak_torque_ratio=jnp.zeros(()),
         min_load_factor=jnp.asarray(adhesion.LOAD_FACTOR_CAP), slip_m=jnp.zeros(4),
         face_xy=faces[:, :2], fell=jnp.zeros((), bool), peeled=jnp.zeros((), bool),
-        min_attached=jnp.asarray(ik.N_LEGS), reachable=jnp.all(angles.reachable))
-    return State(data, jnp.ones(ik.N_LEGS), acc)
+        min_attached=jnp.asarray(ik.N_LEGS), reachable=jnp.all(reachable))
 
 
 def step(mx: mjx.Model, p: Params, idx: Index, cfg: RunConfig, state: State, i) -> tuple[State, tuple]:
@@ -116,42 +142,51 @@ def step(mx: mjx.Model, p: Params, idx: Index, cfg: RunConfig, state: State, i) 
 
     faces = d.site_xpos[idx.cup_sites]
     axis_cos = d.site_xmat[idx.cup_sites][:, 2, 2]
-    is_sealed = adhesion.sealed(faces[:, 2], axis_cos)
-    applied = vacuum * adhesion.cup_force_n(p)
-    vacuum = adhesion.update_vacuum(p, vacuum, cmd.valve_open, is_sealed, TIMESTEP_S)
     cups = adhesion.cup_contacts(d._impl.contact, d._impl.efc_force, np.stack([idx.cup_geoms, idx.seal_geoms], 1))
-    in_contact = cups.active.any(axis=1)
-    attached = is_sealed & in_contact & (vacuum >= adhesion.ATTACHED_VACUUM)
+    obs = Observation(
+        t=t, torso_pos=d.xpos[idx.torso_body], torso_up=d.xmat[idx.torso_body][2, 2],
+        finite=jnp.all(jnp.isfinite(d.qpos)), servo_force=d.actuator_force[idx.servo_actuators],
+        servo_speed=d.qvel[idx.leg_dof.reshape(-1)], faces=faces, axis_cos=axis_cos,
+        cup_force=cups.force.sum(axis=1), applied=vacuum * adhesion.cup_force_n(p),
+        vacuum=adhesion.update_vacuum(p, vacuum, cmd.valve_open, adhesion.sealed(faces[:, 2], axis_cos), TIMESTEP_S),
+        valve_open=cmd.valve_open, loaded=cmd.loaded, body_advance=cmd.body_advance, reachable=angles.reachable)
+    acc, attached, watts = accumulate(p, cfg, acc, obs)
+    row = (t + TIMESTEP_S, obs.torso_pos, watts, obs.vacuum, attached)
+    return State(d, obs.vacuum, acc), row
 
+
+def accumulate(p: Params, cfg: RunConfig, acc: Accumulator, obs: Observation):
+    """Folds one step into the run's metrics. Returns (accumulator, attached (4,), power W)."""
     start, end = window(p, cfg)
-    measuring = (t >= start) & (t < end)
-    settled = t >= SETTLE_S
-    servo_force = d.actuator_force[idx.servo_actuators]
-    servo_speed = d.qvel[idx.leg_dof.reshape(-1)]
-    watts = power.power(p, servo_force, servo_speed, cmd.valve_open)
-    holding = cmd.loaded & (vacuum >= adhesion.LOAD_VACUUM)
-    load = jnp.where(holding, adhesion.load_factor(p, applied, cups), adhesion.LOAD_FACTOR_CAP)
-    torso_pos = d.xpos[idx.torso_body]
-    torso_up = d.xmat[idx.torso_body][2, 2]
-    fell = ((torso_pos[2] - p.standoff_m > FALL_LIFT_M) | (torso_pos[1] - cmd.body_advance < -FALL_DROP_M)
-            | (torso_up < FALL_TILT_COS) | ~jnp.all(jnp.isfinite(d.qpos)))
-    moved = jnp.linalg.norm(faces[:, :2] - acc.face_xy, axis=1)
+    after = obs.t + TIMESTEP_S
+    measuring = (obs.t >= start) & (obs.t < end)
+    settled = obs.t >= SETTLE_S
+    # Attached is the seal's geometry and the vacuum, not contact: a sealed lip may lose
+    # contact for a step while it rests across the contact margin.
+    attached = adhesion.sealed(obs.faces[:, 2], obs.axis_cos) & (obs.vacuum >= adhesion.ATTACHED_VACUUM)
+    holding = obs.loaded & (obs.vacuum >= adhesion.LOAD_VACUUM)
+    watts = power.power(p, obs.servo_force, obs.servo_speed, obs.valve_open)
+    load = jnp.where(holding, adhesion.load_factor(p, obs.applied, obs.cup_force), adhesion.LOAD_FACTOR_CAP)
+    y = obs.torso_pos[1]
+    fell = ((obs.torso_pos[2] - p.standoff_m > FALL_LIFT_M) | (y - obs.body_advance < -FALL_DROP_M)
+            | (obs.torso_up < FALL_TILT_COS) | ~obs.finite)
+    moved = jnp.linalg.norm(obs.faces[:, :2] - acc.face_xy, axis=1)
     gate = jnp.where(measuring, 1.0, 0.0)
     acc = Accumulator(
-        y_start=jnp.where(measuring, acc.y_start, torso_pos[1]),
+        y_start=jnp.where(after <= start, y, acc.y_start),
+        y_end=jnp.where(after <= end, y, acc.y_end),
         energy_j=acc.energy_j + gate * TIMESTEP_S * jnp.stack(watts),
         peak_torque_ratio=jnp.maximum(
-            acc.peak_torque_ratio, gate * jnp.max(jnp.abs(servo_force)) / p.servo_stall_torque_nm),
+            acc.peak_torque_ratio, gate * jnp.max(jnp.abs(obs.servo_force)) / p.servo_stall_torque_nm),
         min_load_factor=jnp.where(measuring, jnp.minimum(acc.min_load_factor, load.min()), acc.min_load_factor),
         slip_m=acc.slip_m + jnp.where(measuring & holding, moved, 0.0),
-        face_xy=faces[:, :2],
+        face_xy=obs.faces[:, :2],
         fell=acc.fell | fell,
         peeled=acc.peeled | (settled & jnp.any(holding & ~attached)),
         min_attached=jnp.where(settled, jnp.minimum(acc.min_attached, attached.sum()), acc.min_attached),
-        reachable=acc.reachable & jnp.all(angles.reachable),
+        reachable=acc.reachable & jnp.all(obs.reachable),
     )
-    row = (t + TIMESTEP_S, torso_pos, watts.total, vacuum, attached)
-    return State(d, vacuum, acc), row
+    return acc, attached, watts.total
 
 
 def rollout(mx: mjx.Model, p: Params, inclination_deg, idx: Index, cfg: RunConfig):
@@ -173,7 +208,5 @@ def rollout(mx: mjx.Model, p: Params, inclination_deg, idx: Index, cfg: RunConfi
     else:
         state, _ = jax.lax.scan(lambda s, i: (body(s, i)[0], None), state, steps)
         trace = None
-    start, end = window(p, cfg)
-    y_end = state.data.xpos[idx.torso_body][1]
-    return metrics.summarize(p, state.acc, y_end, start, end), trace
+    return metrics.summarize(p, state.acc, *window(p, cfg)), trace
 

@@ -9,7 +9,7 @@ import jax.numpy as jnp
 import numpy as np
 from mujoco import mjx
 
-from wallbot_mjx import build, model
+from wallbot_mjx import build, distributed, model
 from wallbot_mjx.design import Design, Params
 from wallbot_mjx.rollout import RunConfig, rollout
 
@@ -21,37 +21,52 @@ def _template() -> tuple[mjx.Model, model.Index]:
     return mjx.put_model(m), model.index(m)
 
 
-_model_batch = jax.jit(build.model_batch)
-
-
-def _models(params: Params) -> mjx.Model:
-    """A batch of mjx.Models, params leaves (n,) -> every traced field with a leading (n,) axis.
-
-    Built on device from the baseline's template (build.py): one compile per batch size,
-    no host compile per design, and every batch shares the template's static fields."""
-    template, _ = _template()
-    return _model_batch(template, params)
+def _over_designs(cfg: RunConfig):
+    """The one vmap: designs (models, params) x inclinations, of the single-robot rollout."""
+    _, idx = _template()
+    one = functools.partial(rollout, idx=idx, cfg=cfg)
+    return jax.vmap(jax.vmap(one, in_axes=(None, None, 0)), in_axes=(0, 0, None))
 
 
 @functools.cache
-def _batched(cfg: RunConfig):
-    """jit(vmap over designs (vmap over inclinations)); compiled once per shape and config."""
-    _, idx = _template()
-    one = functools.partial(rollout, idx=idx, cfg=cfg)
-    over_inclinations = jax.vmap(one, in_axes=(None, None, 0))
-    return jax.jit(jax.vmap(over_inclinations, in_axes=(0, 0, None)))
+def batched_rollout(cfg: RunConfig):
+    """jit of (template, params with leaves (n,), inclinations (k,)) -> (metrics (n, k), trace).
+
+    The designs' models are built on device from the baseline's template (build.py), inside
+    the same compiled function: no host compile per design, one compile per batch shape
+    and config, and the template's static fields shared by every design."""
+    over_designs = _over_designs(cfg)
+
+    def run(template, params, angles):
+        return over_designs(build.model_batch(template, params), params, angles)
+
+    return jax.jit(run)
+
+
+@functools.cache
+def models_rollout(cfg: RunConfig):
+    """jit of (models with a leading (n,) axis, params, inclinations) for models built elsewhere."""
+    return jax.jit(_over_designs(cfg))
 
 
 def simulate_batch(designs: list[Design], inclinations_deg, cfg: RunConfig = RunConfig()):
-    """Every design at every inclination in one batch.
+    """Every design at every inclination in one batch, spread over every local device.
 
     Returns (metrics: dict of numpy arrays (n_designs, n_inclinations), trace or None) with
     trace leaves of shape (n_designs, n_inclinations, n_rows, ...).
     """
-    params = Params.from_designs(list(designs))
+    template, _ = _template()
+    designs = list(designs)
+    mesh = distributed.local_mesh()
+    padded = designs + designs[-1:] * (distributed.padded_size(len(designs), mesh) - len(designs))
+    params = Params.from_designs(padded)
     angles = jnp.asarray(np.asarray(inclinations_deg, np.float32).reshape(-1))
-    out, trace = _batched(cfg)(_models(params), params, angles)
-    return jax.tree.map(np.asarray, out), (None if trace is None else jax.tree.map(np.asarray, trace))
+    if mesh.devices.size > 1:
+        params = distributed.shard_designs(params, mesh)
+        template, angles = distributed.replicate((template, angles), mesh)
+    out, trace = batched_rollout(cfg)(template, params, angles)
+    keep = lambda x: np.asarray(x)[: len(designs)]  # noqa: E731
+    return jax.tree.map(keep, out), (None if trace is None else jax.tree.map(keep, trace))
 
 
 def simulate(design: Design, inclinations_deg, cfg: RunConfig = RunConfig()):

@@ -48,7 +48,6 @@ def run(config: sweep_config.SweepConfig, out_dir, evaluate=simulate_batch) -> l
     (dict of metric -> (n_designs, n_inclinations) arrays, trace)."""
     started = time.perf_counter()
     points = sampling.points(config)
-    checked = [_validated(p) for p in points]
     out = Path(out_dir)
     _claim(out, config)
     chunks = [range(i, min(i + config.chunk_size, len(points))) for i in range(0, len(points), config.chunk_size)]
@@ -56,16 +55,7 @@ def run(config: sweep_config.SweepConfig, out_dir, evaluate=simulate_batch) -> l
     shape = min(config.chunk_size, len(points))
     resumed = sum(len(ids) for ids, path in zip(chunks, paths) if path.exists())
     bar = Progress(config.name, len(points), resumed)
-    simulated_s = 0.0
-    for ids, path in zip(chunks, paths):
-        if path.exists():
-            continue
-        tick = time.perf_counter()
-        rows = _chunk_rows(ids, points, checked, config, evaluate, shape)
-        simulated_s += time.perf_counter() - tick
-        results.write_atomic(path, results.to_csv(rows, results.RESULT_COLUMNS))
-        bar.advance(len(ids))
-    bar.close()
+    simulated_s = _run_chunks(config, points, zip(chunks, paths), shape, evaluate, bar)
 
     text_rows = [row for path in paths for row in results.read_csv(path)]
     rows = [results.typed(r) for r in text_rows]
@@ -81,10 +71,30 @@ def run(config: sweep_config.SweepConfig, out_dir, evaluate=simulate_batch) -> l
         "designs_resumed": resumed,
         "chunks": len(chunks),
         "chunk_shape": shape,
-        "designs_per_s": round(computed / simulated_s, 4) if simulated_s else None,
-        "design_inclinations_per_s": round(computed * len(config.inclinations_deg) / simulated_s, 4) if simulated_s else None,
+        "designs_per_s": _per_s(computed, simulated_s),
+        "design_inclinations_per_s": _per_s(computed * len(config.inclinations_deg), simulated_s),
     })
     return table
+
+
+def _run_chunks(config, points: list[dict], chunks, shape: int, evaluate, bar: Progress) -> float:
+    """Computes and writes each (design ids, path) chunk not on disk yet; returns the seconds it took."""
+    checked = [_validated(p) for p in points]
+    seconds = 0.0
+    for ids, path in chunks:
+        if path.exists():
+            continue
+        tick = time.perf_counter()
+        rows = _chunk_rows(ids, points, checked, config, evaluate, shape)
+        seconds += time.perf_counter() - tick
+        results.write_atomic(path, results.to_csv(rows, results.RESULT_COLUMNS))
+        bar.advance(len(ids))
+    bar.close()
+    return seconds
+
+
+def _per_s(count: int, seconds: float) -> float | None:
+    return round(count / seconds, 4) if seconds else None
 
 
 def _validated(point: dict) -> tuple[Design | None, str | None]:

@@ -28,12 +28,12 @@
               <joint name="leg0_m4" range="-0.644664 2.49693" armature="0.002" damping="0.144385" axis="0 1 0" limited="true"/>
               <geom name="leg0_link4" size="0.01 0.03" pos="0.03 0 0" quat="0.707107 0 -0.707107 0" type="capsule" contype="0" conaffinity="0" rgba="0.7 0.72 0.78 1"/>
               <body name="leg0_cup" pos="0.06 0 0" quat="0.866025 0 -0.5 0">
-                <inertial pos="0 0 -0.006" mass="0.0185398" diaginertia="2.18846e-06 2.18846e-06 3.90796e-06"/>
+                <inertial pos="0 0 -0.006" mass="0.0195398" diaginertia="2.18846e-06 2.18846e-06 3.90796e-06"/>
                 <joint name="leg0_cup" type="ball" stiffness="0.3" armature="0.0001" damping="0.005"/>
                 <geom name="leg0_cup" size="0.02 0.006" pos="0 0 -0.006" type="cylinder" contype="0" conaffinity="0" friction="0.6" margin="0.0005" rgba="0.15 0.15 0.18 1"/>
                 <site name="leg0_cup_face" pos="0 0 -0.012"/>
                 <body name="leg0_seal" pos="0 0 -0.01">
-                  <inertial pos="0 0 0" mass="0.001" diaginertia="4e-09 4e-09 4e-09"/>
+                  <inertial pos="0 0 0" mass="0" diaginertia="0 0 0"/>
                   <geom name="leg0_seal" size="0.002" contype="0" conaffinity="0" friction="0.6" margin="0.0005" rgba="0.9 0.3 0.2 1"/>
                 </body>
               </body>
@@ -58,12 +58,12 @@
               <joint name="leg1_m4" range="-0.644664 2.49693" armature="0.002" damping="0.144385" axis="0 1 0" limited="true"/>
               <geom name="leg1_link4" size="0.01 0.03" pos="0.03 0 0" quat="0.707107 0 -0.707107 0" type="capsule" contype="0" conaffinity="0" rgba="0.7 0.72 0.78 1"/>
               <body name="leg1_cup" pos="0.06 0 0" quat="0.866025 0 -0.5 0">
-                <inertial pos="0 0 -0.006" mass="0.0185398" diaginertia="2.18846e-06 2.18846e-06 3.90796e-06"/>
+                <inertial pos="0 0 -0.006" mass="0.0195398" diaginertia="2.18846e-06 2.18846e-06 3.90796e-06"/>
                 <joint name="leg1_cup" type="ball" stiffness="0.3" armature="0.0001" damping="0.005"/>
                 <geom name="leg1_cup" size="0.02 0.006" pos="0 0 -0.006" type="cylinder" contype="0" conaffinity="0" friction="0.6" margin="0.0005" rgba="0.15 0.15 0.18 1"/>
                 <site name="leg1_cup_face" pos="0 0 -0.012"/>
                 <body name="leg1_seal" pos="0 0 -0.01">
-                  <inertial pos="0 0 0" mass="0.001" diaginertia="4e-09 4e-09 4e-09"/>
+                  <inertial pos="0 0 0" mass="0" diaginertia="0 0 0"/>
                   <geom name="leg1_seal" size="0.002" contype="0" conaffinity="0" friction="0.6" margin="0.0005" rgba="0.9 0.3 0.2 1"/>
                 </body>
               </body>
@@ -88,12 +88,12 @@
               <joint name="leg2_m4" range="-0.644664 2.49693" armature="0.002" damping="0.144385" axis="0 1 0" limited="true"/>
               <geom name="leg2_link4" size="0.01 0.03" pos="0.03 0 0" quat="0.707107 0 -0.707107 0" type="capsule" contype="0" conaffinity="0" rgba="0.7 0.72 0.78 1"/>
               <body name="leg2_cup" pos="0.06 0 0" quat="0.866025 0 -0.5 0">
-                <inertial pos="0 0 -0.006" mass="0.0185398" diaginertia="2.18846e-06 2.18846e-06 3.90796e-06"/>
+                <inertial pos="0 0 -0.006" mass="0.0195398" diaginertia="2.18846e-06 2.18846e-06 3.90796e-06"/>
                 <joint name="leg2_cup" type="ball" stiffness="0.3" armature="0.0001" damping="0.005"/>
                 <geom name="leg2_cup" size="0.02 0.006" pos="0 0 -0.006" type="cylinder" contype="0" conaffinity="0" friction="0.6" margin="0.0005" rgba="0.15 0.15 0.18 1"/>
                 <site name="leg2_cup_face" pos="0 0 -0.012"/>
                 <body name="leg2_seal" pos="0 0 -0.01">
-                  <inertial pos="0 0 0" mass="0.001" diaginertia="4e-09 4e-09 4e-09"/>
+                  <inertial pos="0 0 0" mass="0" diaginertia="0 0 0"/>
                   <geom name="leg2_seal" size="0.002" contype="0" conaffinity="0" friction="0.6" margin="0.0005" rgba="0.9 0.3 0.2 1"/>
                 </body>
               </body>
@@ -118,12 +118,12 @@
               <joint name="leg3_m4" range="-0.644664 2.49693" armature="0.002" damping="0.144385" axis="0 1 0" limited="true"/>
               <geom name="leg3_link4" size="0.01 0.03" pos="0.03 0 0" quat="0.707107 0 -0.707107 0" type="capsule" contype="0" conaffinity="0" rgba="0.7 0.72 0.78 1"/>
               <body name="leg3_cup" pos="0.06 0 0" quat="0.866025 0 -0.5 0">
-                <inertial pos="0 0 -0.006" mass="0.0185398" diaginertia="2.18846e-06 2.18846e-06 3.90796e-06"/>
+                <inertial pos="0 0 -0.006" mass="0.0195398" diaginertia="2.18846e-06 2.18846e-06 3.90796e-06"/>
                 <joint name="leg3_cup" type="ball" stiffness="0.3" armature="0.0001" damping="0.005"/>
                 <geom name="leg3_cup" size="0.02 0.006" pos="0 0 -0.006" type="cylinder" contype="0" conaffinity="0" friction="0.6" margin="0.0005" rgba="0.15 0.15 0.18 1"/>
                 <site name="leg3_cup_face" pos="0 0 -0.012"/>
                 <body name="leg3_seal" pos="0 0 -0.01">
-                  <inertial pos="0 0 0" mass="0.001" diaginertia="4e-09 4e-09 4e-09"/>
+                  <inertial pos="0 0 0" mass="0" diaginertia="0 0 0"/>
                   <geom name="leg3_seal" size="0.002" contype="0" conaffinity="0" friction="0.6" margin="0.0005" rgba="0.9 0.3 0.2 1"/>
                 </body>
               </body>

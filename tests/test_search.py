@@ -1,0 +1,67 @@
+"""The evolution-strategy search, on a fast synthetic evaluator with simulate_batch's signature."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from wallbot_mjx import pareto, results, search
+from wallbot_mjx.config import parse
+
+from test_sweep import fake_evaluate
+
+CONFIG = parse({
+    "name": "search-test", "samples": 8, "sampler": "sobol", "seed": 3, "inclinations_deg": [0, 90],
+    "duration_s": 1.0, "chunk_size": 16,
+    "design": {"stride_m": [0.02, 0.06], "period_s": [3.0, 6.0], "cup_diameter_m": [0.02, 0.05],
+               "material": ["aluminium_6061", "carbon_fibre"]},
+})
+OPTIONS = search.SearchOptions(iterations=5, members=3, pairs=3, sigma=0.1, learning_rate=0.1)
+
+
+@pytest.fixture(scope="module")
+def searched(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("search")
+    front = search.run(CONFIG, folder, OPTIONS, evaluate=fake_evaluate)
+    return folder, front
+
+
+def test_writes_front_history_and_convergence_plot(searched):
+    folder, front = searched
+    history = results.read_csv(folder / "history.csv")
+    assert len(history) == OPTIONS.iterations * OPTIONS.members
+    assert (folder / "plots" / "convergence.png").stat().st_size > 0
+    pareto_rows = results.read_csv(folder / "pareto.csv")
+    assert len(pareto_rows) == len(front) > 0
+    simulated = {int(r["design_id"]) for r in results.read_csv(folder / "designs.csv")}
+    assert len(simulated) == CONFIG.samples + OPTIONS.iterations * OPTIONS.simulations_per_iteration
+
+
+def test_deterministic_for_a_seed(searched, tmp_path):
+    folder, _ = searched
+    search.run(CONFIG, tmp_path, OPTIONS, evaluate=fake_evaluate)
+    for name in ("pareto.csv", "history.csv", "designs.csv"):
+        assert (tmp_path / name).read_text() == (folder / name).read_text(), name
+
+
+def front_hypervolume(rows, reference=(0.0, 60.0)) -> float:
+    values = np.array([[r["climb_speed_m_s"], r["mean_power_w"]] for r in rows if r["feasible"]], float)
+    return pareto.hypervolume_2d(values, [True, False], reference) if len(values) else 0.0
+
+
+def test_the_search_improves_on_its_initial_sample(searched):
+    folder, front = searched
+    table = [results.typed(r) for r in results.read_csv(folder / "designs.csv")]
+    initial = [d for d in table if d["design_id"] < CONFIG.samples]
+    assert front_hypervolume(front) > front_hypervolume(initial)
+
+
+def test_hypervolume_matches_hand_computed_area():
+    # Two points (speed up, power down) against reference (0, 10): union of two rectangles.
+    points = np.array([[2.0, 4.0], [1.0, 2.0]])
+    assert pareto.hypervolume_2d(points, [True, False], (0.0, 10.0)) == pytest.approx(2 * 6 + 1 * 2)
+
+
+def test_bad_options_are_one_line_errors():
+    with pytest.raises(ValueError, match="pairs"):
+        search.SearchOptions(pairs=0)
