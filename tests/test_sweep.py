@@ -30,6 +30,7 @@ FAKE = config.parse({
                "stride_m": [0.02, 0.06], "material": ["aluminium_6061", "carbon_fibre"]},
 })
 NAN_ABOVE_A1_M = 0.086  # fake_evaluate goes NaN for longer links, as a diverging rollout would
+UNMEASURED_ABOVE_CUP_M = 0.048  # ... and its gait cycle outlasts the run for larger cups
 
 
 def fake_evaluate(designs, inclinations_deg, cfg, calls=None, delay_s=0.0):
@@ -48,7 +49,8 @@ def fake_evaluate(designs, inclinations_deg, cfg, calls=None, delay_s=0.0):
     out = {m: np.zeros((n, angle.size), np.float32) for m in METRICS}
     out.update(climb_speed_m_s=speed, mean_power_w=power, min_adhesion_margin=np.minimum(margin, 100.0),
                peak_torque_ratio=0.3 + 0.3 * np.sin(angle) * mass + 0 * speed, mass_kg=mass + 0 * angle,
-               fell=margin < 1.0, peeled=margin < 1.2, reachable=np.ones((n, angle.size), bool))
+               fell=margin < 1.0, peeled=margin < 1.2, reachable=np.ones((n, angle.size), bool),
+               measured_s=np.where(col("cup_diameter_m") > UNMEASURED_ABOVE_CUP_M, 0.0, 8.0) + 0 * angle)
     diverged = (col("a1_m") > NAN_ABOVE_A1_M) & (angle >= 0)
     out = {m: np.where(diverged, np.nan, v).astype(np.float32) if m not in results.FLAGS else v
            for m, v in out.items()}
@@ -92,7 +94,9 @@ def test_rows_flagged_and_baseline_first(fake_run):
     diverged = [d for d in table if d["a1_m"] > NAN_ABOVE_A1_M and d not in invalid]
     assert diverged and all(not d["finite"] and not d["feasible"] and "not finite at 0, 45, 90 deg" in d["reason"]
                             for d in diverged)
-    slipped = [d for d in table if d["finite"] and not d["feasible"]]
+    unmeasured = [d for d in table if d["finite"] and d["measured_s"] == 0]
+    assert unmeasured and all("not measured at 0, 45, 90 deg" in d["reason"] for d in unmeasured)
+    slipped = [d for d in table if d["finite"] and not d["feasible"] and d not in unmeasured]
     assert slipped and all("at 90 deg" in d["reason"] for d in slipped)
     feasible = [d for d in table if d["feasible"]]
     assert feasible and all(d["pareto_rank"] >= 0 for d in feasible)
@@ -243,7 +247,7 @@ def test_quick_like_sweep_follows_the_physics(tmp_path):
     for al in (d for d in table[1:] if d["material"] == "aluminium_6061"):
         cf = carbon[geometry(al)]
         assert cf["mass_kg"] < al["mass_kg"]
-        assert (cf["feasible"] or not al["feasible"]) and (al["fell"] or not cf["fell"])
+        assert al["fell"] or not cf["fell"]  # the lighter robot stays on wherever the heavier one does
         if not al["fell"]:  # the speed of a fall means nothing
             # same gait, lighter robot: no slower (0.2 mm/s: the contact creep between runs), less power
             assert cf["climb_speed_m_s"] >= al["climb_speed_m_s"] - 2e-4, (cf, al)

@@ -73,6 +73,27 @@ def mjx_run(batch: int, n_steps: int, options: dict | None = None, seed: int = 0
     }
 
 
+def accuracy_guard(options: dict, n: int = 32, duration_s: float = 12.0) -> dict:
+    """How far tuned solver options move the metrics of n fixed designs at 90 deg from the
+    reference settings: the largest relative change of climb speed and of mean power, and
+    how many designs change their fell/peeled verdict."""
+    designs = designs_around_baseline(n, seed=1)
+    cfg = RunConfig(duration_s=duration_s)
+    template, _ = simulate._template()
+    tuned = template.replace(opt=template.opt.replace(**options))
+    params = Params.from_designs(designs)
+    angles = jnp.full((1,), BENCH_INCLINATION_DEG, jnp.float32)
+    fn = simulate.batched_rollout(cfg)
+    ref, _ = fn(template, params, angles)
+    new, _ = fn(tuned, params, angles)
+    rel = lambda k: float(np.max(np.abs(np.asarray(new[k]) - np.asarray(ref[k])) / np.abs(np.asarray(ref[k]))))  # noqa: E731
+    flips = int(np.sum((np.asarray(new["fell"]) != np.asarray(ref["fell"]))
+                       | (np.asarray(new["peeled"]) != np.asarray(ref["peeled"]))))
+    return {"engine": "accuracy_guard", "options": options, "designs": n, "duration_s": duration_s,
+            "max_rel_change_speed": rel("climb_speed_m_s"), "max_rel_change_power": rel("mean_power_w"),
+            "verdict_flips": flips}
+
+
 def mujoco_c_run(batch: int, n_steps: int, threads: int | None = None) -> dict:
     """Times mujoco.rollout of the baseline export, `batch` rollouts of `n_steps` steps."""
     threads = threads or os.cpu_count() or 1
@@ -104,12 +125,18 @@ def add_arguments(parser) -> None:
     parser.add_argument("--threads", type=int, default=None, help="MuJoCo C threads (default: every core)")
     parser.add_argument("--iterations", type=int, default=None, help="override the solver iterations")
     parser.add_argument("--ls-iterations", type=int, default=None, help="override the line-search iterations")
+    parser.add_argument("--guard", action="store_true",
+                        help="with --iterations/--ls-iterations: how far they move the metrics of fixed designs")
     parser.add_argument("--out", type=Path, default=None, help="also write the rows as JSON here")
 
 
 def main(args) -> int:
     options = {k: v for k, v in (("iterations", args.iterations), ("ls_iterations", args.ls_iterations))
                if v is not None}
+    if args.guard:
+        rows = [accuracy_guard(options)]
+        _print(rows[-1])
+        return _write(rows, args.out)
     rows = [mujoco_c_run(args.c_batch, args.steps, args.threads)]
     _print(rows[-1])
     for batch in args.batch:
@@ -120,9 +147,13 @@ def main(args) -> int:
             break
         rows[-1]["ratio_vs_mujoco_c"] = rows[-1]["steps_per_s"] / rows[0]["steps_per_s"]
         _print(rows[-1])
-    if args.out:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(json.dumps(rows, indent=2) + "\n")
+    return _write(rows, args.out)
+
+
+def _write(rows: list[dict], out: Path | None) -> int:
+    if out:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(rows, indent=2) + "\n")
     return 0
 
 

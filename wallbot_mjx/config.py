@@ -59,6 +59,8 @@ class Constraints:
         broken = []
         if not row["finite"]:
             broken.append("not finite")
+        if not row["measured_s"] > 0:  # the run ended before the warm-up and one whole gait cycle
+            broken.append("not measured")
         if self.no_fall and row["fell"]:
             broken.append("fell")
         if self.no_peel and row["peeled"]:

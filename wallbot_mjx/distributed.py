@@ -19,9 +19,9 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec
 AXIS = "designs"
 
 
-def local_mesh() -> Mesh:
-    """A 1-D mesh over this process's devices."""
-    return Mesh(np.array(jax.local_devices()), (AXIS,))
+def local_mesh(devices=None) -> Mesh:
+    """A 1-D mesh over `devices` (default: every device of this process)."""
+    return Mesh(np.array(list(devices or jax.local_devices())), (AXIS,))
 
 
 def padded_size(n: int, mesh: Mesh) -> int:

@@ -103,29 +103,36 @@ def record(run: Export, inclination_deg: float) -> Recording:
     return Recording(*(np.stack(column) for column in zip(first, *rows)))
 
 
-def summarize(p: Params, table: export.OpenLoop, rec: Recording) -> dict:
-    """The rollout's own accumulate() over the recorded steps, then metrics.summarize."""
-    cfg = RunConfig(duration_s=len(table.time_s) * model.TIMESTEP_S)
+def summarize(p: Params, table: export.OpenLoop, rec: Recording, cfg: RunConfig | None = None) -> dict:
+    """The rollout's own accumulate() over the recorded steps, then metrics.summarize; cfg
+    (window, hold) defaults to the gait over the table's length."""
+    cfg = cfg or RunConfig(duration_s=len(table.time_s) * model.TIMESTEP_S)
+    return recorded_metrics(p, cfg, *observations(p, table, rec))
+
+
+def observations(p: Params, table: export.OpenLoop, rec: Recording) -> tuple[np.ndarray, rollout.Observation]:
+    """What recorded_metrics reads: the cup faces at the start (4, 3) and one Observation per
+    step (leaves with a leading (n,) axis), in the rollout's float32."""
     # The rollout applies the vacuum of the step's start and judges holding by the one after it.
     after = np.concatenate([table.vacuum[1:], np.asarray(adhesion.update_vacuum(
         p, table.vacuum[-1], table.valve_open[-1], table.valve_open[-1], model.TIMESTEP_S))[None]])
     now = Recording(*(x[1:] for x in rec))  # after each step
-    observations = rollout.Observation(
+    steps = rollout.Observation(
         t=table.time_s, torso_pos=now.torso_pos, torso_up=now.torso_up, finite=now.finite,
         servo_force=now.servo_force, servo_speed=now.servo_speed, faces=now.face_pos, axis_cos=now.axis_cos,
         cup_force=now.cup_force, applied=table.vacuum * float(adhesion.cup_force_n(p)), vacuum=after,
         valve_open=table.valve_open, loaded=table.loaded, body_advance=table.body_advance,
         reachable=table.reachable)
-    observations = jax.tree.map(lambda x: jnp.asarray(x, jnp.float32 if x.dtype.kind == "f" else x.dtype),
-                                observations)
-    first = rollout.initial_accumulator(jnp.asarray(rec.face_pos[0], jnp.float32), jnp.ones(ik.N_LEGS, bool))
-    acc = _accumulate_all(p, cfg, first, observations)
-    return metrics.summarize(p, acc, *rollout.window(p, cfg))
+    as_rollout = lambda x: np.asarray(x, np.float32 if x.dtype.kind == "f" else x.dtype)  # noqa: E731
+    return as_rollout(rec.face_pos[0]), jax.tree.map(as_rollout, steps)
 
 
 @functools.partial(jax.jit, static_argnums=1)
-def _accumulate_all(p, cfg, first, observations):
-    return jax.lax.scan(lambda acc, obs: (rollout.accumulate(p, cfg, acc, obs)[0], None), first, observations)[0]
+def recorded_metrics(p: Params, cfg: RunConfig, faces, steps: rollout.Observation) -> dict:
+    """metrics.summarize of one run from observations(): the same accumulate() as the rollout."""
+    first = rollout.initial_accumulator(faces, jnp.ones(ik.N_LEGS, bool))
+    acc = jax.lax.scan(lambda acc, obs: (rollout.accumulate(p, cfg, acc, obs)[0], None), first, steps)[0]
+    return metrics.summarize(p, acc, *rollout.window(p, cfg))
 
 
 def replay(folder, inclination_deg: float | None = None) -> list[dict]:

@@ -49,15 +49,16 @@ def models_rollout(cfg: RunConfig):
     return jax.jit(_over_designs(cfg))
 
 
-def simulate_batch(designs: list[Design], inclinations_deg, cfg: RunConfig = RunConfig()):
-    """Every design at every inclination in one batch, spread over every local device.
+def simulate_batch(designs: list[Design], inclinations_deg, cfg: RunConfig = RunConfig(), devices=None):
+    """Every design at every inclination in one batch, spread over `devices` (default: every
+    local device).
 
     Returns (metrics: dict of numpy arrays (n_designs, n_inclinations), trace or None) with
     trace leaves of shape (n_designs, n_inclinations, n_rows, ...).
     """
     template, _ = _template()
     designs = list(designs)
-    mesh = distributed.local_mesh()
+    mesh = distributed.local_mesh(devices)
     padded = designs + designs[-1:] * (distributed.padded_size(len(designs), mesh) - len(designs))
     params = Params.from_designs(padded)
     angles = jnp.asarray(np.asarray(inclinations_deg, np.float32).reshape(-1))

@@ -1,0 +1,118 @@
+"""The MuJoCo C engine: the replay's physics and recording through mujoco.rollout, MJX's metrics.
+
+The MJX runs (one compile per config, the slow part) are made once per config by the
+module fixture.
+"""
+
+import jax
+import mujoco
+import numpy as np
+import pytest
+from mujoco import rollout as mj_rollout
+
+from wallbot_mjx import engine_c, export, ik, model, replay, simulate
+from wallbot_mjx.design import Design, Params
+from wallbot_mjx.rollout import RunConfig
+from test_export import AGREEMENT, BASELINE_FOLDER, CARBON
+
+DESIGNS = [Design.baseline(), CARBON]
+CONFIGS = {"gait": RunConfig(duration_s=12.0), "hold": RunConfig(duration_s=3.0, hold=True)}
+HOLD_DRIFT_M_S = 2e-4  # hold mode's climb speed is the creep: compared absolutely, not relatively
+
+
+@pytest.fixture(scope="module")
+def both_engines() -> dict:
+    return {name: (simulate.simulate_batch(DESIGNS, [90.0], cfg)[0],
+                   engine_c.simulate_batch_c(DESIGNS + DESIGNS[:1], [90.0], cfg)[0])
+            for name, cfg in CONFIGS.items()}
+
+
+@pytest.mark.parametrize("mode", CONFIGS)
+def test_both_engines_give_the_same_metrics(both_engines, mode):
+    mjx, c = both_engines[mode]
+    assert c.keys() == mjx.keys()
+    assert {k: (v.dtype, v.shape) for k, v in c.items()} == {k: (v.dtype, (3, 1)) for k, v in mjx.items()}
+    for k in c:  # the repeated design (the sweep pads batches so) gets the first one's row
+        np.testing.assert_array_equal(c[k][2], c[k][0])
+    c = {k: v[:2] for k, v in c.items()}
+    assert not c["fell"].any() and (c["fell"] == mjx["fell"]).all()
+    assert c["reachable"].all() and c["finite"].all()
+    np.testing.assert_allclose(c["mean_power_w"], mjx["mean_power_w"], rtol=AGREEMENT)
+    if mode == "gait":
+        assert (c["climb_speed_m_s"] > 0).all()
+        np.testing.assert_allclose(c["climb_speed_m_s"], mjx["climb_speed_m_s"], rtol=AGREEMENT)
+    else:
+        np.testing.assert_allclose(c["climb_speed_m_s"], mjx["climb_speed_m_s"], atol=HOLD_DRIFT_M_S)
+    for key in ("mass_kg", "cup_force_n", "cycle_period_s", "measured_s"):  # no physics in these
+        np.testing.assert_allclose(c[key], mjx[key], rtol=1e-6)
+
+
+def test_c_engine_equals_the_replay_loop_on_an_export():
+    """The committed baseline export, stepped by replay.py's Python loop and by the engine.
+
+    Same model and controls, so the only difference is the let-go ramp: replay scales gravity,
+    the engine adds -(1 - s) m g as forces, equal to round-off. After the ramp both compute
+    bit for bit the same steps from states 1e-14 apart; the contact solver amplifies that when
+    a cup lands (~1e-7 N, 1e-8 rad/s) and it settles again, so poses agree to 1e-9 m and the
+    float32 metrics to their last digit."""
+    run = replay.load(BASELINE_FOLDER)
+    looped = replay.record(run, 90.0)
+
+    m = engine_c.at_inclination(engine_c.instrument(mujoco.MjSpec.from_file(str(BASELINE_FOLDER / export.SCENE_XML)))
+                                .compile(), 90.0)  # the replay loop's gravity, model.gravity(90)
+    d = replay.start(m)
+    state = np.empty(mujoco.mj_stateSize(m, engine_c.STATE_SPEC))
+    mujoco.mj_getState(m, d, state, engine_c.STATE_SPEC)
+    control = engine_c.controls(m, run.ctrl, run.gravity_scale)
+    with mj_rollout.Rollout(nthread=1) as runner:
+        states, sensordata = engine_c.run(runner, [m], state[None], control[None], [mujoco.MjData(m)])
+    rolled = engine_c.recording(m, replay.observe(m, d, model.index(m)), states[0], sensordata[0])
+
+    tolerance = {"servo_speed": 1e-6, "servo_force": 1e-6, "cup_force": 1e-5}  # rad/s, N m, N; else m, 1
+    for field, a, b in zip(replay.Recording._fields, looped, rolled):
+        assert np.shape(a) == np.shape(b), field
+        np.testing.assert_allclose(b, a, rtol=0, atol=tolerance.get(field, 1e-9), err_msg=field)
+    p = Params.from_designs(run.design)
+    table = export.open_loop(p, len(run.ctrl))
+    expected, got = replay.summarize(p, table, looped), replay.summarize(p, table, rolled)
+    for key in expected:
+        np.testing.assert_allclose(got[key], expected[key], rtol=1e-6, err_msg=key)
+
+
+def test_scene_has_the_exports_physics_and_start():
+    design = CARBON
+    table = export.open_loop(Params.from_designs(design), 10)
+    exported = export.scene_spec(design, 45.0, table).compile()
+    m = engine_c.scene(design, 90.0)
+    m45 = engine_c.at_inclination(m, 45.0)
+    for field in ("timestep", "iterations", "ls_iterations", "integrator", "cone", "solver", "impratio", "gravity"):
+        np.testing.assert_array_equal(getattr(m45.opt, field), getattr(exported.opt, field), err_msg=field)
+    np.testing.assert_array_equal(m.opt.gravity, np.asarray(model.gravity(90.0), np.float64))
+    for field in ("body_mass", "body_inertia", "actuator_gainprm", "geom_size", "pair_solreffriction"):
+        np.testing.assert_array_equal(getattr(m, field), getattr(exported, field), err_msg=field)
+    state, first = engine_c.start(m, table.servo[0])
+    at = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_TIME)
+    np.testing.assert_array_equal(state[at:at + m.nq], exported.key("start").qpos)
+    assert m.nsensordata == 3 + 3 + 16 + 4 * (3 + 3 + 3)
+
+
+def test_hold_table_mirrors_hold_command():
+    p = Params.from_designs(Design.baseline())
+    table = engine_c.open_loop(p, RunConfig(duration_s=0.4, hold=True))
+    assert table.ctrl.shape == (200, 20) and (table.vacuum == 1).all() and table.valve_open.all()
+    assert table.loaded.all() and (table.body_advance == 0).all() and table.reachable.all()
+    np.testing.assert_allclose(table.gravity_scale, export.open_loop(p, 200).gravity_scale)
+    stance = np.asarray(ik.solve_legs(p, ik.stance_feet(p)).theta).reshape(-1)
+    np.testing.assert_allclose(table.servo[0], stance, atol=1e-6)  # not pressed yet at t = 0
+    assert not np.allclose(table.servo[-1], stance, atol=1e-4)  # pressed onto the wall later
+
+
+def test_choose_engine(monkeypatch):
+    assert engine_c.choose_engine("mjx") is simulate.simulate_batch
+    assert engine_c.choose_engine("mujoco_c") is engine_c.simulate_batch_c
+    assert jax.default_backend() == "cpu"
+    assert engine_c.choose_engine("auto") is engine_c.simulate_batch_c
+    monkeypatch.setattr(jax, "default_backend", lambda: "gpu")
+    assert engine_c.choose_engine("auto") is simulate.simulate_batch
+    with pytest.raises(ValueError, match="'auto', 'mjx', 'mujoco_c'"):
+        engine_c.choose_engine("warp")
