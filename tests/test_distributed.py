@@ -36,3 +36,81 @@ def test_four_device_sharding_equals_one_device():
     for key, value in single.items():
         # Same per-design program on every device: equal to the last bit, in the same order.
         np.testing.assert_array_equal(np.asarray(sharded[key], value.dtype), value, err_msg=key)
+
+
+WORKER = """
+import sys, time
+sys.path.insert(0, {tests!r})
+import wallbot_mjx
+from wallbot_mjx import distributed, sweep
+import dataclasses
+from test_sweep import FAKE, fake_evaluate
+distributed.initialize({coordinator!r}, 2, int(sys.argv[1]))
+slow = float(sys.argv[2])
+config = dataclasses.replace(FAKE, chunk_size=8)  # 5 chunks: hosts 0 and 1 take 0, 2, 4 and 1, 3
+table = sweep.run(config, {out!r}, evaluate=lambda *a: fake_evaluate(*a, delay_s=slow))
+print("complete" if table is not None else "partial", flush=True)
+"""
+
+
+def free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def start_workers(tmp_path, out, delays):
+    from pathlib import Path
+
+    script = WORKER.format(tests=str(Path(__file__).parent), coordinator=f"127.0.0.1:{free_port()}", out=str(out))
+    return [subprocess.Popen([sys.executable, "-c", script, str(i), str(delay)], stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True) for i, delay in enumerate(delays)]
+
+
+def final_files(folder):
+    return {name: (folder / name).read_text() for name in ("results.csv", "designs.csv", "pareto.csv")}
+
+
+def wait_for(paths, seconds=300):
+    import time
+
+    deadline = time.time() + seconds
+    while not all(p.exists() for p in paths) and time.time() < deadline:
+        time.sleep(0.2)
+
+
+def test_two_hosts_equal_one_and_a_killed_host_loses_nothing(tmp_path):
+    import dataclasses
+
+    from test_sweep import FAKE, fake_evaluate
+
+    from wallbot_mjx import sweep
+
+    config = dataclasses.replace(FAKE, chunk_size=8)
+    sweep.run(config, tmp_path / "one", evaluate=fake_evaluate)
+    reference = final_files(tmp_path / "one")
+
+    # Two hosts: each takes every other chunk; together they write the same files.
+    workers = start_workers(tmp_path, tmp_path / "two", [0.0, 0.0])
+    outputs = [w.communicate(timeout=300) for w in workers]
+    assert all(w.returncode == 0 for w in workers), [o[1][-2000:] for o in outputs]
+    assert "complete" in "".join(o[0] for o in outputs)
+    assert final_files(tmp_path / "two") == reference
+
+    # Host 1 (chunks 1, 3) is killed after its first chunk; host 0 finishes its own. A later
+    # run on one host computes only chunk 3, and the files equal the reference.
+    out = tmp_path / "killed"
+    chunk = lambda k: out / "chunks" / f"chunk_{k:05d}.csv"  # noqa: E731
+    workers = start_workers(tmp_path, out, [0.0, 4.0])
+    wait_for([chunk(1)])
+    workers[1].kill()
+    wait_for([chunk(0), chunk(2), chunk(4)])
+    workers[0].kill()  # its work is on disk; a runtime left without its peer may wait at shutdown
+    assert [chunk(k).exists() for k in range(5)] == [True, True, True, False, True]
+    assert not (out / "pareto.csv").exists()
+    calls = []
+    sweep.run(config, out, evaluate=lambda *a: fake_evaluate(*a, calls=calls))
+    assert len(calls) == 1
+    assert final_files(out) == reference

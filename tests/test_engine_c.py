@@ -17,7 +17,6 @@ from test_export import AGREEMENT, BASELINE_FOLDER, CARBON
 
 DESIGNS = [Design.baseline(), CARBON]
 CONFIGS = {"gait": RunConfig(duration_s=12.0), "hold": RunConfig(duration_s=3.0, hold=True)}
-HOLD_DRIFT_M_S = 2e-4  # hold mode's climb speed is the creep: compared absolutely, not relatively
 
 
 @pytest.fixture(scope="module")
@@ -37,12 +36,9 @@ def test_both_engines_give_the_same_metrics(both_engines, mode):
     c = {k: v[:2] for k, v in c.items()}
     assert not c["fell"].any() and (c["fell"] == mjx["fell"]).all()
     assert c["reachable"].all() and c["finite"].all()
+    assert (c["climb_speed_m_s"] > 0).all() == (mode == "gait")  # in hold mode: the creep, ~ -0.1 mm/s
+    np.testing.assert_allclose(c["climb_speed_m_s"], mjx["climb_speed_m_s"], rtol=AGREEMENT)
     np.testing.assert_allclose(c["mean_power_w"], mjx["mean_power_w"], rtol=AGREEMENT)
-    if mode == "gait":
-        assert (c["climb_speed_m_s"] > 0).all()
-        np.testing.assert_allclose(c["climb_speed_m_s"], mjx["climb_speed_m_s"], rtol=AGREEMENT)
-    else:
-        np.testing.assert_allclose(c["climb_speed_m_s"], mjx["climb_speed_m_s"], atol=HOLD_DRIFT_M_S)
     for key in ("mass_kg", "cup_force_n", "cycle_period_s", "measured_s"):  # no physics in these
         np.testing.assert_allclose(c[key], mjx[key], rtol=1e-6)
 

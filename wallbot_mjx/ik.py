@@ -10,6 +10,7 @@ angle of link a4; the cup hangs below its tip with its face `cup_height_m` lower
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import jax.numpy as jnp
@@ -20,7 +21,7 @@ from wallbot_mjx.design import Params
 LEG_SIGNS = ((1, 1), (-1, 1), (-1, -1), (1, -1))
 N_LEGS = len(LEG_SIGNS)
 # Each leg points out along its body diagonal.
-LEG_YAWS = tuple(jnp.arctan2(sy, sx).item() for sx, sy in LEG_SIGNS)
+LEG_YAWS = tuple(math.atan2(sy, sx) for sx, sy in LEG_SIGNS)
 # Elbow branch (sign of theta2) per leg: front elbows point up-slope, rear ones down-slope,
 # so the legs never fold across the body.
 ELBOW_BRANCH = (-1.0, 1.0, -1.0, 1.0)

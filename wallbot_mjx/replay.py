@@ -103,10 +103,9 @@ def record(run: Export, inclination_deg: float) -> Recording:
     return Recording(*(np.stack(column) for column in zip(first, *rows)))
 
 
-def summarize(p: Params, table: export.OpenLoop, rec: Recording, cfg: RunConfig | None = None) -> dict:
-    """The rollout's own accumulate() over the recorded steps, then metrics.summarize; cfg
-    (window, hold) defaults to the gait over the table's length."""
-    cfg = cfg or RunConfig(duration_s=len(table.time_s) * model.TIMESTEP_S)
+def summarize(p: Params, table: export.OpenLoop, rec: Recording) -> dict:
+    """The rollout's own accumulate() over the recorded steps, then metrics.summarize."""
+    cfg = RunConfig(duration_s=len(table.time_s) * model.TIMESTEP_S)
     return recorded_metrics(p, cfg, *observations(p, table, rec))
 
 

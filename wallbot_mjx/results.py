@@ -17,6 +17,7 @@ import csv
 import io
 import json
 import os
+import socket
 import subprocess
 from importlib import metadata
 from pathlib import Path
@@ -172,9 +173,10 @@ def _cell(value) -> str:
 
 
 def write_atomic(path: Path, content: str | bytes) -> None:
-    """Writes via a temporary file and a rename: the file is whole or absent, never partial."""
+    """Writes via a temporary file and a rename: the file is whole or absent, never partial.
+    The temporary name is the writer's own, so hosts sharing the folder never collide."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
+    tmp = path.with_name(f"{path.name}.{socket.gethostname()}.{os.getpid()}.tmp")
     tmp.write_bytes(content.encode() if isinstance(content, str) else content)
     os.replace(tmp, path)
 

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from wallbot_mjx import config as sweep_config
-from wallbot_mjx import plots, results, sampling
+from wallbot_mjx import distributed, plots, results, sampling
 from wallbot_mjx.design import Design
 from wallbot_mjx.metrics import METRICS
 from wallbot_mjx.progress import Progress
@@ -29,20 +29,29 @@ SUMMARY_ROWS = 10
 
 def add_arguments(parser) -> None:
     parser.add_argument("config", help="sweep file, e.g. sweeps/quick.toml")
-    parser.add_argument("--out", help="results folder (default: results/<name>/)")
+    parser.add_argument("--out", help="results folder (default: results/<name>/); shared by every host")
+    parser.add_argument("--processes", type=int, default=1, help="hosts taking part (JAX multi-controller)")
+    parser.add_argument("--process-id", type=int, default=0, help="this host's index in [0, processes)")
+    parser.add_argument("--coordinator", help="HOST:PORT of process 0, reachable from every host")
 
 
 def main(args) -> int:
     config = sweep_config.load(args.config)
+    distributed.initialize(args.coordinator, args.processes, args.process_id)
     out = Path(args.out or Path("results") / config.name)
     table = run(config, out)
+    if table is None:
+        print(f"this host's chunks are in {out}/chunks/; the tables are written by the run that finishes "
+              "the last chunk (or run the command again once every host is done)")
+        return 0
     print(summary(table, config))
     print(f"results in {out}/")
     return 0
 
 
-def run(config: sweep_config.SweepConfig, out_dir, evaluate=simulate_batch) -> list[dict]:
-    """Runs (or resumes) the sweep into out_dir; returns the rows of designs.csv.
+def run(config: sweep_config.SweepConfig, out_dir, evaluate=simulate_batch) -> list[dict] | None:
+    """Runs (or resumes) this process's chunks of the sweep into out_dir; returns the rows of
+    designs.csv, or None while chunks of other hosts (distributed.my_chunks) are missing.
 
     evaluate has simulate_batch's signature: (designs, inclinations_deg, RunConfig) ->
     (dict of metric -> (n_designs, n_inclinations) arrays, trace)."""
@@ -55,7 +64,12 @@ def run(config: sweep_config.SweepConfig, out_dir, evaluate=simulate_batch) -> l
     shape = min(config.chunk_size, len(points))
     resumed = sum(len(ids) for ids, path in zip(chunks, paths) if path.exists())
     bar = Progress(config.name, len(points), resumed)
-    simulated_s = _run_chunks(config, points, zip(chunks, paths), shape, evaluate, bar)
+    mine = distributed.my_chunks(len(chunks))
+    simulated_s = _run_chunks(config, points, [(chunks[k], paths[k]) for k in mine], shape, evaluate, bar)
+    if not all(path.exists() for path in paths):
+        return None
+    for leftover in (out / "chunks").glob("*.tmp"):  # of writers killed mid-chunk; none is writing now
+        leftover.unlink(missing_ok=True)
 
     text_rows = [row for path in paths for row in results.read_csv(path)]
     rows = [results.typed(r) for r in text_rows]
