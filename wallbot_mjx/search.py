@@ -20,8 +20,7 @@ import numpy as np
 import optax
 
 from wallbot_mjx import config as sweep_config
-from wallbot_mjx import results, sampling, sweep
-from wallbot_mjx.design import Design
+from wallbot_mjx import engine_c, results, sampling, sweep
 from wallbot_mjx.simulate import simulate_batch
 
 HISTORY_COLUMNS = ("iteration", "member", "weight_speed", "score", "climb_speed_m_s", "mean_power_w", "feasible",
@@ -208,13 +207,14 @@ def add_arguments(parser) -> None:
         parser.add_argument(f"--{key}", type=int, default=getattr(defaults, key))
     for key in ("sigma", "learning_rate"):
         parser.add_argument(f"--{key.replace('_', '-')}", dest=key, type=float, default=getattr(defaults, key))
+    sweep.add_engine_argument(parser)
 
 
 def main(args) -> int:
     config = sweep_config.load(args.config)
     options = SearchOptions(args.iterations, args.members, args.pairs, args.sigma, args.learning_rate)
     out = Path(args.out or Path("results") / f"{config.name}-search")
-    front = run(config, out, options)
+    front = run(config, out, options, evaluate=engine_c.choose_engine(args.engine))
     print(f"{len(front)} designs on the front; fastest: "
           + (f"{front[0]['climb_speed_m_s']:.4g} m/s at {front[0]['mean_power_w']:.4g} W" if front else "none feasible"))
     print(f"results in {out}/")

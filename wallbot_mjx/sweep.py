@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from wallbot_mjx import config as sweep_config
-from wallbot_mjx import distributed, plots, results, sampling
+from wallbot_mjx import distributed, engine_c, plots, results, sampling
 from wallbot_mjx.design import Design
 from wallbot_mjx.metrics import METRICS
 from wallbot_mjx.progress import Progress
@@ -33,13 +33,19 @@ def add_arguments(parser) -> None:
     parser.add_argument("--processes", type=int, default=1, help="hosts taking part (JAX multi-controller)")
     parser.add_argument("--process-id", type=int, default=0, help="this host's index in [0, processes)")
     parser.add_argument("--coordinator", help="HOST:PORT of process 0, reachable from every host")
+    add_engine_argument(parser)
+
+
+def add_engine_argument(parser) -> None:
+    parser.add_argument("--engine", default="auto", choices=("auto", *engine_c.ENGINES),
+                        help="auto: MuJoCo C where JAX runs on the CPU (the faster there), MJX on an accelerator")
 
 
 def main(args) -> int:
     config = sweep_config.load(args.config)
     distributed.initialize(args.coordinator, args.processes, args.process_id)
     out = Path(args.out or Path("results") / config.name)
-    table = run(config, out)
+    table = run(config, out, evaluate=engine_c.choose_engine(args.engine))
     if table is None:
         print(f"this host's chunks are in {out}/chunks/; the tables are written by the run that finishes "
               "the last chunk (or run the command again once every host is done)")
@@ -80,6 +86,7 @@ def run(config: sweep_config.SweepConfig, out_dir, evaluate=simulate_batch) -> l
     results.write_manifest(out, config, {
         "wall_s": round(time.perf_counter() - started, 3),
         "simulate_s": round(simulated_s, 3),
+        "engine": f"{evaluate.__module__}.{evaluate.__name__}",
         "designs": len(points),
         "designs_computed": computed,
         "designs_resumed": resumed,
