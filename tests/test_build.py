@@ -137,6 +137,7 @@ METRIC_TOLERANCES = {  # (rtol, atol); others (1e-4, 0)
 }
 
 
+@pytest.mark.slow  # ~2 min of compiles; the field-by-field test above covers the builder
 def test_batched_rollout_matches_host_compiled_models():
     designs = [Design.baseline(), Design.baseline().replace(material="carbon_fibre", a1_m=0.08, cup_diameter_m=0.045)]
     cfg = RunConfig(duration_s=2.0, hold=True)

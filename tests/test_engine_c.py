@@ -19,10 +19,15 @@ DESIGNS = [Design.baseline(), CARBON]
 CONFIGS = {"gait": RunConfig(duration_s=12.0), "hold": RunConfig(duration_s=3.0, hold=True)}
 
 
+def mjx_metrics(cfg: RunConfig) -> dict:
+    # One design per batch: the same compiled shape and config as test_export's MJX runs.
+    rows = [simulate.simulate_batch([d], [90.0], cfg)[0] for d in DESIGNS]
+    return {k: np.concatenate([r[k] for r in rows]) for k in rows[0]}
+
+
 @pytest.fixture(scope="module")
 def both_engines() -> dict:
-    return {name: (simulate.simulate_batch(DESIGNS, [90.0], cfg)[0],
-                   engine_c.simulate_batch_c(DESIGNS + DESIGNS[:1], [90.0], cfg)[0])
+    return {name: (mjx_metrics(cfg), engine_c.simulate_batch_c(DESIGNS + DESIGNS[:1], [90.0], cfg)[0])
             for name, cfg in CONFIGS.items()}
 
 

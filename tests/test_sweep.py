@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wallbot_mjx import config, results, sweep
+from wallbot_mjx import config, engine_c, results, sweep
 from wallbot_mjx.design import Design
 from wallbot_mjx.metrics import METRICS
 from wallbot_mjx.rollout import RunConfig
@@ -239,8 +239,9 @@ def test_quick_like_sweep_follows_the_physics(tmp_path):
     """Real climbs (12 s, the quick sweep's duration) of a 2 x 2 x 2 grid and the baseline,
     all with the stronger DS3218 servo and a 5 s gait cycle (at 4 s the 46 mm cups' longer
     pump-down squeezes the swing until the servos stall): carbon fibre is never worse than
-    aluminium of the same geometry, and a 25 mm cup cannot hold the ~2 kg robot on a wall."""
-    table = sweep.run(QUICK_LIKE, tmp_path, evaluate=simulate_batch)
+    aluminium of the same geometry, and a 25 mm cup cannot hold the ~2 kg robot on a wall.
+    On the engine the quick sweep runs on here (`--engine auto` on a CPU: MuJoCo C)."""
+    table = sweep.run(QUICK_LIKE, tmp_path, evaluate=engine_c.choose_engine("auto"))
     rows = [results.typed(r) for r in results.read_csv(tmp_path / "results.csv")]
     geometry = lambda d: (d["cup_diameter_m"], d["stride_m"])  # noqa: E731
     carbon = {geometry(d): d for d in table[1:] if d["material"] == "carbon_fibre"}
