@@ -1,6 +1,5 @@
 """The evolution-strategy search, on a fast synthetic evaluator with simulate_batch's signature."""
 
-from pathlib import Path
 
 import numpy as np
 import pytest

@@ -23,7 +23,7 @@ import numpy as np
 from wallbot_mjx import adhesion, export, ik, metrics, model, rollout
 from wallbot_mjx.design import Design, Params
 from wallbot_mjx.rollout import RunConfig
-from wallbot_mjx.simulate_cli import _cell
+from wallbot_mjx.simulate_cli import cell
 
 
 class Export(NamedTuple):
@@ -156,8 +156,8 @@ def main(args) -> int:
     mjx_row = next((r for r in predicted if abs(r["inclination_deg"] - row["inclination_deg"]) < 1e-6), None)
     print(f"{'metric':<28}{'MuJoCo C':>14}{'MJX (metrics.json)' if mjx_row else '':>20}")
     for key in metrics.METRICS:
-        other = f"{_cell(mjx_row[key]):>20}" if mjx_row else ""
-        print(f"{key:<28}{_cell(row[key]):>14}{other}")
+        other = f"{cell(mjx_row[key]):>20}" if mjx_row else ""
+        print(f"{key:<28}{cell(row[key]):>14}{other}")
     if args.out:
         Path(args.out).write_text(json.dumps([row], indent=2) + "\n")
     return 0

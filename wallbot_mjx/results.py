@@ -155,7 +155,7 @@ def to_csv(rows: list[dict], columns) -> str:
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(columns)
-    writer.writerows([_cell(row[c]) for c in columns] for row in rows)
+    writer.writerows([cell(row[c]) for c in columns] for row in rows)
     return buffer.getvalue()
 
 
@@ -164,7 +164,7 @@ def read_csv(path) -> list[dict]:
         return list(csv.DictReader(f))
 
 
-def _cell(value) -> str:
+def cell(value) -> str:
     if value is None:
         return ""
     if isinstance(value, (bool, np.bool_)):

@@ -51,7 +51,7 @@ def _scale(config: SweepConfig, field: str, u: np.ndarray) -> list:
     low, high = config.ranges[field]
     if isinstance(low, int):
         return [low + min(int(x * (high - low + 1)), high - low) for x in u]
-    return [_round(low + x * (high - low)) for x in u]
+    return [round_sig(low + x * (high - low)) for x in u]
 
 
 def _grid(config: SweepConfig, n: int) -> list[tuple]:
@@ -71,8 +71,8 @@ def _levels(bounds: tuple, count: int) -> list:
     low, high = bounds
     if isinstance(low, int):
         return sorted({int(round(x)) for x in np.linspace(low, high, count)})
-    return [_round(x) for x in np.linspace(low, high, count)]
+    return [round_sig(x) for x in np.linspace(low, high, count)]
 
 
-def _round(x: float) -> float:
+def round_sig(x: float) -> float:
     return float(f"{x:.6g}")

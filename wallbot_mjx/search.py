@@ -63,12 +63,12 @@ class _Evaluator:
         """Aggregated designs.csv-style rows of `points`, in order."""
         first = len(self.points)
         self.points += points
-        checked = [sweep._validated(p) for p in self.points]
+        checked = [sweep.validated(p) for p in self.points]
         shape = self.config.chunk_size
         new = []
         for start in range(first, len(self.points), shape):
             ids = range(start, min(start + shape, len(self.points)))
-            new += sweep._chunk_rows(ids, self.points, checked, self.config, self.evaluate, shape)
+            new += sweep.chunk_rows(ids, self.points, checked, self.config, self.evaluate, shape)
         self.rows += new
         table = {d["design_id"]: d for d in results.designs([results.typed(_text(r)) for r in new], self.config)}
         return [table[i] for i in range(first, len(self.points))]
@@ -76,7 +76,7 @@ class _Evaluator:
 
 def _text(row: dict) -> dict:
     """A result row as it reads back from CSV (the sweep's tables are built from that)."""
-    return {k: results._cell(v) for k, v in row.items()}
+    return {k: results.cell(v) for k, v in row.items()}
 
 
 class _Scalarise:
@@ -109,7 +109,7 @@ def _unit(config, point: dict) -> np.ndarray:
 def _point(config, base: dict, u: np.ndarray) -> dict:
     values = {}
     for x, (f, (lo, hi)) in zip(np.clip(u, 0.0, 1.0), _continuous(config).items()):
-        values[f] = sampling._round(lo + x * (hi - lo))
+        values[f] = sampling.round_sig(lo + x * (hi - lo))
     return {**base, **values}
 
 

@@ -56,11 +56,11 @@ def _table(rows) -> str:
     lines = ["  ".join(f"{h:>14}" for h in head)]
     for row in rows:
         cells = [row["inclination_deg"]] + [row[k] for k in TABLE]
-        lines.append("  ".join(f"{_cell(c):>14}" for c in cells))
+        lines.append("  ".join(f"{cell(c):>14}" for c in cells))
     return "\n".join(lines)
 
 
-def _cell(value) -> str:
+def cell(value) -> str:
     if value is None:
         return "inf"
     if isinstance(value, bool):

@@ -86,7 +86,7 @@ def run(config: sweep_config.SweepConfig, out_dir, evaluate=simulate_batch) -> l
     results.write_manifest(out, config, {
         "wall_s": round(time.perf_counter() - started, 3),
         "simulate_s": round(simulated_s, 3),
-        "engine": f"{evaluate.__module__}.{evaluate.__name__}",
+        "engine": getattr(evaluate, "__name__", type(evaluate).__name__),
         "designs": len(points),
         "designs_computed": computed,
         "designs_resumed": resumed,
@@ -100,13 +100,13 @@ def run(config: sweep_config.SweepConfig, out_dir, evaluate=simulate_batch) -> l
 
 def _run_chunks(config, points: list[dict], chunks, shape: int, evaluate, bar: Progress) -> float:
     """Computes and writes each (design ids, path) chunk not on disk yet; returns the seconds it took."""
-    checked = [_validated(p) for p in points]
+    checked = [validated(p) for p in points]
     seconds = 0.0
     for ids, path in chunks:
         if path.exists():
             continue
         tick = time.perf_counter()
-        rows = _chunk_rows(ids, points, checked, config, evaluate, shape)
+        rows = chunk_rows(ids, points, checked, config, evaluate, shape)
         seconds += time.perf_counter() - tick
         results.write_atomic(path, results.to_csv(rows, results.RESULT_COLUMNS))
         bar.advance(len(ids))
@@ -118,7 +118,7 @@ def _per_s(count: int, seconds: float) -> float | None:
     return round(count / seconds, 4) if seconds else None
 
 
-def _validated(point: dict) -> tuple[Design | None, str | None]:
+def validated(point: dict) -> tuple[Design | None, str | None]:
     try:
         return Design.from_dict(point), None
     except ValueError as err:
@@ -135,7 +135,7 @@ def _claim(out: Path, config: sweep_config.SweepConfig) -> None:
         raise ValueError(f"{out} holds a sweep of another config ({stamp}); remove it or choose --out")
 
 
-def _chunk_rows(ids: range, points: list[dict], checked: list, config, evaluate, shape: int) -> list[dict]:
+def chunk_rows(ids: range, points: list[dict], checked: list, config, evaluate, shape: int) -> list[dict]:
     """results.csv rows of designs `ids`: the valid ones simulated in one batch of `shape`."""
     valid = [i for i in ids if checked[i][0] is not None]
     metrics = {}
