@@ -84,10 +84,7 @@ def _layout(m: mujoco.MjModel) -> dict[str, slice]:
 
 def scene(design: Design, inclination_deg: float) -> mujoco.MjModel:
     """The export's physics (export.scene_spec without the visuals), instrumented."""
-    spec = model.build_spec(design, inclination_deg, native_adhesion=True)
-    defaults = mujoco.MjSpec().option  # MuJoCo's solver budget, as export.scene_spec says why
-    spec.option.iterations, spec.option.ls_iterations = defaults.iterations, defaults.ls_iterations
-    m = instrument(spec).compile()
+    m = instrument(export.mujoco_c_spec(design, inclination_deg)).compile()
     # A diverging run goes NaN and counts as fallen, as in MJX, instead of MuJoCo restarting it.
     m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET
     return m

@@ -94,13 +94,19 @@ def check_reachable(p: Params, table: OpenLoop) -> None:
                          "within the servo range")
 
 
-def scene_spec(design: Design, inclination_deg: float, table: OpenLoop) -> mujoco.MjSpec:
-    """The whole scene as one spec: the robot with its keyframe, the wall, lights."""
+def mujoco_c_spec(design: Design, inclination_deg: float) -> mujoco.MjSpec:
+    """The robot for MuJoCo C: native adhesion, and MuJoCo's own solver budget rather than
+    MJX's: at 10 line-search iterations MuJoCo C's Newton solver can give up with 0
+    iterations when a cup lands, and kick the robot off."""
     spec = model.build_spec(design, inclination_deg, native_adhesion=True)
-    # MuJoCo's own solver budget, not the MJX one: at 10 line-search iterations MuJoCo C's
-    # Newton solver can give up with 0 iterations when a cup lands, and kick the robot off.
     defaults = mujoco.MjSpec().option
     spec.option.iterations, spec.option.ls_iterations = defaults.iterations, defaults.ls_iterations
+    return spec
+
+
+def scene_spec(design: Design, inclination_deg: float, table: OpenLoop) -> mujoco.MjSpec:
+    """The whole scene as one spec: the robot with its keyframe, the wall, lights."""
+    spec = mujoco_c_spec(design, inclination_deg)
     m = spec.compile()
     idx = model.index(m)
     qpos = m.qpos0.copy()  # the body at its stand-off, level; cups at rest
