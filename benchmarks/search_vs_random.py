@@ -38,23 +38,30 @@ def main() -> None:
     defaults = search.SearchOptions()
     for key in ("iterations", "members", "pairs"):
         parser.add_argument(f"--{key}", type=int, default=getattr(defaults, key))
+    parser.add_argument("--seed", type=int, default=None, help="override the config's seed (both runs)")
     parser.add_argument("--out", default=None, help="write the figures as JSON here")
+    parser.add_argument("--work", default=None,
+                        help="keep both runs' results here (default: a temporary folder); the random "
+                             "sweep resumes from it, so a second run with other search options re-simulates only the search")
     args = parser.parse_args()
     config = sweep_config.load(args.config)
+    if args.seed is not None:
+        config = dataclasses.replace(config, seed=args.seed)
     options = dataclasses.replace(defaults, iterations=args.iterations, members=args.members, pairs=args.pairs)
-    with tempfile.TemporaryDirectory() as tmp:
+    with tempfile.TemporaryDirectory() as scratch:
+        tmp = args.work or scratch
         evaluate = engine_c.choose_engine("auto")
         search.run(config, Path(tmp) / "search", options, evaluate=evaluate)
         searched = [results.typed(r) for r in results.read_csv(Path(tmp) / "search" / "designs.csv")]
         budget = len(searched)
         random_config = dataclasses.replace(config, name=f"{config.name}-random", sampler="random", samples=budget)
-        sampled = sweep.run(random_config, Path(tmp) / "random", evaluate=evaluate)
+        sampled = sweep.run(random_config, Path(tmp) / f"random-{budget}", evaluate=evaluate)
     ours, theirs = feasible_points(searched), feasible_points(sampled)
     both = np.concatenate([ours, theirs])
     reference = (0.0, float(both[:, 1].max()) if len(both) else 1.0)
     budget_w = float(np.median(theirs[:, 1])) if len(theirs) else float("inf")
     figures = {
-        "config": args.config, "simulations_each": budget, "reference": reference,
+        "config": args.config, "seed": config.seed, "simulations_each": budget, "reference": reference,
         "hypervolume_search": pareto.hypervolume_2d(ours, [True, False], reference) if len(ours) else 0.0,
         "hypervolume_random": pareto.hypervolume_2d(theirs, [True, False], reference) if len(theirs) else 0.0,
         "feasible_search": len(ours), "feasible_random": len(theirs), "power_budget_w": budget_w,

@@ -1,7 +1,8 @@
 """Export to MJCF, replay in MuJoCo C, render and report.
 
 The MJX predictions (the slow part: one compile, then 12 s of simulated climb per design)
-are made once, by the module fixture that exports both designs.
+are made once, by the module fixture that exports both designs: the baseline and a design the
+search found.
 """
 
 import json
@@ -17,9 +18,14 @@ import pytest
 from wallbot_mjx import cli, export, mass, metrics, model, render, replay, report, results
 from wallbot_mjx.design import FIELD_TYPES, Design, Params
 
-BASELINE_FOLDER = Path(__file__).parents[1] / "models" / "baseline"
+MODELS = Path(__file__).parents[1] / "models"
+BASELINE_FOLDER = MODELS / "baseline"
+# The fastest design on the front of `benchmarks/search_vs_random.py sweeps/quick.toml`
+# (seed 0), exported with `wallbot export --pareto .../pareto.csv --row 0 --out models/quick_search`.
+SEARCHED_FOLDER = MODELS / "quick_search"
 CARBON = Design.baseline().replace(material="carbon_fibre", a1_m=0.06, a2_m=0.06)
-DESIGNS = {"baseline": Design.baseline(), "carbon": CARBON}
+DESIGNS = {"baseline": Design.baseline(), "searched": Design.from_toml(SEARCHED_FOLDER / "design.toml")}
+COMMITTED = {"baseline": BASELINE_FOLDER, "searched": SEARCHED_FOLDER}
 DURATION_S = 12.0  # 3 gait cycles: one of warm-up, two measured (the export's default)
 AGREEMENT = 0.15  # MuJoCo C vs MJX, relative, on climb speed and mean power
 
@@ -30,10 +36,11 @@ def exported(tmp_path_factory) -> dict[str, Path]:
             for name, design in DESIGNS.items()}
 
 
-def test_exporting_the_baseline_again_reproduces_models_baseline(exported):
-    for name in export.FILES:
-        fresh, committed = (exported["baseline"] / name).read_bytes(), (BASELINE_FOLDER / name).read_bytes()
-        assert fresh == committed, f"{name} changed: if the model or MJX did, re-export with `wallbot export`"
+@pytest.mark.parametrize("name", COMMITTED)
+def test_exporting_again_reproduces_the_committed_models(exported, name):
+    for file in export.FILES:
+        fresh, committed = (exported[name] / file).read_bytes(), (COMMITTED[name] / file).read_bytes()
+        assert fresh == committed, f"{file} changed: if the model or MJX did, re-export with `wallbot export`"
 
 
 @pytest.mark.parametrize("name", DESIGNS)
@@ -51,14 +58,16 @@ def test_mujoco_c_replay_agrees_with_mjx(exported, name):
 def test_exported_model_has_the_designs_mass_and_link_lengths(exported, name):
     design, p = DESIGNS[name], Params.from_designs(DESIGNS[name])
     m = mujoco.MjModel.from_xml_path(str(exported[name] / export.SCENE_XML))
-    assert m.body_mass.sum() == pytest.approx(float(mass.total_mass_kg(p)), rel=1e-6)  # to_xml keeps 6 digits
+    # to_xml writes 6 significant digits: each number rounds by up to 5e-6 of itself
+    digits = 5e-6
+    assert m.body_mass.sum() == pytest.approx(float(mass.total_mass_kg(p)), rel=digits)
     lengths = [design.a1_m, design.a2_m, design.a3_m, design.a4_m]
     for leg in range(4):
         for j, length in enumerate(lengths):
             link = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, model.name(leg, f"link{j + 1}"))
             child = model.name(leg, f"link{j + 2}" if j < 3 else "cup")
-            assert 2 * m.geom_size[link, 1] == pytest.approx(length, rel=1e-6)
-            assert m.body(child).pos[0] == pytest.approx(length, rel=1e-6)
+            assert 2 * m.geom_size[link, 1] == pytest.approx(length, rel=digits)
+            assert m.body(child).pos[0] == pytest.approx(length, rel=digits)
 
 
 def test_export_folder_layout(exported):

@@ -55,6 +55,18 @@ def test_the_search_improves_on_its_initial_sample(searched):
     assert front_hypervolume(front) > front_hypervolume(initial)
 
 
+def test_scalarisation_is_scaled_by_feasible_designs_not_by_a_fall():
+    # A fallen robot's "climb speed" is its slide (m/s): scaled by it, every real speed
+    # difference would vanish and the search would minimise power alone.
+    row = lambda speed, watts, ok, fell=False: {"climb_speed_m_s": speed, "mean_power_w": watts,  # noqa: E731
+                                                 "feasible": ok, "finite": True, "fell": fell, "reason": ""}
+    table = [row(0.010, 20.0, True), row(0.014, 30.0, True), row(-40.0, 25.0, False, fell=True)]
+    scalarise = search._Scalarise(table)
+    assert scalarise.ideal.tolist() == pytest.approx([0.014, 20.0])
+    assert scalarise.scale.tolist() == pytest.approx([0.004, 10.0])
+    assert scalarise(row(0.014, 30.0, True), 1.0) < scalarise(row(0.010, 30.0, True), 1.0)
+
+
 def test_hypervolume_matches_hand_computed_area():
     # Two points (speed up, power down) against reference (0, 10): union of two rectangles.
     points = np.array([[2.0, 4.0], [1.0, 2.0]])

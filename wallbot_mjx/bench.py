@@ -42,12 +42,19 @@ def _block(tree):
     return jax.tree.map(lambda x: x.block_until_ready() if hasattr(x, "block_until_ready") else x, tree)
 
 
-def mjx_run(batch: int, n_steps: int, options: dict | None = None, seed: int = 0) -> dict:
-    """Times one batched rollout of `batch` designs x 1 inclination for `n_steps` steps."""
-    cfg = RunConfig(duration_s=n_steps * model.TIMESTEP_S, warmup_cycles=0)
+def tuned_template(options: dict):
+    """The baseline template with MJX solver options replaced (iterations, ls_iterations, cone)."""
     template, _ = simulate._template()
-    if options:
-        template = template.replace(opt=template.opt.replace(**options))
+    opts = dict(options)
+    if "cone" in opts:
+        opts["cone"] = getattr(mujoco.mjtCone, f"mjCONE_{opts['cone'].upper()}")
+    return template.replace(opt=template.opt.replace(**opts)) if opts else template
+
+
+def mjx_run(batch: int, n_steps: int, options: dict | None = None, unroll: int = 1, seed: int = 0) -> dict:
+    """Times one batched rollout of `batch` designs x 1 inclination for `n_steps` steps."""
+    cfg = RunConfig(duration_s=n_steps * model.TIMESTEP_S, warmup_cycles=0, unroll=unroll)
+    template = tuned_template(options or {})
     params = Params.from_designs(designs_around_baseline(batch, seed))
     angles = jnp.full((1,), BENCH_INCLINATION_DEG, jnp.float32)
     fn = simulate.batched_rollout(cfg)
@@ -69,29 +76,34 @@ def mjx_run(batch: int, n_steps: int, options: dict | None = None, seed: int = 0
         # run_s covers building the models on device, the rollout and the metrics
         "steps_per_s": batch * n_steps / run_s, "evals_per_s": batch / run_s,
         "bytes_per_variant": per_variant, "finite_fraction": float(np.mean(np.asarray(out["finite"]))),
-        "options": options or {},
+        "options": options or {}, "unroll": unroll, "xla_flags": os.environ.get("XLA_FLAGS", ""),
     }
 
 
 def accuracy_guard(options: dict, n: int = 32, duration_s: float = 12.0) -> dict:
     """How far tuned solver options move the metrics of n fixed designs at 90 deg from the
-    reference settings: the largest relative change of climb speed and of mean power, and
-    how many designs change their fell/peeled verdict."""
+    reference settings: how many designs change their fell/peeled verdict, and, over the
+    designs that stay on the wall under both, the largest relative change of climb speed
+    and of mean power (a fallen robot's "speed" is its slide, meaningless to compare)."""
     designs = designs_around_baseline(n, seed=1)
     cfg = RunConfig(duration_s=duration_s)
-    template, _ = simulate._template()
-    tuned = template.replace(opt=template.opt.replace(**options))
+    template, tuned = simulate._template()[0], tuned_template(options)
     params = Params.from_designs(designs)
     angles = jnp.full((1,), BENCH_INCLINATION_DEG, jnp.float32)
     fn = simulate.batched_rollout(cfg)
     ref, _ = fn(template, params, angles)
     new, _ = fn(tuned, params, angles)
-    rel = lambda k: float(np.max(np.abs(np.asarray(new[k]) - np.asarray(ref[k])) / np.abs(np.asarray(ref[k]))))  # noqa: E731
-    flips = int(np.sum((np.asarray(new["fell"]) != np.asarray(ref["fell"]))
-                       | (np.asarray(new["peeled"]) != np.asarray(ref["peeled"]))))
+    failed = lambda out: np.asarray(out["fell"]) | np.asarray(out["peeled"])  # noqa: E731
+    stayed = ~failed(ref) & ~failed(new)
+    change = {}
+    for key in ("climb_speed_m_s", "mean_power_w"):
+        a, b = np.asarray(ref[key])[stayed], np.asarray(new[key])[stayed]
+        # speeds near zero (a design that barely climbs) are compared against 1 mm/s, not themselves
+        change[key] = float(np.max(np.abs(b - a) / np.maximum(np.abs(a), 1e-3))) if a.size else None
     return {"engine": "accuracy_guard", "options": options, "designs": n, "duration_s": duration_s,
-            "max_rel_change_speed": rel("climb_speed_m_s"), "max_rel_change_power": rel("mean_power_w"),
-            "verdict_flips": flips}
+            "failed_reference": int(failed(ref).sum()), "failed_tuned": int(failed(new).sum()),
+            "verdict_flips": int(np.sum(failed(ref) != failed(new))),
+            "max_rel_change_speed": change["climb_speed_m_s"], "max_rel_change_power": change["mean_power_w"]}
 
 
 def mujoco_c_run(batch: int, n_steps: int, threads: int | None = None) -> dict:
@@ -121,41 +133,43 @@ def mujoco_c_run(batch: int, n_steps: int, threads: int | None = None) -> dict:
 def add_arguments(parser) -> None:
     parser.add_argument("--batch", nargs="+", type=int, default=[64, 256])
     parser.add_argument("--steps", type=int, default=500, help="physics steps per rollout (2 ms each)")
-    parser.add_argument("--c-batch", type=int, default=256, help="rollouts for the MuJoCo C baseline")
+    parser.add_argument("--c-batch", type=int, default=256, help="rollouts for the MuJoCo C baseline (0: skip it)")
     parser.add_argument("--threads", type=int, default=None, help="MuJoCo C threads (default: every core)")
     parser.add_argument("--iterations", type=int, default=None, help="override the solver iterations")
     parser.add_argument("--ls-iterations", type=int, default=None, help="override the line-search iterations")
+    parser.add_argument("--cone", choices=("elliptic", "pyramidal"), default=None, help="override the friction cone")
+    parser.add_argument("--unroll", type=int, default=1, help="lax.scan unroll of the physics loop")
     parser.add_argument("--guard", action="store_true",
-                        help="with --iterations/--ls-iterations: how far they move the metrics of fixed designs")
-    parser.add_argument("--out", type=Path, default=None, help="also write the rows as JSON here")
+                        help="with solver overrides: how far they move the metrics of fixed designs")
+    parser.add_argument("--out", type=Path, default=None, help="also write the rows as JSON here, row by row")
 
 
 def main(args) -> int:
-    options = {k: v for k, v in (("iterations", args.iterations), ("ls_iterations", args.ls_iterations))
-               if v is not None}
+    options = {k: v for k, v in (("iterations", args.iterations), ("ls_iterations", args.ls_iterations),
+                                 ("cone", args.cone)) if v is not None}
+    rows: list[dict] = []
+
+    def emit(row: dict) -> None:
+        # written after every row: a run stopped at a time limit keeps what it measured
+        rows.append(row)
+        print("  ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in row.items()), flush=True)
+        if args.out:
+            args.out.parent.mkdir(parents=True, exist_ok=True)
+            args.out.write_text(json.dumps(rows, indent=2) + "\n")
+
     if args.guard:
-        rows = [accuracy_guard(options)]
-        _print(rows[-1])
-        return _write(rows, args.out)
-    rows = [mujoco_c_run(args.c_batch, args.steps, args.threads)]
-    _print(rows[-1])
+        emit(accuracy_guard(options))
+        return 0
+    baseline = mujoco_c_run(args.c_batch, args.steps, args.threads) if args.c_batch else None
+    if baseline:
+        emit(baseline)
     for batch in args.batch:
         try:
-            rows.append(mjx_run(batch, args.steps, options))
+            row = mjx_run(batch, args.steps, options, args.unroll)
         except Exception as err:  # out of memory ends the scan over batch sizes, not the benchmark
-            print(f"mjx batch {batch}: {type(err).__name__}: {str(err).splitlines()[0]}")
+            print(f"mjx batch {batch}: {type(err).__name__}: {str(err).splitlines()[0]}", flush=True)
             break
-        rows[-1]["ratio_vs_mujoco_c"] = rows[-1]["steps_per_s"] / rows[0]["steps_per_s"]
-        _print(rows[-1])
-    return _write(rows, args.out)
-
-
-def _write(rows: list[dict], out: Path | None) -> int:
-    if out:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(json.dumps(rows, indent=2) + "\n")
+        if baseline:
+            row["ratio_vs_mujoco_c"] = row["steps_per_s"] / baseline["steps_per_s"]
+        emit(row)
     return 0
-
-
-def _print(row: dict) -> None:
-    print("  ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in row.items()), flush=True)

@@ -32,6 +32,7 @@ class RunConfig(NamedTuple):
     hold: bool = False
     trace_every: int = 0  # record a trace row every n steps; 0 records none
     warmup_cycles: int = 1
+    unroll: int = 1  # lax.scan unroll of the physics loop: a speed knob, same results
 
     @property
     def n_steps(self) -> int:
@@ -206,7 +207,7 @@ def rollout(mx: mjx.Model, p: Params, inclination_deg, idx: Index, cfg: RunConfi
         state, rows = jax.lax.scan(frame, state, steps.reshape(-1, cfg.trace_every))
         trace = Trace(*rows)
     else:
-        state, _ = jax.lax.scan(lambda s, i: (body(s, i)[0], None), state, steps)
+        state, _ = jax.lax.scan(lambda s, i: (body(s, i)[0], None), state, steps, unroll=cfg.unroll)
         trace = None
     return metrics.summarize(p, state.acc, *window(p, cfg)), trace
 

@@ -5,8 +5,10 @@ Gaussian perturbations of the normalised continuous fields (OpenAI-ES, Salimans 
 2017), scored with centred ranks, fed to `optax.adam`. Several members search at once, each
 minimising one weighted Chebyshev scalarisation of (-climb speed, mean power), so together
 they trace the front; every member's perturbations go into one batch per iteration.
-Categorical fields are searched by population: each member starts from the design of the
-initial sample that is best for its weights and keeps that design's choices.
+Each member keeps an elite, the best design it has seen for its weights, and takes its
+optax step from there, so a noisy gradient estimate never loses a good design. The scalarisation is normalised by the feasible designs of the initial
+sample. Categorical fields are searched by population: each member starts from a distinct
+design of the initial sample, the best one left for its weights, and keeps its choices.
 Deterministic for the config's seed.
 """
 
@@ -23,7 +25,7 @@ from wallbot_mjx import config as sweep_config
 from wallbot_mjx import engine_c, results, sampling, sweep
 from wallbot_mjx.simulate import simulate_batch
 
-HISTORY_COLUMNS = ("iteration", "member", "weight_speed", "score", "climb_speed_m_s", "mean_power_w", "feasible",
+HISTORY_COLUMNS = ("iteration", "member", "weight_speed", "score", "elite_score", "climb_speed_m_s", "mean_power_w", "feasible",
                    "best_feasible_speed_m_s")
 # Added to the scalarised score of an infeasible design: above any feasible score, and
 # more the more it breaks (ranks only see the order).
@@ -83,9 +85,13 @@ class _Scalarise:
     """Weighted Chebyshev scalarisation of (-speed, power), normalised by the initial sample."""
 
     def __init__(self, table: list[dict]):
-        finite = [d for d in table if d["finite"]] or table
-        speeds = np.array([d["climb_speed_m_s"] for d in finite], float)
-        powers = np.array([d["mean_power_w"] for d in finite], float)
+        # Scaled by the feasible designs: a fallen robot's "speed" is its slide down the wall
+        # (metres per second), whose spread would drown every real difference in speed.
+        usable = [d for d in table if d["feasible"]]
+        if len(usable) < 2:
+            usable = [d for d in table if d["finite"] and not d["fell"]] or [d for d in table if d["finite"]]
+        speeds = np.array([d["climb_speed_m_s"] for d in usable], float)
+        powers = np.array([d["mean_power_w"] for d in usable], float)
         self.ideal = np.array([speeds.max(), powers.min()])
         self.scale = np.maximum(np.array([np.ptp(speeds), np.ptp(powers)]), 1e-9)
 
@@ -129,21 +135,23 @@ def run(config, out_dir, options: SearchOptions = SearchOptions(), evaluate=simu
     initial = evaluator(sampling.points(config))
     scalarise = _Scalarise(initial)
     weights = (np.arange(options.members) + 0.5) / options.members
-    starts = [min(range(len(initial)), key=lambda i: scalarise(initial[i], w)) for w in weights]
+    starts = _distinct_starts(initial, weights, scalarise)
     bases = [evaluator.points[i] for i in starts]
-    centres = [_unit(config, b) for b in bases]
+    # each member's elite: the best design it has seen for its weights; steps start there
+    elites = [(scalarise(initial[i], w), _unit(config, evaluator.points[i])) for i, w in zip(starts, weights)]
+    centres = [u for _, u in elites]
     optimiser = optax.adam(options.learning_rate)
     states = [optimiser.init(c) for c in centres]
     history, best = [], -np.inf
 
     for iteration in range(options.iterations):
         noise = rng.standard_normal((options.members, options.pairs, len(centres[0])))
-        batch = []
+        batch, units = [], []
         for k in range(options.members):
-            batch.append(_point(config, bases[k], centres[k]))
+            units.append([centres[k]])
             for eps in noise[k]:
-                batch += [_point(config, bases[k], centres[k] + options.sigma * eps),
-                          _point(config, bases[k], centres[k] - options.sigma * eps)]
+                units[k] += [centres[k] + options.sigma * eps, centres[k] - options.sigma * eps]
+            batch += [_point(config, bases[k], u) for u in units[k]]
         table = evaluator(batch)
         per_member = 2 * options.pairs + 1
         for k, w in enumerate(weights):
@@ -151,13 +159,16 @@ def run(config, out_dir, options: SearchOptions = SearchOptions(), evaluate=simu
             scores = np.array([scalarise(d, w) for d in rows])
             shaped = _centred_ranks(scores[1:]).reshape(options.pairs, 2)
             grad = ((shaped[:, 0] - shaped[:, 1])[:, None] * noise[k]).sum(0) / (options.pairs * options.sigma)
-            updates, states[k] = optimiser.update(grad, states[k], centres[k])
-            centres[k] = np.clip(np.asarray(optax.apply_updates(centres[k], updates)), 0.0, 1.0)
+            if scores.min() < elites[k][0]:
+                elites[k] = (float(scores.min()), np.clip(units[k][int(scores.argmin())], 0.0, 1.0))
+            updates, states[k] = optimiser.update(grad, states[k], elites[k][1])
+            centres[k] = np.clip(np.asarray(optax.apply_updates(elites[k][1], updates)), 0.0, 1.0)
             feasible = [d["climb_speed_m_s"] for d in rows if d["feasible"]]
             best = max([best, *feasible])
             centre = rows[0]
             history.append({"iteration": iteration, "member": k, "weight_speed": round(float(w), 6),
-                            "score": scores[0], "climb_speed_m_s": centre["climb_speed_m_s"],
+                            "score": scores[0], "elite_score": elites[k][0],
+                            "climb_speed_m_s": centre["climb_speed_m_s"],
                             "mean_power_w": centre["mean_power_w"], "feasible": centre["feasible"],
                             "best_feasible_speed_m_s": best if np.isfinite(best) else None})
 
@@ -169,6 +180,16 @@ def run(config, out_dir, options: SearchOptions = SearchOptions(), evaluate=simu
     results.write_manifest(out, config, {"wall_s": round(time.perf_counter() - started, 3),
                                          "simulations": len(evaluator.points), "search": asdict(options)})
     return results.front(table)
+
+
+def _distinct_starts(initial: list[dict], weights: np.ndarray, scalarise) -> list[int]:
+    """For each weight, the initial design that scores best for it and no member took before:
+    members that start apart trace different stretches of the front."""
+    taken: list[int] = []
+    for w in weights:
+        free = [i for i in range(len(initial)) if i not in taken] or list(range(len(initial)))
+        taken.append(min(free, key=lambda i: scalarise(initial[i], w)))
+    return taken
 
 
 def _centred_ranks(scores: np.ndarray) -> np.ndarray:
@@ -189,8 +210,11 @@ def _plot_history(path: Path, history: list[dict]) -> None:
     for k in sorted({h["member"] for h in history}):
         rows = [h for h in history if h["member"] == k]
         label = f"weight on speed {rows[0]['weight_speed']:.2f}"
-        ax_score.plot([h["iteration"] for h in rows], [h["score"] for h in rows], marker="o", label=label)
-    ax_score.set(xlabel="iteration", ylabel="scalarised score (lower is better)", title="Search convergence")
+        iterations = [h["iteration"] for h in rows]
+        (line,) = ax_score.plot(iterations, [h["score"] for h in rows], marker="o", label=label)
+        ax_score.plot(iterations, [h["elite_score"] for h in rows], ls="--", color=line.get_color())
+    ax_score.set(xlabel="iteration", ylabel="scalarised score (lower is better)",
+                 title="Search convergence (dashed: each member's best so far)")
     ax_score.legend(fontsize=8)
     best = [h["best_feasible_speed_m_s"] for h in history if h["member"] == 0]
     ax_speed.plot(range(len(best)), [np.nan if b is None else 1e3 * b for b in best], marker="o")
