@@ -166,7 +166,9 @@ def main(args) -> int:
     for batch in args.batch:
         try:
             row = mjx_run(batch, args.steps, options, args.unroll)
-        except Exception as err:  # out of memory ends the scan over batch sizes, not the benchmark
+        except Exception as err:  # out of device memory ends the scan over batch sizes, not the benchmark
+            if "RESOURCE_EXHAUSTED" not in str(err):
+                raise
             print(f"mjx batch {batch}: {type(err).__name__}: {str(err).splitlines()[0]}", flush=True)
             break
         if baseline:

@@ -22,14 +22,13 @@ import os
 from typing import Callable
 
 import jax
-import jax.numpy as jnp
 import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
 
-from wallbot_mjx import export, gait, ik, model, replay, simulate
+from wallbot_mjx import export, ik, model, replay, simulate
 from wallbot_mjx.design import Design, Params
-from wallbot_mjx.rollout import GRAVITY_RAMP_S, RunConfig
+from wallbot_mjx.rollout import RunConfig
 
 CONTROL_SPEC = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_XFRC_APPLIED
 STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS  # what mujoco.rollout records after each step
@@ -100,20 +99,7 @@ def at_inclination(m: mujoco.MjModel, inclination_deg: float) -> mujoco.MjModel:
 def open_loop(p: Params, cfg: RunConfig) -> export.OpenLoop:
     """The run's controls and gait flags for cfg.n_steps steps: export.open_loop's gait, or for
     cfg.hold gait.hold_command's (valves open on sealed cups: the vacuum stays at 1)."""
-    if not cfg.hold:
-        return export.open_loop(p, cfg.n_steps)
-    servo, reachable, gravity_scale = (np.asarray(x) for x in _hold(p, cfg.n_steps))
-    on = np.ones((cfg.n_steps, ik.N_LEGS), bool)
-    return export.OpenLoop(np.arange(cfg.n_steps) * model.TIMESTEP_S, servo, on.astype(np.float32), gravity_scale,
-                           on, on, np.zeros(cfg.n_steps, np.float32), reachable)
-
-
-@functools.partial(jax.jit, static_argnums=1)
-def _hold(p: Params, n_steps: int):
-    """(servo targets (n, 16), reachable (n, 4), gravity_scale (n,)) of gait.hold_command."""
-    times = jnp.arange(n_steps) * model.TIMESTEP_S
-    angles = jax.vmap(lambda t: ik.solve_legs(p, gait.hold_command(p, t).feet))(times)
-    return angles.theta.reshape(n_steps, -1), angles.reachable, gait.smoothstep(times / GRAVITY_RAMP_S)
+    return export.open_loop(p, cfg.n_steps, cfg.hold)
 
 
 def start(m: mujoco.MjModel, servo: np.ndarray) -> tuple[np.ndarray, tuple]:

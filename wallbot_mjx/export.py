@@ -57,18 +57,20 @@ class OpenLoop(NamedTuple):
         return np.concatenate([self.servo, self.vacuum], axis=1)
 
 
-def open_loop(p: Params, n_steps: int) -> OpenLoop:
-    """The rollout's controls without the physics: the same gait, IK and vacuum dynamics
-    (rollout.step), with each cup taken as sealed whenever its valve is open."""
-    return OpenLoop(np.arange(n_steps) * model.TIMESTEP_S, *(np.asarray(x) for x in _open_loop(p, n_steps)))
+def open_loop(p: Params, n_steps: int, hold: bool = False) -> OpenLoop:
+    """The rollout's controls without the physics: the same gait (or, with `hold`,
+    gait.hold_command's stance), IK and vacuum dynamics (rollout.step), with each cup taken
+    as sealed whenever its valve is open."""
+    return OpenLoop(np.arange(n_steps) * model.TIMESTEP_S, *(np.asarray(x) for x in _open_loop(p, n_steps, hold)))
 
 
-@functools.partial(jax.jit, static_argnums=1)
-def _open_loop(p: Params, n_steps: int):
+@functools.partial(jax.jit, static_argnums=(1, 2))
+def _open_loop(p: Params, n_steps: int, hold: bool):
     times = jnp.arange(n_steps) * model.TIMESTEP_S
+    command = gait.hold_command if hold else gait.command
 
     def at(t):
-        cmd = gait.command(p, t)
+        cmd = command(p, t)
         angles = ik.solve_legs(p, cmd.feet)
         return angles.theta.reshape(-1), angles.reachable, cmd.valve_open, cmd.loaded, cmd.body_advance
 
