@@ -55,6 +55,18 @@ def test_the_search_improves_on_its_initial_sample(searched):
     assert front_hypervolume(front) > front_hypervolume(initial)
 
 
+def test_members_start_apart_and_never_lose_their_elite(searched):
+    folder, _ = searched
+    history = [results.typed(r) for r in results.read_csv(folder / "history.csv")]
+    for k in range(OPTIONS.members):
+        elite = [float(h["elite_score"]) for h in history if int(h["member"]) == k]
+        assert elite == sorted(elite, reverse=True)  # the best so far only improves
+    weights = np.array([0.5, 0.5, 0.5])  # one weight thrice: the same best design would start all three
+    table = [{"climb_speed_m_s": s, "mean_power_w": 20.0, "feasible": True, "finite": True, "fell": False,
+              "reason": ""} for s in (0.01, 0.02, 0.03, 0.04)]
+    assert search._distinct_starts(table, weights, search._Scalarise(table)) == [3, 2, 1]
+
+
 def test_scalarisation_is_scaled_by_feasible_designs_not_by_a_fall():
     # A fallen robot's "climb speed" is its slide (m/s): scaled by it, every real speed
     # difference would vanish and the search would minimise power alone.

@@ -6,8 +6,8 @@ Gaussian perturbations of the normalised continuous fields (OpenAI-ES, Salimans 
 minimising one weighted Chebyshev scalarisation of (-climb speed, mean power), so together
 they trace the front; every member's perturbations go into one batch per iteration.
 Each member keeps an elite, the best design it has seen for its weights, and takes its
-optax step from there, so a noisy gradient estimate never loses a good design. The scalarisation is normalised by the feasible designs of the initial
-sample. Categorical fields are searched by population: each member starts from a distinct
+optax step from there, so a noisy gradient estimate never loses a good design. The
+scalarisation is normalised by the feasible designs of the initial sample. Categorical fields are searched by population: each member starts from a distinct
 design of the initial sample, the best one left for its weights, and keeps its choices.
 Deterministic for the config's seed.
 """
@@ -25,8 +25,8 @@ from wallbot_mjx import config as sweep_config
 from wallbot_mjx import engine_c, results, sampling, sweep
 from wallbot_mjx.simulate import simulate_batch
 
-HISTORY_COLUMNS = ("iteration", "member", "weight_speed", "score", "elite_score", "climb_speed_m_s", "mean_power_w", "feasible",
-                   "best_feasible_speed_m_s")
+HISTORY_COLUMNS = ("iteration", "member", "weight_speed", "score", "elite_score", "climb_speed_m_s",
+                   "mean_power_w", "feasible", "best_feasible_speed_m_s")
 # Added to the scalarised score of an infeasible design: above any feasible score, and
 # more the more it breaks (ranks only see the order).
 INFEASIBLE, PER_VIOLATION = 2.0, 1.0
@@ -138,7 +138,7 @@ def run(config, out_dir, options: SearchOptions = SearchOptions(), evaluate=simu
     starts = _distinct_starts(initial, weights, scalarise)
     bases = [evaluator.points[i] for i in starts]
     # each member's elite: the best design it has seen for its weights; steps start there
-    elites = [(scalarise(initial[i], w), _unit(config, evaluator.points[i])) for i, w in zip(starts, weights)]
+    elites = [(scalarise(initial[i], w), _unit(config, b)) for i, w, b in zip(starts, weights, bases)]
     centres = [u for _, u in elites]
     optimiser = optax.adam(options.learning_rate)
     states = [optimiser.init(c) for c in centres]
