@@ -41,8 +41,8 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=None, help="override the config's seed (both runs)")
     parser.add_argument("--out", default=None, help="write the figures as JSON here")
     parser.add_argument("--work", default=None,
-                        help="keep both runs' results here (default: a temporary folder); the random "
-                             "sweep resumes from it, so a second run with other search options re-simulates only the search")
+                        help="keep both runs' results here (default: a temporary folder); the random sweep "
+                             "resumes from it, so a rerun with other search options simulates only the search")
     args = parser.parse_args()
     config = sweep_config.load(args.config)
     if args.seed is not None:

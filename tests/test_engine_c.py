@@ -99,7 +99,7 @@ def test_scene_has_the_exports_physics_and_start():
 
 def test_hold_table_mirrors_hold_command():
     p = Params.from_designs(Design.baseline())
-    table = engine_c.open_loop(p, RunConfig(duration_s=0.4, hold=True))
+    table = export.open_loop(p, 200, hold=True)
     assert table.ctrl.shape == (200, 20) and (table.vacuum == 1).all() and table.valve_open.all()
     assert table.loaded.all() and (table.body_advance == 0).all() and table.reachable.all()
     np.testing.assert_allclose(table.gravity_scale, export.open_loop(p, 200).gravity_scale)

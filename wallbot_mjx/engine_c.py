@@ -96,12 +96,6 @@ def at_inclination(m: mujoco.MjModel, inclination_deg: float) -> mujoco.MjModel:
     return m
 
 
-def open_loop(p: Params, cfg: RunConfig) -> export.OpenLoop:
-    """The run's controls and gait flags for cfg.n_steps steps: export.open_loop's gait, or for
-    cfg.hold gait.hold_command's (valves open on sealed cups: the vacuum stays at 1)."""
-    return export.open_loop(p, cfg.n_steps, cfg.hold)
-
-
 def start(m: mujoco.MjModel, servo: np.ndarray) -> tuple[np.ndarray, tuple]:
     """The export's start keyframe (qpos0, legs at the first servo targets (16,)): its
     STATE_SPEC vector and replay.observe's row of it."""
@@ -181,7 +175,7 @@ def _chunk(runner: mj_rollout.Rollout, designs: list[Design], angles: np.ndarray
     to `size` designs."""
     k = len(angles)
     params = [Params.from_designs(d) for d in designs]
-    tables = [open_loop(p, cfg) for p in params]
+    tables = [export.open_loop(p, cfg.n_steps, cfg.hold) for p in params]
     bases = [scene(d, float(angles[0])) for d in designs]
     starts = [start(m, table.servo[0]) for m, table in zip(bases, tables)]
     models = [at_inclination(m, angle) for m in bases for angle in angles]  # run i is design i // k

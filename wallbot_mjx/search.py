@@ -7,8 +7,9 @@ minimising one weighted Chebyshev scalarisation of (-climb speed, mean power), s
 they trace the front; every member's perturbations go into one batch per iteration.
 Each member keeps an elite, the best design it has seen for its weights, and takes its
 optax step from there, so a noisy gradient estimate never loses a good design. The
-scalarisation is normalised by the feasible designs of the initial sample. Categorical fields are searched by population: each member starts from a distinct
-design of the initial sample, the best one left for its weights, and keeps its choices.
+scalarisation is normalised by the feasible designs of the initial sample. Categorical
+fields are searched by population: each member starts from a distinct design of the
+initial sample, the best one left for its weights, and keeps its choices.
 Deterministic for the config's seed.
 """
 
