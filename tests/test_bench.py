@@ -1,17 +1,29 @@
 """`wallbot bench`: the parts that need no MJX compile (the MJX figures come from benchmarks/)."""
 
 import argparse
+import importlib.util
 import json
+import re
+from pathlib import Path
 
+import jax
+import jax.numpy as jnp
 import mujoco
+import numpy as np
 
 from wallbot_mjx import bench
 
+_spec = importlib.util.spec_from_file_location("profile_script", Path(__file__).parents[1] / "benchmarks" / "profile.py")
+profile_script = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(profile_script)
+
 
 def test_solver_knobs_reach_the_template():
-    opt = bench.tuned_template({"iterations": 4, "ls_iterations": 3, "cone": "pyramidal"}).opt
+    opt = bench.tuned_template({"iterations": 4, "ls_iterations": 3, "cone": "pyramidal", "solver": "cg",
+                                "tolerance": 1e-6}).opt
     assert (opt.iterations, opt.ls_iterations) == (4, 3)
-    assert opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL
+    assert opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL and opt.solver == mujoco.mjtSolver.mjSOL_CG
+    assert np.isclose(opt.tolerance, 1e-6) and opt.tolerance.dtype == bench.tuned_template({}).opt.tolerance.dtype
     assert bench.tuned_template({}).opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC  # the reference is untouched
 
 
@@ -25,3 +37,40 @@ def test_mujoco_c_baseline_row_is_written_as_it_is_measured(tmp_path):
     (row,) = json.loads(out.read_text())
     assert row["engine"] == "mujoco_c" and row["batch"] == 4 and row["steps"] == 20
     assert row["steps_per_s"] > 0
+
+
+def test_profile_attributes_kernels_to_named_scopes(tmp_path):
+    """The profile script reads a real jax.profiler trace (here of the CPU runtime) and finds
+    each op's name stack in XLA's optimised HLO: a Cholesky inside a scope named like MJX's
+    solver lands in the solver's Cholesky line."""
+
+    @jax.jit
+    def f(x):
+        with jax.named_scope("step"), jax.named_scope("solve"):
+            return jnp.linalg.cholesky(x @ x.T + 64.0 * jnp.eye(64))
+
+    x = jnp.ones((64, 64))
+    compiled = f.lower(x).compile()
+    names = profile_script.op_names(compiled.as_text())
+    assert any("step/solve/" in name and "cholesky" in name for name in names.values())
+    jax.block_until_ready(compiled(x))
+    with jax.profiler.trace(str(tmp_path)):
+        jax.block_until_ready(compiled(x))
+    modules = set(re.findall(r"^HloModule ([\w.\-]+)", compiled.as_text(), re.MULTILINE))
+    events, _ = profile_script.kernel_times(str(tmp_path), modules)
+    phases = {profile_script.phase(names.get(op)) for op, _ in events}
+    assert "solver: Cholesky" in phases
+    assert profile_script.phase("jit(run)/vmap()/while/body/closed_call/step/forward/solve/while/body/while/body/"
+                                "closed_call/_linesearch.<locals>.body/reduce") == "solver: line search"
+    assert profile_script.phase(None) == profile_script.UNATTRIBUTED
+
+
+def test_guard_compares_only_designs_that_stay_on_the_wall():
+    ref = {"fell": np.array([False, False, True]), "peeled": np.array([False, False, False]),
+           "climb_speed_m_s": np.array([0.010, 0.0002, 5.0]), "mean_power_w": np.array([40.0, 30.0, 1.0])}
+    new = dict(ref, peeled=np.array([False, True, False]), climb_speed_m_s=np.array([0.0101, 0.0, 9.0]))
+    row = bench.compare_metrics(ref, new)
+    assert (row["failed_reference"], row["failed_tuned"], row["verdict_flips"]) == (1, 2, 1)
+    # only the first design stayed on the wall under both: 1 % faster, same power; the fallen
+    # third design's slide (5 -> 9 m/s) is not compared
+    assert np.isclose(row["max_rel_change_speed"], 0.01) and row["max_rel_change_power"] == 0.0

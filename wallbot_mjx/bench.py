@@ -13,6 +13,7 @@ import os
 import platform
 import time
 from pathlib import Path
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -25,6 +26,7 @@ from wallbot_mjx.design import Design, Params
 from wallbot_mjx.rollout import RunConfig
 
 BENCH_INCLINATION_DEG = 90.0
+SOLVER_OPTIONS = ("iterations", "ls_iterations", "cone", "solver", "tolerance")  # knobs of mjx.Model.opt
 
 
 def designs_around_baseline(n: int, seed: int = 0) -> list[Design]:
@@ -43,20 +45,36 @@ def _block(tree):
 
 
 def tuned_template(options: dict):
-    """The baseline template with MJX solver options replaced (iterations, ls_iterations, cone)."""
+    """The baseline template with MJX solver options replaced (iterations, ls_iterations, cone, solver, tolerance)."""
     template, _ = simulate._template()
     opts = dict(options)
     if "cone" in opts:
         opts["cone"] = getattr(mujoco.mjtCone, f"mjCONE_{opts['cone'].upper()}")
+    if "solver" in opts:
+        opts["solver"] = getattr(mujoco.mjtSolver, f"mjSOL_{opts['solver'].upper()}")
+    if "tolerance" in opts:  # a traced field: changing it needs no recompile
+        opts["tolerance"] = jnp.asarray(opts["tolerance"], template.opt.tolerance.dtype)
     return template.replace(opt=template.opt.replace(**opts)) if opts else template
+
+
+class Inputs(NamedTuple):
+    cfg: RunConfig
+    template: object  # mjx.Model
+    params: Params  # leaves (batch,)
+    angles: jnp.ndarray  # (1,) the bench inclination
+
+
+def inputs(batch: int, n_steps: int, options: dict, unroll: int = 1, seed: int = 0) -> Inputs:
+    """A benchmark's run: `batch` designs around the baseline at 90 deg for `n_steps` steps,
+    measured from the first step (no warm-up cycle), on the template with `options`."""
+    return Inputs(RunConfig(duration_s=n_steps * model.TIMESTEP_S, warmup_cycles=0, unroll=unroll),
+                  tuned_template(options), Params.from_designs(designs_around_baseline(batch, seed)),
+                  jnp.full((1,), BENCH_INCLINATION_DEG, jnp.float32))
 
 
 def mjx_run(batch: int, n_steps: int, options: dict | None = None, unroll: int = 1, seed: int = 0) -> dict:
     """Times one batched rollout of `batch` designs x 1 inclination for `n_steps` steps."""
-    cfg = RunConfig(duration_s=n_steps * model.TIMESTEP_S, warmup_cycles=0, unroll=unroll)
-    template = tuned_template(options or {})
-    params = Params.from_designs(designs_around_baseline(batch, seed))
-    angles = jnp.full((1,), BENCH_INCLINATION_DEG, jnp.float32)
+    cfg, template, params, angles = inputs(batch, n_steps, options or {}, unroll, seed)
     fn = simulate.batched_rollout(cfg)
     start = time.perf_counter()
     compiled = fn.lower(template, params, angles).compile()
@@ -80,30 +98,37 @@ def mjx_run(batch: int, n_steps: int, options: dict | None = None, unroll: int =
     }
 
 
-def accuracy_guard(options: dict, n: int = 32, duration_s: float = 12.0) -> dict:
-    """How far tuned solver options move the metrics of n fixed designs at 90 deg from the
-    reference settings: how many designs change their fell/peeled verdict, and, over the
+def guard_metrics(template, n: int = 32, duration_s: float = 12.0) -> dict:
+    """Metrics (numpy, (n, 1)) of the accuracy guard's n fixed designs at 90 deg on `template`."""
+    params = Params.from_designs(designs_around_baseline(n, seed=1))
+    angles = jnp.full((1,), BENCH_INCLINATION_DEG, jnp.float32)
+    out, _ = simulate.batched_rollout(RunConfig(duration_s=duration_s))(template, params, angles)
+    return {k: np.asarray(v) for k, v in out.items()}
+
+
+def compare_metrics(ref: dict, new: dict) -> dict:
+    """How many designs change their fell/peeled verdict from `ref` to `new`, and, over the
     designs that stay on the wall under both, the largest relative change of climb speed
     and of mean power (a fallen robot's "speed" is its slide, meaningless to compare)."""
-    designs = designs_around_baseline(n, seed=1)
-    cfg = RunConfig(duration_s=duration_s)
-    template, tuned = simulate._template()[0], tuned_template(options)
-    params = Params.from_designs(designs)
-    angles = jnp.full((1,), BENCH_INCLINATION_DEG, jnp.float32)
-    fn = simulate.batched_rollout(cfg)
-    ref, _ = fn(template, params, angles)
-    new, _ = fn(tuned, params, angles)
-    failed = lambda out: np.asarray(out["fell"]) | np.asarray(out["peeled"])  # noqa: E731
+    failed = lambda out: out["fell"] | out["peeled"]  # noqa: E731
     stayed = ~failed(ref) & ~failed(new)
     change = {}
     for key in ("climb_speed_m_s", "mean_power_w"):
-        a, b = np.asarray(ref[key])[stayed], np.asarray(new[key])[stayed]
+        a, b = ref[key][stayed], new[key][stayed]
         # speeds near zero (a design that barely climbs) are compared against 1 mm/s, not themselves
         change[key] = float(np.max(np.abs(b - a) / np.maximum(np.abs(a), 1e-3))) if a.size else None
-    return {"engine": "accuracy_guard", "options": options, "designs": n, "duration_s": duration_s,
-            "failed_reference": int(failed(ref).sum()), "failed_tuned": int(failed(new).sum()),
+    return {"failed_reference": int(failed(ref).sum()), "failed_tuned": int(failed(new).sum()),
             "verdict_flips": int(np.sum(failed(ref) != failed(new))),
             "max_rel_change_speed": change["climb_speed_m_s"], "max_rel_change_power": change["mean_power_w"]}
+
+
+def accuracy_guard(options: dict, n: int = 32, duration_s: float = 12.0) -> dict:
+    """How far tuned solver options move the metrics of n fixed designs at 90 deg from the
+    reference settings (compare_metrics)."""
+    ref = guard_metrics(simulate._template()[0], n, duration_s)
+    new = guard_metrics(tuned_template(options), n, duration_s)
+    return {"engine": "accuracy_guard", "options": options, "designs": n, "duration_s": duration_s,
+            **compare_metrics(ref, new)}
 
 
 def mujoco_c_run(batch: int, n_steps: int, threads: int | None = None) -> dict:
@@ -130,14 +155,25 @@ def mujoco_c_run(batch: int, n_steps: int, threads: int | None = None) -> dict:
             "batch": batch, "steps": n_steps, "run_s": run_s, "steps_per_s": batch * n_steps / run_s}
 
 
+def add_solver_arguments(parser) -> None:
+    """The --iterations ... --tolerance overrides of SOLVER_OPTIONS; `solver_options` reads them."""
+    parser.add_argument("--iterations", type=int, default=None, help="override the solver iterations")
+    parser.add_argument("--ls-iterations", type=int, default=None, help="override the line-search iterations")
+    parser.add_argument("--cone", choices=("elliptic", "pyramidal"), default=None, help="override the friction cone")
+    parser.add_argument("--solver", choices=("newton", "cg"), default=None, help="override the constraint solver")
+    parser.add_argument("--tolerance", type=float, default=None, help="override the solver's stopping tolerance")
+
+
+def solver_options(args) -> dict:
+    return {k: getattr(args, k) for k in SOLVER_OPTIONS if getattr(args, k) is not None}
+
+
 def add_arguments(parser) -> None:
     parser.add_argument("--batch", nargs="+", type=int, default=[64, 256])
     parser.add_argument("--steps", type=int, default=500, help="physics steps per rollout (2 ms each)")
     parser.add_argument("--c-batch", type=int, default=256, help="rollouts for the MuJoCo C baseline (0: skip it)")
     parser.add_argument("--threads", type=int, default=None, help="MuJoCo C threads (default: every core)")
-    parser.add_argument("--iterations", type=int, default=None, help="override the solver iterations")
-    parser.add_argument("--ls-iterations", type=int, default=None, help="override the line-search iterations")
-    parser.add_argument("--cone", choices=("elliptic", "pyramidal"), default=None, help="override the friction cone")
+    add_solver_arguments(parser)
     parser.add_argument("--unroll", type=int, default=1, help="lax.scan unroll of the physics loop")
     parser.add_argument("--guard", action="store_true",
                         help="with solver overrides: how far they move the metrics of fixed designs")
@@ -145,8 +181,7 @@ def add_arguments(parser) -> None:
 
 
 def main(args) -> int:
-    options = {k: v for k, v in (("iterations", args.iterations), ("ls_iterations", args.ls_iterations),
-                                 ("cone", args.cone)) if v is not None}
+    options = solver_options(args)
     rows: list[dict] = []
 
     def emit(row: dict) -> None:
