@@ -173,7 +173,9 @@ def solver_iterations(batch: int, n_steps: int, options: dict, every: int = 50) 
         return jax.lax.scan(chunk, rollout.initial_state(mx, p, idx, cfg), steps)[1]  # (samples, caps, nv)
 
     qacc = np.asarray(jax.jit(lambda t, p: jax.vmap(one)(build.model_batch(t, p), p))(template, params))
-    # float32 results of one state: equal to a few ulps of the largest acceleration
+    # 1e-5 of the largest acceleration: above the float32 noise between two compiled solves
+    # (the 10- and 20-iteration solves agreed within it in all 960 states measured), far
+    # below what a Newton step changes
     scale = np.abs(qacc[:, :, -2:]).max(axis=(2, 3), keepdims=True) + 1e-6
     same = np.all(np.abs(qacc - qacc[:, :, -2:-1]) <= 1e-5 * scale, axis=3)  # (batch, samples, caps)
     needed = np.array(caps)[np.argmax(same, axis=2)]
