@@ -28,7 +28,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from wallbot_mjx import bench, build, model, rollout, simulate
+from wallbot_mjx import bench, build, rollout, simulate
 
 # Checked in order against a kernel's name stack: the first match names its phase. MJX's
 # named scopes stop at fwd_position (collision and the constraint rows are inside it).
@@ -159,8 +159,7 @@ def solver_iterations(batch: int, n_steps: int, options: dict, every: int = 50) 
     caps = list(range(1, cap + 1)) + [2 * cap]
 
     def one(mx, p):
-        g = model.gravity(bench.BENCH_INCLINATION_DEG).astype(mx.opt.gravity.dtype)
-        mx = mx.replace(opt=mx.opt.replace(gravity=g))
+        mx = rollout.inclined(mx, bench.BENCH_INCLINATION_DEG)
 
         def chunk(state, steps):
             state, _ = jax.lax.scan(lambda s, i: (rollout.step(mx, p, idx, cfg, s, i)[0], None), state, steps)
@@ -206,7 +205,7 @@ def line_search_iterations(batch: int, n_steps: int, options: dict) -> dict:
         return val
 
     cfg, template, params, angles = bench.inputs(batch, n_steps, options)
-    run = jax.jit(lambda t, p, a: simulate._over_designs(cfg)(build.model_batch(t, p), p, a))
+    run = simulate.batched_rollout.__wrapped__(cfg)  # a fresh jit (not the cached one): traced anew
     scan_loop, solver._while_loop_scan = solver._while_loop_scan, counting_loop
     try:
         jax.block_until_ready(run(template, params, angles))

@@ -190,9 +190,14 @@ def accumulate(p: Params, cfg: RunConfig, acc: Accumulator, obs: Observation):
     return acc, attached, watts.total
 
 
+def inclined(mx: mjx.Model, inclination_deg) -> mjx.Model:
+    """The model with gravity for a climb angle (traceable)."""
+    return mx.replace(opt=mx.opt.replace(gravity=gravity(inclination_deg).astype(mx.opt.gravity.dtype)))
+
+
 def rollout(mx: mjx.Model, p: Params, inclination_deg, idx: Index, cfg: RunConfig):
     """Runs one robot at one inclination. Returns (metrics dict of scalars, Trace or None)."""
-    mx = mx.replace(opt=mx.opt.replace(gravity=gravity(inclination_deg).astype(mx.opt.gravity.dtype)))
+    mx = inclined(mx, inclination_deg)
     state = initial_state(mx, p, idx, cfg)
 
     def body(s, i):
