@@ -25,8 +25,8 @@ from wallbot_mjx.robot.design import FIELD_TYPES, Design, Params
 
 MODELS = Path(__file__).parents[1] / "models"
 BASELINE_FOLDER = MODELS / "baseline"
-# The fastest design on the front of `benchmarks/search_vs_random.py sweeps/quick.toml`
-# (seed 0), exported with `wallbot export --pareto .../pareto.csv --row 0 --out models/quick_search`.
+# The fastest design on the front of the ES search of `sweeps/quick.toml` (seed 0, by the former
+# benchmarks/search_vs_random.py), exported with `wallbot export --pareto .../pareto.csv --row 0 --out models/quick_search`.
 SEARCHED_FOLDER = MODELS / "quick_search"
 CARBON = Design.baseline().replace(material="carbon_fibre", a1_m=0.06, a2_m=0.06)
 DESIGNS = {"baseline": Design.baseline(), "searched": Design.from_toml(SEARCHED_FOLDER / "design.toml")}

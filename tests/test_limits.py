@@ -20,7 +20,7 @@ from wallbot_mjx.engines import fold, mujoco_c
 from wallbot_mjx.engines.fold import RunConfig
 from wallbot_mjx.robot import adhesion, components, ik, mass, spec
 from wallbot_mjx.robot.design import Design, Params
-from wallbot_mjx.study import config, search, tables
+from wallbot_mjx.study import config, optimisers, tables
 
 G = components.constant("physics", "gravity_m_s2")
 DESIGNS = {"mg996r": Design.baseline(), "ds3218": Design.baseline().replace(servo="ds3218")}
@@ -358,8 +358,8 @@ def test_front_and_search_follow_the_chosen_objective():
     by_range = tables.designs(rows, farther)
     assert [d["pareto_rank"] for d in by_power] == [0, 0, 1]
     assert [d["pareto_rank"] for d in by_range] == [0, 1, 0]
-    scalarise = search.Scalarise(by_range, farther.objectives)
+    scalarise = optimisers.Scalarise(by_range, farther.objectives)
     assert scalarise.ideal.tolist() == pytest.approx([0.012, 60.0])  # the best of each, both maximised
     assert scalarise(by_range[2], 0.0) < scalarise(by_range[0], 0.0)  # all weight on range: the far one
     assert scalarise(by_range[0], 1.0) < scalarise(by_range[2], 1.0)  # all on speed: the fast one
-    assert search.Scalarise(by_power).ideal.tolist() == pytest.approx([0.012, 20.0])  # the default pair
+    assert optimisers.Scalarise(by_power, config.OBJECTIVES).ideal.tolist() == pytest.approx([0.012, 20.0])  # the default pair

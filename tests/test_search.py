@@ -1,13 +1,17 @@
-"""The evolution-strategy search, on a fast synthetic evaluator with simulate_batch's signature."""
+"""The search (every method, robust objective, resume) on a fast synthetic evaluator with
+simulate_batch's signature."""
 
+import shutil
 
 import numpy as np
+import optax
 import pytest
 
-from wallbot_mjx.study import pareto, search, tables
+from wallbot_mjx.export.report import render
+from wallbot_mjx.study import es, optimisers, pareto, robust, sampling, search, tables
 from wallbot_mjx.study.config import parse
 
-from test_sweep import fake_evaluate
+from test_sweep import fake_evaluate, final_files
 
 CONFIG = parse({
     "name": "search-test", "samples": 8, "sampler": "sobol", "seed": 3, "inclinations_deg": [0, 90],
@@ -15,76 +19,193 @@ CONFIG = parse({
     "design": {"stride_m": [0.02, 0.06], "period_s": [3.0, 6.0], "cup_diameter_m": [0.02, 0.05],
                "material": ["aluminium_6061", "carbon_fibre"]},
 })
-OPTIONS = search.SearchOptions(iterations=5, members=3, pairs=3, sigma=0.1, learning_rate=0.1)
+# A generation of 3 x (2 x 2 + 1) = 15 designs; 8 initial + 4 generations + 2 of a fifth.
+OPTIONS = search.SearchOptions(method="es", budget=70, members=3, pairs=2, sigma=0.1, learning_rate=0.1)
+
+
+def run(folder, method="es", **changes):
+    options = search.SearchOptions(**{**OPTIONS.__dict__, "method": method, **changes})
+    return search.run_search(CONFIG, folder, options, evaluate=fake_evaluate)
+
+
+def read(folder, name="designs.csv"):
+    return [tables.typed(r) for r in tables.read_csv(folder / name)]
 
 
 @pytest.fixture(scope="module")
 def searched(tmp_path_factory):
     folder = tmp_path_factory.mktemp("search")
-    front = search.run_search(CONFIG, folder, OPTIONS, evaluate=fake_evaluate)
-    return folder, front
+    return folder, run(folder)
 
 
-def test_writes_front_history_and_convergence_plot(searched):
+def test_writes_front_history_and_plot_at_the_exact_budget(searched):
     folder, front = searched
     history = tables.read_csv(folder / "history.csv")
-    assert len(history) == OPTIONS.iterations * OPTIONS.members
+    assert [int(h["simulations"]) for h in history] == [8, 23, 38, 53, 68, 70]
     assert (folder / "plots" / "convergence.png").stat().st_size > 0
-    pareto_rows = tables.read_csv(folder / "pareto.csv")
-    assert len(pareto_rows) == len(front) > 0
-    simulated = {int(r["design_id"]) for r in tables.read_csv(folder / "designs.csv")}
-    assert len(simulated) == CONFIG.samples + OPTIONS.iterations * OPTIONS.simulations_per_iteration
+    assert len(tables.read_csv(folder / "pareto.csv")) == len(front) > 0
+    assert [d["design_id"] for d in read(folder)] == list(range(OPTIONS.budget))
+    volumes = [float(h["hypervolume"]) for h in history]
+    assert volumes == sorted(volumes)  # of everything seen so far: never shrinks
 
 
-def test_deterministic_for_a_seed(searched, tmp_path):
+@pytest.mark.parametrize("method", search.METHOD_NAMES)
+def test_every_method_spends_the_budget_deterministically(method, tmp_path):
+    run(tmp_path / "a", method)
+    run(tmp_path / "b", method)
+    for name in ("designs.csv", "history.csv", "results.csv"):
+        assert (tmp_path / "a" / name).read_text() == (tmp_path / "b" / name).read_text(), name
+    table = read(tmp_path / "a")
+    assert len(table) == OPTIONS.budget
+    baseline = sampling.points(CONFIG)[0]
+    assert all(table[0][f] == baseline[f] for f in CONFIG.varied)  # the baseline starts every method
+    for d in table:  # every asked design inside the design space
+        for f, (low, high) in CONFIG.ranges.items():
+            assert low <= d[f] <= high, (method, f)
+        assert d["material"] in CONFIG.choices["material"]
+
+
+class Killed(Exception):
+    pass
+
+
+@pytest.mark.parametrize("method", ["es", "tpe", "pymoo-nsga2", "cmaes"])
+def test_a_killed_search_resumes_to_the_same_files(method, tmp_path):
+    run(tmp_path / "whole", method)
+    calls = []
+
+    def dies_in_generation_three(designs, inclinations_deg, cfg):
+        calls.append(len(designs))
+        if len(calls) == 4:
+            raise Killed
+        return fake_evaluate(designs, inclinations_deg, cfg)
+
+    options = search.SearchOptions(**{**OPTIONS.__dict__, "method": method})
+    with pytest.raises(Killed):
+        search.run_search(CONFIG, tmp_path / "killed", options, evaluate=dies_in_generation_three)
+    assert len(list((tmp_path / "killed" / "generations").glob("*.csv"))) == 3
+    resumed = []
+    search.run_search(CONFIG, tmp_path / "killed", options,
+                      evaluate=lambda d, a, c: (resumed.append(len(d)), fake_evaluate(d, a, c))[1])
+    assert sum(resumed) == OPTIONS.budget - 8 - 2 * options.batch  # only the missing generations ran
+    assert final_files(tmp_path / "killed") == final_files(tmp_path / "whole")
+
+
+def test_a_folder_of_another_search_is_refused(searched):
     folder, _ = searched
-    search.run_search(CONFIG, tmp_path, OPTIONS, evaluate=fake_evaluate)
-    for name in ("pareto.csv", "history.csv", "designs.csv"):
-        assert (tmp_path / name).read_text() == (folder / name).read_text(), name
-
-
-def front_hypervolume(rows, reference=(0.0, 60.0)) -> float:
-    values = np.array([[r["climb_speed_m_s"], r["mean_power_w"]] for r in rows if r["feasible"]], float)
-    return pareto.hypervolume_2d(values, [True, False], reference) if len(values) else 0.0
+    with pytest.raises(ValueError, match="holds another search"):
+        run(folder, "tpe")
 
 
 def test_the_search_improves_on_its_initial_sample(searched):
     folder, front = searched
-    table = [tables.typed(r) for r in tables.read_csv(folder / "designs.csv")]
+    table = read(folder)
+    reference = pareto.reference_point(table, CONFIG.objectives)
     initial = [d for d in table if d["design_id"] < CONFIG.samples]
-    assert front_hypervolume(front) > front_hypervolume(initial)
+    assert pareto.table_hypervolume(front, CONFIG.objectives, reference) > pareto.table_hypervolume(
+        initial, CONFIG.objectives, reference)
 
 
-def test_members_start_apart_and_never_lose_their_elite(searched):
-    folder, _ = searched
-    history = [tables.typed(r) for r in tables.read_csv(folder / "history.csv")]
-    for k in range(OPTIONS.members):
-        elite = [float(h["elite_score"]) for h in history if int(h["member"]) == k]
-        assert elite == sorted(elite, reverse=True)  # the best so far only improves
+def test_the_es_elite_never_worsens():
+    rng = np.random.default_rng(0)
+    optimiser = optax.adam(0.1)
+    state = es.init(np.full(3, 0.5), 1.0, optimiser)
+    elites = [state.elite_score]
+    for _ in range(20):
+        noise = rng.standard_normal((2, 3))
+        points = es.ask(state, noise, 0.1)
+        state = es.tell(state, points, noise, rng.random(len(points)) + 0.5, 0.1, optimiser)
+        elites.append(state.elite_score)
+    assert elites == sorted(elites, reverse=True) and elites[-1] < 1.0
+
+
+def test_members_start_apart():
     weights = np.array([0.5, 0.5, 0.5])  # one weight thrice: the same best design would start all three
     table = [{"climb_speed_m_s": s, "mean_power_w": 20.0, "feasible": True, "finite": True, "fell": False,
               "reason": ""} for s in (0.01, 0.02, 0.03, 0.04)]
-    assert search._distinct_starts(table, weights, search.Scalarise(table)) == [3, 2, 1]
+    assert optimisers.distinct_starts(table, weights, optimisers.Scalarise(table, CONFIG.objectives)) == [3, 2, 1]
 
 
 def test_scalarisation_is_scaled_by_feasible_designs_not_by_a_fall():
     # A fallen robot's "climb speed" is its slide (m/s): scaled by it, every real speed
     # difference would vanish and the search would minimise power alone.
     row = lambda speed, watts, ok, fell=False: {"climb_speed_m_s": speed, "mean_power_w": watts,  # noqa: E731
-                                                 "feasible": ok, "finite": True, "fell": fell, "reason": ""}
+                                                 "feasible": ok, "finite": True, "fell": fell,
+                                                 "reason": "" if ok else "fell"}
     table = [row(0.010, 20.0, True), row(0.014, 30.0, True), row(-40.0, 25.0, False, fell=True)]
-    scalarise = search.Scalarise(table)
+    scalarise = optimisers.Scalarise(table, CONFIG.objectives)
     assert scalarise.ideal.tolist() == pytest.approx([0.014, 20.0])
     assert scalarise.scale.tolist() == pytest.approx([0.004, 10.0])
     assert scalarise(row(0.014, 30.0, True), 1.0) < scalarise(row(0.010, 30.0, True), 1.0)
+    assert scalarise(table[2], 0.5) > max(scalarise(d, 0.5) for d in table[:2])
 
 
-def test_hypervolume_matches_hand_computed_area():
-    # Two points (speed up, power down) against reference (0, 10): union of two rectangles.
-    points = np.array([[2.0, 4.0], [1.0, 2.0]])
-    assert pareto.hypervolume_2d(points, [True, False], (0.0, 10.0)) == pytest.approx(2 * 6 + 1 * 2)
+def test_perturbed_variants_move_each_quantity_by_its_tolerance():
+    point = {"a1_m": 0.07, "a2_m": 0.06, "a3_m": 0.05, "a4_m": 0.055, "cup_area_factor": 0.8, "payload_kg": 0.5}
+    signs = robust.corner_signs()
+    nominal, *moved = robust.variants(point, signs)
+    assert nominal == point
+    for s, v in zip(signs, moved):
+        # exact to round_sig's 6 significant digits
+        assert [v[f] - point[f] for f in robust.LINKS] == pytest.approx(list(s[:4] * 0.002), abs=1e-7)
+        assert v["cup_area_factor"] == pytest.approx(0.8 * (1 + 0.1 * s[4]), rel=1e-6)
+        assert v["payload_kg"] == pytest.approx(0.5 * (1 + 0.2 * s[5]), rel=1e-6)
+    assert (signs[0::2] == -signs[1::2]).all()  # corners and their opposites: each quantity both ways
+
+
+@pytest.fixture(scope="module")
+def robust_search(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("robust")
+    return folder, run(folder, "es", robust=True, budget=100)
+
+
+def test_the_robust_objective_is_the_worst_case_over_the_variants(robust_search):
+    folder, front = robust_search
+    table = read(folder)
+    assert len(table) == 100 // (1 + robust.PERTURBED_VARIANTS)
+    rows = [tables.typed({k: v for k, v in r.items() if k != "variant"}) | {"variant": int(r["variant"])}
+            for r in tables.read_csv(folder / search.ROBUST_RESULTS_CSV)]
+    per_variant = search.variant_tables(rows, 1 + robust.PERTURBED_VARIANTS, CONFIG)
+    for k, d in enumerate(table):
+        group = [t[k] for t in per_variant]
+        assert d["climb_speed_m_s"] == min(g["climb_speed_m_s"] for g in group)
+        assert d["mean_power_w"] == max(g["mean_power_w"] for g in group)
+        assert d["feasible"] == all(g["feasible"] for g in group)
+    assert len(tables.read_csv(folder / "results.csv")) == len(table) * len(CONFIG.inclinations_deg)  # nominal only
+    assert all(d["feasible"] for d in front)
+
+
+def test_the_front_is_re_evaluated_off_the_nominal_point(robust_search):
+    folder, front = robust_search
+    summary = robust.read_summary(folder)
+    assert [r["design_id"] for r in summary] == [d["design_id"] for d in front]
+    runs = tables.read_csv(folder / robust.ROBUSTNESS_RESULTS_CSV)
+    angles = sorted({float(r["inclination_deg"]) for r in runs})
+    assert angles == [0.0, 30.0, 60.0, 75.0, 90.0]
+    for k, r in enumerate(summary):
+        mine = [x for x in runs if int(x["design_id"]) == k]
+        assert len(mine) == len(angles) * (1 + robust.PERTURBED_VARIANTS)
+        at_60 = next(x for x in mine if x["variant"] == "0" and float(x["inclination_deg"]) == 60.0)
+        assert r["feasible_at_60_deg"] == (at_60["feasible"] == "True")
+        assert r["stays_feasible"] == all(x["feasible"] == "True" for x in mine)
+        assert r["worst_climb_speed_m_s"] <= r["climb_speed_m_s"]
+
+
+def test_report_robust_reevaluates_a_folder_and_says_which_designs_stay_feasible(searched, tmp_path):
+    folder, front = searched
+    copy = tmp_path / "copy"
+    shutil.copytree(folder, copy)
+    summary = search.reevaluate_folder(copy, fake_evaluate)
+    assert len(summary) == len(front)
+    text = render(copy)
+    assert "## Off the nominal point" in text
+    assert f"{sum(r['stays_feasible'] for r in summary)} of {len(front)} stay feasible at every angle" in text
 
 
 def test_bad_options_are_one_line_errors():
     with pytest.raises(ValueError, match="pairs"):
         search.SearchOptions(pairs=0)
+    with pytest.raises(ValueError, match="method: expected one of es, nsga2"):
+        search.SearchOptions(method="bayes")
+    with pytest.raises(ValueError, match="budget"):
+        search.SearchOptions(budget=0)

@@ -1,19 +1,28 @@
-"""`wallbot report results/<name> [--design ID]`: a Markdown page on one design of a sweep or search."""
+"""`wallbot report results/<name> [--design ID] [--robust]`: a Markdown page on one design of a sweep or search."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
+from wallbot_mjx import engines
+from wallbot_mjx.cli import add_engine_argument
 from wallbot_mjx.export.report import REPORT_MD, render
+from wallbot_mjx.study import robust, search
 
 
 def add_arguments(parser) -> None:
     parser.add_argument("folder", help="a results folder (results/<name>/)")
     parser.add_argument("--design", type=int, help="design_id to report (default: the fastest on the front)")
     parser.add_argument("--out", help=f"Markdown file (default: <folder>/{REPORT_MD})")
+    parser.add_argument("--robust", action="store_true",
+                        help="first re-run the front at 30, 60, 75 deg and under manufacturing and payload "
+                             f"tolerances ({robust.ROBUSTNESS_CSV}); the report says which designs stay feasible")
+    add_engine_argument(parser)
 
 
 def main(args) -> int:
+    if args.robust:
+        search.reevaluate_folder(args.folder, engines.choose(args.engine))
     out = Path(args.out) if args.out else Path(args.folder) / REPORT_MD
     text = render(args.folder, args.design, out)
     out.write_text(text)

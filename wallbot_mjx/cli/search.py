@@ -1,4 +1,4 @@
-"""`wallbot search sweeps/quick.toml`: an evolution-strategy search over a sweep's design space."""
+"""`wallbot search sweeps/quick.toml [--method tpe] [--budget 264] [--robust]`: a search over a sweep's design space."""
 
 from __future__ import annotations
 
@@ -7,23 +7,33 @@ from pathlib import Path
 from wallbot_mjx import engines
 from wallbot_mjx.cli import add_engine_argument
 from wallbot_mjx.study import config as sweep_config
-from wallbot_mjx.study.search import SearchOptions, run_search
+from wallbot_mjx.study.search import METHOD_NAMES, SearchOptions, run_search
 
 
 def add_arguments(parser) -> None:
     parser.add_argument("config", help="sweep file whose design space, climbs and constraints to search")
     parser.add_argument("--out", help="results folder (default: results/<name>-search/)")
     defaults = SearchOptions()
-    for key in ("iterations", "members", "pairs"):
-        parser.add_argument(f"--{key}", type=int, default=getattr(defaults, key))
+    parser.add_argument("--method", choices=METHOD_NAMES, default=defaults.method,
+                        help=f"search method (default {defaults.method}: the best at the budgets measured, README)")
+    parser.add_argument("--budget", type=int, default=defaults.budget,
+                        help="simulations in all, the initial sample's included")
+    for key in ("members", "pairs"):
+        parser.add_argument(f"--{key}", type=int, default=getattr(defaults, key),
+                            help="es and cmaes members; es pairs; a generation is members x (2 pairs + 1) designs")
     for key in ("sigma", "learning_rate"):
-        parser.add_argument(f"--{key.replace('_', '-')}", dest=key, type=float, default=getattr(defaults, key))
+        parser.add_argument(f"--{key.replace('_', '-')}", dest=key, type=float, default=getattr(defaults, key),
+                            help="es only")
+    parser.add_argument("--robust", action="store_true",
+                        help="judge each design by its worst case over manufacturing and payload tolerances "
+                             "(run in the same batch), and re-evaluate the front at unseen angles (robustness.csv)")
     add_engine_argument(parser)
 
 
 def main(args) -> int:
     config = sweep_config.load(args.config)
-    options = SearchOptions(args.iterations, args.members, args.pairs, args.sigma, args.learning_rate)
+    options = SearchOptions(args.method, args.budget, args.members, args.pairs, args.sigma, args.learning_rate,
+                            args.robust)
     out = Path(args.out or Path("results") / f"{config.name}-search")
     front = run_search(config, out, options, evaluate=engines.choose(args.engine))
     print(f"{len(front)} designs on the front; fastest: "

@@ -14,7 +14,7 @@ from pathlib import Path
 from wallbot_mjx.engines import fold
 from wallbot_mjx.robot import mass
 from wallbot_mjx.robot.design import FIELD_TYPES, Design, Params
-from wallbot_mjx.study import tables
+from wallbot_mjx.study import robust, tables
 
 REPORT_MD = "report.md"
 
@@ -68,6 +68,25 @@ def _per_inclination(row: dict, rows: list[dict]) -> list[str]:
     return ["## Metrics per inclination", ""] + _table(head, body)
 
 
+def _robustness(folder: Path) -> list[str]:
+    """The front off the nominal point, where `wallbot report --robust` or `wallbot search --robust`
+    re-evaluated it (robustness.csv)."""
+    if not (folder / robust.ROBUSTNESS_CSV).exists():
+        return []
+    rows = robust.read_summary(folder)
+    out = ["## Off the nominal point", "",
+           f"Each front design re-run nominal and at {robust.PERTURBED_VARIANTS} corners of the tolerances (links "
+           f"±{robust.LINK_TOLERANCE_M * 1e3:g} mm, cup force ±{robust.CUP_FORCE_TOLERANCE:.0%}, payload "
+           f"±{robust.PAYLOAD_TOLERANCE:.0%}), at the search's angles and at "
+           f"{', '.join(f'{a:g}' for a in robust.UNSEEN_INCLINATIONS_DEG)}°; worst case over the corners at the "
+           f"search's angles. {sum(r['stays_feasible'] for r in rows)} of {len(rows)} stay feasible at every angle "
+           "and corner.", ""]
+    if not rows:
+        return out
+    head = [k for k in rows[0] if k != "fails"]
+    return out + _table(head, [[r[k] for k in head] for r in rows])
+
+
 def _plots(folder: Path, out: Path) -> list[str]:
     pictures = sorted((folder / "plots").glob("*.png"))
     if not pictures:
@@ -99,5 +118,6 @@ def render(folder, design_id: int | None = None, out: Path | None = None) -> str
              f"Results folder `{folder}`; git commit {manifest.get('git_commit', 'unknown')}, "
              f"device {manifest.get('device', 'unknown')}.", ""]
     lines += _front_section(row, front, table, folder / "pareto.csv")
+    lines += _robustness(folder)
     lines += _parameters(design) + _mass_budget(design) + _per_inclination(row, per_angle) + _plots(folder, out)
     return "\n".join(lines)

@@ -50,3 +50,18 @@ def front(table: list[dict]) -> list[dict]:
     """The designs of rank 0, fastest first (then least power, then design_id)."""
     on_front = [d for d in table if d["pareto_rank"] == 0]
     return sorted(on_front, key=lambda d: (-d["climb_speed_m_s"], d["mean_power_w"], d["design_id"]))
+
+
+def reference_point(table: list[dict], objectives: dict[str, str]) -> tuple[float, float]:
+    """A hypervolume reference for the feasible designs of `table`: 0 for an objective to
+    maximise (a robot that does not climb adds nothing), the largest feasible value for one to
+    minimise (1.0 where none is feasible)."""
+    feasible = [d for d in table if d["feasible"]]
+    return tuple(0.0 if sense == "max" else max((float(d[k]) for d in feasible), default=1.0)
+                 for k, sense in objectives.items())
+
+
+def table_hypervolume(table: list[dict], objectives: dict[str, str], reference) -> float:
+    """Hypervolume of the feasible designs of `table` over `objectives` (0 where none is feasible)."""
+    values = np.array([[d[k] for k in objectives] for d in table if d["feasible"]], float).reshape(-1, 2)
+    return hypervolume_2d(values, [s == "max" for s in objectives.values()], reference)

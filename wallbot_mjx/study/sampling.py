@@ -21,12 +21,41 @@ from wallbot_mjx.study.config import SweepConfig
 from wallbot_mjx.robot.design import Design
 
 
+def base_point(config: SweepConfig) -> dict:
+    """The baseline with the sweep's fixed values: design 0, and what every draw starts from."""
+    return {**Design.baseline().to_dict(), **config.fixed}
+
+
 def points(config: SweepConfig) -> list[dict]:
     """Every design's field mapping: [0] the baseline with the fixed values, then the draws."""
-    base = {**Design.baseline().to_dict(), **config.fixed}
+    base = base_point(config)
     n = config.samples - 1
-    rows = _grid(config, n) if config.sampler == "grid" else _draws(config, n)
+    if config.sampler == "grid":
+        rows = _grid(config, n)
+    else:
+        rows = _draws(config, UNIT_CUBES[config.sampler](n, len(config.varied), config.seed))
     return [base] + [{**base, **dict(zip(config.varied, row))} for row in rows]
+
+
+def from_cube(config: SweepConfig, cube: np.ndarray) -> list[dict]:
+    """The points of unit-cube rows (n, len(config.varied)), mapped as the sweep maps its draws."""
+    base = base_point(config)
+    return [{**base, **dict(zip(config.varied, row))} for row in _draws(config, np.clip(cube, 0.0, 1.0 - 1e-12))]
+
+
+def to_cube(config: SweepConfig, point: dict) -> np.ndarray:
+    """The unit-cube row of a point (inverse of from_cube; a choice at its slice's centre, a value
+    outside its range at the nearer face)."""
+    row = []
+    for f in config.varied:
+        if f in config.choices:
+            names = config.choices[f]
+            row.append((names.index(point[f]) + 0.5) / len(names) if point[f] in names else 0.5)
+        else:
+            low, high = config.ranges[f]
+            span = high - low + 1 if isinstance(low, int) else high - low
+            row.append((point[f] - low + (0.5 if isinstance(low, int) else 0.0)) / span)
+    return np.clip(np.array(row, float), 0.0, 1.0)
 
 
 # n points in [0, 1)^dims for each seeded sampler. Sobol is drawn as a power of two, which
@@ -38,8 +67,7 @@ UNIT_CUBES = {
 }
 
 
-def _draws(config: SweepConfig, n: int) -> list[tuple]:
-    cube = UNIT_CUBES[config.sampler](n, len(config.varied), config.seed)
+def _draws(config: SweepConfig, cube: np.ndarray) -> list[tuple]:
     columns = [_scale(config, f, cube[:, j]) for j, f in enumerate(config.varied)]
     return list(zip(*columns))
 

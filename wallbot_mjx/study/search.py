@@ -1,47 +1,59 @@
-"""An evolution-strategy search with optax over a sweep's design space (`wallbot search`).
+"""A search over a sweep's design space at a budget of simulations (`wallbot search`).
 
-The simulation has contacts, so the gradient is estimated without `jax.grad`: es.py's
-antithetic perturbations of the normalised continuous fields, fed to `optax.adam`.
-Several members search at once, each minimising one weighted Chebyshev scalarisation of the
-sweep's two objectives (climb speed, and mean power or climb height per charge), so together
-they trace the front; every member's perturbations go into one batch per iteration.
-Each member keeps an elite, the best design it has seen for its weights, and takes its
-optax step from there, so a noisy gradient estimate never loses a good design. The
-scalarisation is normalised by the feasible designs of the initial sample. Categorical
-fields are searched by population: each member starts from a distinct design of the
-initial sample, the best one left for its weights, and keeps its choices.
-Deterministic for the config's seed.
+The loop is the same for every method (optimisers.py's init / ask / tell; METHODS): the
+config's initial sample (design 0, the baseline, then its sampler's draws) is simulated and
+told, then one generation at a time the method asks a batch, the batch is simulated as one
+(in chunks of the config's chunk_size) and told, until the budget, the initial sample
+included, is spent. With `robust`, every design runs nominal and under robust.py's
+perturbations in the same batch and is judged by the worst case (each variant counts as a
+simulation).
+
+Each generation's rows are written to DIR/generations/ whole or not at all. Started again
+with the same command, a killed search replays its method from those files (the methods are
+deterministic for the seed, so they ask the same designs again), simulates only what is
+missing and ends with the same files. Output as a sweep's (results.csv, designs.csv,
+pareto.csv, manifest.json) plus history.csv, plots/convergence.png and, with `robust`,
+robust_results.csv (every variant's rows) and robustness.csv (the front off the nominal point).
 """
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
-import optax
 
-from wallbot_mjx.study import es, files, pareto, sampling, sweep, tables
-from wallbot_mjx.study.config import OBJECTIVES
+from wallbot_mjx.study import files, pareto, peers, robust, sampling, sweep, tables
+from wallbot_mjx.study.members import ES_LEARNING_RATE, ES_SIGMA, cmaes_method, es_method
+from wallbot_mjx.study.config import Constraints, SweepConfig
+from wallbot_mjx.study.optimisers import Problem
 
-HISTORY_COLUMNS = ("iteration", "member", "weight_speed", "score", "elite_score", "climb_speed_m_s",
-                   "mean_power_w", "climb_height_per_charge_m", "feasible", "best_feasible_speed_m_s")
-# Added to the scalarised score of an infeasible design: above any feasible score, and
-# more the more it breaks (ranks only see the order).
-INFEASIBLE, PER_VIOLATION = 2.0, 1.0
+# The method `wallbot search` runs unless told otherwise: the best mean hypervolume at every
+# budget of benchmarks/search_peers.py (README, "Search methods").
+DEFAULT_METHOD = "tpe"
+METHOD_NAMES = ("es", "nsga2", "tpe", "pymoo-nsga2", "cmaes", "sobol")
+HISTORY_COLUMNS = ("generation", "simulations", "designs", "feasible", "best_feasible_speed_m_s", "hypervolume")
+ROBUST_RESULTS_CSV = "robust_results.csv"
+VARIANT_COLUMNS = (*tables.RESULT_COLUMNS, "variant")  # variant 0 is the nominal design
 
 
 @dataclass(frozen=True)
 class SearchOptions:
-    iterations: int = 6
-    members: int = 4  # scalarisations, weights evenly spread over (0, 1)
-    pairs: int = 4  # antithetic perturbation pairs per member and iteration
-    sigma: float = 0.08  # perturbation size in the unit cube of the design space
-    learning_rate: float = 0.05
+    method: str = DEFAULT_METHOD
+    budget: int = 264  # simulations in all, the initial sample's included
+    members: int = 4  # es and cmaes: scalarisations, weights evenly spread over (0, 1)
+    pairs: int = 4  # es: antithetic perturbation pairs per member and generation
+    sigma: float = ES_SIGMA  # es: perturbation size in the unit cube
+    learning_rate: float = ES_LEARNING_RATE  # es
+    robust: bool = False  # judge each design by its worst case over robust.py's perturbations
 
     def __post_init__(self):
-        for key in ("iterations", "members", "pairs"):
+        if self.method not in METHOD_NAMES:
+            raise ValueError(f"method: expected one of {', '.join(METHOD_NAMES)}, got {self.method!r}")
+        for key in ("budget", "members", "pairs"):
             if getattr(self, key) < 1:
                 raise ValueError(f"{key}: must be >= 1, got {getattr(self, key)}")
         for key in ("sigma", "learning_rate"):
@@ -49,161 +61,254 @@ class SearchOptions:
                 raise ValueError(f"{key}: must be > 0, got {getattr(self, key)}")
 
     @property
-    def simulations_per_iteration(self) -> int:
+    def batch(self) -> int:
+        """Designs per generation, for every method: the es generation's size, so that methods
+        compared at one setting see the same batches."""
         return self.members * (2 * self.pairs + 1)
+
+    @property
+    def variants(self) -> int:
+        """Simulations per design: 1, or the nominal design and its perturbed variants."""
+        return 1 + (robust.PERTURBED_VARIANTS if self.robust else 0)
+
+
+def method(options: SearchOptions):
+    """The Method of options.method."""
+    if options.method == "es":
+        return es_method(options.members, options.pairs, options.sigma, options.learning_rate)
+    if options.method == "cmaes":
+        return cmaes_method(options.members)
+    if options.method in ("nsga2", "tpe"):
+        return peers.optuna_method(options.method)
+    if options.method == "pymoo-nsga2":
+        return peers.pymoo_nsga2_method()
+    return peers.sobol_method()
 
 
 class Evaluator:
-    """Simulates points in chunks of the sweep's shape; keeps every row it made."""
+    """Simulates one generation's points (and their perturbed variants), or reads them back from
+    the generation's file; keeps every result row (CSV text, VARIANT_COLUMNS)."""
 
-    def __init__(self, config, evaluate):
-        self.config, self.evaluate = config, evaluate
-        self.points: list[dict] = []
-        self.candidates: list[sweep.Candidate] = []
-        self.rows: list[dict] = []
+    def __init__(self, config: SweepConfig, evaluate, out: Path, options: SearchOptions):
+        self.config, self.evaluate, self.out = config, evaluate, out
+        self.signs = robust.corner_signs() if options.robust else np.zeros((0, 6))
+        self.text_rows: list[dict] = []
+        self.designs = 0
+        self.simulated = 0  # simulations run now, not read back
 
-    def __call__(self, points: list[dict]) -> list[dict]:
-        """Aggregated designs.csv-style rows of `points`, in order."""
-        first = len(self.points)
-        self.points += points
-        self.candidates += [sweep.candidate(p) for p in points]
-        shape = self.config.chunk_size
-        new = []
-        for start in range(first, len(self.points), shape):
-            ids = range(start, min(start + shape, len(self.points)))
-            new += sweep.chunk_rows(ids, self.candidates, self.config, self.evaluate, shape)
-        self.rows += new
-        table = {d["design_id"]: d for d in tables.designs([tables.typed(_text(r)) for r in new], self.config)}
-        return [table[i] for i in range(first, len(self.points))]
+    @property
+    def simulations(self) -> int:
+        return self.designs * (1 + len(self.signs))
 
+    def __call__(self, generation: int, points: list[dict]) -> list[dict]:
+        """designs.csv-style rows of `points`, in order."""
+        path = self.out / "generations" / f"generation_{generation:05d}.csv"
+        if path.exists():
+            text = tables.read_csv(path)
+            self._check(path, text, points)
+        else:
+            text = evaluate_variants(points, self.signs, self.config, self.evaluate, self.designs)
+            files.write_atomic(path, tables.to_csv(text, VARIANT_COLUMNS))
+            self.simulated += len(points) * (1 + len(self.signs))
+        self.designs += len(points)
+        self.text_rows += text
+        return self.table(text)
 
-def _text(row: dict) -> dict:
-    """A result row as it reads back from CSV (the sweep's tables are built from that)."""
-    return {k: tables.csv_cell(v) for k, v in row.items()}
+    def _check(self, path: Path, text: list[dict], points: list[dict]) -> None:
+        first = self.config.inclinations_deg[0]
+        stored = [r for r in text if r["variant"] == "0" and float(r["inclination_deg"]) == first]
+        asked = [sweep_fields(p) for p in points]
+        if [{f: r[f] for f in tables.FIELD_TYPES} for r in stored] != asked:
+            raise ValueError(f"{path}: holds other designs than this search asks (another method, seed or "
+                             "code?); remove the folder or choose --out")
 
-
-class Scalarise:
-    """Weighted Chebyshev scalarisation of the two objectives (config.objectives: climb speed up,
-    then mean power down or climb height per charge up), each a gap to the best of the initial
-    sample, normalised by that sample."""
-
-    def __init__(self, table: list[dict], objectives: dict[str, str] = OBJECTIVES):
-        self.keys = tuple(objectives)
-        self.sign = np.array([-1.0 if sense == "max" else 1.0 for sense in objectives.values()])
-        # Scaled by the feasible designs: a fallen robot's "speed" is its slide down the wall
-        # (metres per second), whose spread would drown every real difference in speed.
-        usable = [d for d in table if d["feasible"]]
-        if len(usable) < 2:
-            usable = [d for d in table if d["finite"] and not d["fell"]] or [d for d in table if d["finite"]]
-        values = np.array([[d[k] for k in self.keys] for d in usable], float).reshape(-1, len(self.keys))
-        self.ideal = np.where(self.sign < 0, values.max(0), values.min(0))
-        self.scale = np.maximum(np.ptp(values, 0), 1e-9)
-
-    def __call__(self, d: dict, weight: float) -> float:
-        if d[self.keys[0]] is None:  # failed validation: never simulated
-            return INFEASIBLE + 3 * PER_VIOLATION
-        gaps = self.sign * (np.array([d[k] for k in self.keys], float) - self.ideal) / self.scale
-        w = np.array([weight, 1.0 - weight])
-        score = float(np.max(w * gaps) + 0.05 * np.sum(w * gaps))
-        if not np.isfinite(score):
-            score = INFEASIBLE
-        if not d["feasible"]:
-            score += INFEASIBLE + PER_VIOLATION * len(d["reason"].split("; "))
-        return score
+    def table(self, text: list[dict]) -> list[dict]:
+        """designs.csv rows of result rows: the nominal ones, or the worst case over the variants."""
+        rows = [tables.typed(r) for r in text]
+        return worst_case(variant_tables(rows, 1 + len(self.signs), self.config), self.config)
 
 
-def _unit(config, point: dict) -> np.ndarray:
-    return np.array([(point[f] - lo) / (hi - lo) for f, (lo, hi) in _continuous(config).items()])
+def sweep_fields(point: dict) -> dict:
+    """A point's design fields as results.csv writes them (the validated design's, where it is valid)."""
+    return {f: tables.csv_cell(v) for f, v in sweep.candidate(point).fields.items()}
 
 
-def _point(config, base: dict, u: np.ndarray) -> dict:
-    values = {}
-    for x, (f, (lo, hi)) in zip(np.clip(u, 0.0, 1.0), _continuous(config).items()):
-        values[f] = sampling.round_sig(lo + x * (hi - lo))
-    return {**base, **values}
-
-
-def _continuous(config) -> dict:
-    return {f: r for f, r in config.ranges.items() if isinstance(r[0], float)}
-
-
-def run_search(config, out_dir, options: SearchOptions = SearchOptions(), *, evaluate) -> list[dict]:
-    """Searches the design space of `config` with the engine `evaluate` (an engine's
-    simulate_batch); writes results like a sweep plus history.csv; returns the Pareto front
-    (rows of pareto.csv)."""
-    if not _continuous(config):
-        raise ValueError("design: the search needs at least one numeric range to optimise")
+def run_search(config: SweepConfig, out_dir, options: SearchOptions = SearchOptions(), *, evaluate) -> list[dict]:
+    """Searches (or resumes a search of) the design space of `config` with the engine `evaluate`
+    (an engine's simulate_batch) into out_dir; returns the Pareto front (rows of pareto.csv)."""
     started = time.perf_counter()
     out = Path(out_dir)
-    rng = np.random.default_rng(config.seed)
-    evaluator = Evaluator(config, evaluate)
-    initial = evaluator(sampling.points(config))
-    scalarise = Scalarise(initial, config.objectives)
-    weights = (np.arange(options.members) + 0.5) / options.members
-    starts = _distinct_starts(initial, weights, scalarise)
-    bases = [evaluator.points[i] for i in starts]
-    optimiser = optax.adam(options.learning_rate)
-    states = [es.init(_unit(config, b), scalarise(initial[i], w), optimiser) for i, w, b in zip(starts, weights, bases)]
-    history, best = [], -np.inf
+    _claim(out, config, options)
+    evaluator = Evaluator(config, evaluate, out, options)
+    initial = sampling.points(config)[:max(1, options.budget // options.variants)]
+    problem = Problem(config, initial, evaluator(0, initial), options.batch, config.seed)
+    chosen = method(options)
+    state = chosen.init(problem)
+    sizes = [len(initial)]
+    while (room := (options.budget - evaluator.simulations) // options.variants) > 0:
+        state, points = chosen.ask(state)
+        if not points:  # the method has nothing more to ask
+            break
+        rows = evaluator(len(sizes), points[:room])
+        sizes.append(len(rows))
+        if len(rows) < len(points):  # the budget ended inside this generation
+            break
+        state = chosen.tell(state, rows)
 
-    for iteration in range(options.iterations):
-        noise = rng.standard_normal((options.members, options.pairs, len(states[0].centre)))
-        asked = [es.ask(state, noise[k], options.sigma) for k, state in enumerate(states)]
-        table = evaluator([_point(config, bases[k], u) for k, units in enumerate(asked) for u in units])
-        per_member = 2 * options.pairs + 1
-        for k, w in enumerate(weights):
-            rows = table[k * per_member:(k + 1) * per_member]
-            scores = np.array([scalarise(d, w) for d in rows])
-            states[k] = es.tell(states[k], asked[k], noise[k], scores, options.sigma, optimiser)
-            best = max([best, *(d["climb_speed_m_s"] for d in rows if d["feasible"])])
-            centre = rows[0]
-            history.append({"iteration": iteration, "member": k, "weight_speed": round(float(w), 6),
-                            "score": scores[0], "elite_score": states[k].elite_score,
-                            "climb_speed_m_s": centre["climb_speed_m_s"],
-                            "mean_power_w": centre["mean_power_w"],
-                            "climb_height_per_charge_m": centre["climb_height_per_charge_m"],
-                            "feasible": centre["feasible"],
-                            "best_feasible_speed_m_s": best if np.isfinite(best) else None})
-
-    text_rows = [_text(r) for r in evaluator.rows]
-    table = tables.designs([tables.typed(r) for r in text_rows], config)
-    tables.write_tables(out, text_rows, table)
+    table = evaluator.table(evaluator.text_rows)
+    nominal = [{k: v for k, v in r.items() if k != "variant"} for r in evaluator.text_rows if r["variant"] == "0"]
+    tables.write_tables(out, nominal, table)
+    if options.robust:
+        files.write_atomic(out / ROBUST_RESULTS_CSV, tables.to_csv(evaluator.text_rows, VARIANT_COLUMNS))
+        reevaluate(pareto.front(table), config, evaluate, out)
+    history = _history(table, sizes, options.variants, config.objectives)
     files.write_atomic(out / "history.csv", tables.to_csv(history, HISTORY_COLUMNS))
-    _plot_history(out / "plots" / "convergence.png", history)
+    _plot_history(out / "plots" / "convergence.png", history, options.method)
     tables.write_manifest(out, config, {"wall_s": round(time.perf_counter() - started, 3),
-                                        "simulations": len(evaluator.points), "search": asdict(options)})
+                                        "simulations": evaluator.simulations,
+                                        "simulations_computed": evaluator.simulated, "search": asdict(options)})
     return pareto.front(table)
 
 
-def _distinct_starts(initial: list[dict], weights: np.ndarray, scalarise) -> list[int]:
-    """For each weight, the initial design that scores best for it and no member took before:
-    members that start apart trace different stretches of the front."""
-    taken: list[int] = []
-    for w in weights:
-        free = [i for i in range(len(initial)) if i not in taken] or list(range(len(initial)))
-        taken.append(min(free, key=lambda i: scalarise(initial[i], w)))
-    return taken
+def variant_tables(rows: list[dict], count: int, config: SweepConfig) -> list[list[dict]]:
+    """designs.csv-style tables of typed VARIANT_COLUMNS rows, one per variant 0..count-1."""
+    return [tables.designs([r for r in rows if r["variant"] == v], config) for v in range(count)]
 
 
-def _plot_history(path: Path, history: list[dict]) -> None:
+def worst_case(per_variant: list[list[dict]], config: SweepConfig) -> list[dict]:
+    """Each design's row over its variants (tables of the same designs in the same order): the
+    nominal design's fields, every metric at its worst, feasible only if every variant is,
+    ranked again."""
+    table = []
+    for group in zip(*per_variant):
+        row = dict(group[0])
+        simulated = [d for d in group if d["finite"] is not None]
+        for metric, worse in tables.WORSE.items():
+            values = [d[metric] for d in simulated]
+            row[metric] = tables.aggregate(values, worse, "worst") if values and row[metric] is not None else None
+        row["feasible"] = all(d["feasible"] for d in group)
+        reasons = [r for r in group[0]["reason"].split("; ") if r]
+        reasons += sorted({f"{r} (perturbed)" for d in group[1:] for r in d["reason"].split("; ") if r} - set(reasons))
+        row["reason"] = "; ".join(reasons)
+        table.append(row)
+    return tables.rank(table, config)
+
+
+def config_of(folder) -> SweepConfig:
+    """The config a results folder of `wallbot sweep` or `wallbot search` was made with (config.json)."""
+    stamp = Path(folder) / "config.json"
+    if not stamp.exists():
+        raise ValueError(f"{folder}: no config.json; not a results folder of wallbot sweep or search")
+    data = json.loads(stamp.read_text())
+    if "search" in data:  # a search's stamp holds its config and its options
+        data = data["config"]
+    known = {f.name for f in dataclasses.fields(SweepConfig)}
+    return dataclasses.replace(
+        SweepConfig(**{k: v for k, v in data.items() if k in known}),
+        inclinations_deg=tuple(data["inclinations_deg"]),
+        ranges={k: tuple(v) for k, v in data["ranges"].items()},
+        choices={k: tuple(v) for k, v in data["choices"].items()},
+        constraints=Constraints(**data["constraints"]))
+
+
+def evaluate_variants(points: list[dict], signs: np.ndarray, config: SweepConfig, evaluate,
+                      first_id: int = 0) -> list[dict]:
+    """VARIANT_COLUMNS rows (as CSV text) of every point and its variants at config's angles,
+    the points numbered from first_id; in batches of at most config.chunk_size designs."""
+    count = 1 + len(signs)
+    candidates = [sweep.candidate(v) for p in points for v in robust.variants(p, signs)]
+    shape = min(config.chunk_size, len(candidates))
+    rows = []
+    for start in range(0, len(candidates), shape):
+        ids = range(start, min(start + shape, len(candidates)))
+        rows += sweep.chunk_rows(ids, candidates, config, evaluate, shape)
+    return [{**{k: tables.csv_cell(v) for k, v in r.items()}, "design_id": str(first_id + r["design_id"] // count),
+             "variant": str(r["design_id"] % count)} for r in rows]
+
+
+def reevaluate(front: list[dict], config: SweepConfig, evaluate, out_dir) -> list[dict]:
+    """Runs every front design (designs.csv rows) nominal and perturbed at the config's angles and
+    the unseen ones; writes robustness_results.csv (every run) and robustness.csv (per design);
+    returns the rows of robustness.csv."""
+    signs = robust.corner_signs()
+    unseen = tuple(a for a in robust.UNSEEN_INCLINATIONS_DEG if a not in config.inclinations_deg)
+    wide = dataclasses.replace(config, inclinations_deg=config.inclinations_deg + unseen)
+    points = [{f: d[f] for f in tables.FIELD_TYPES} for d in front]
+    text = evaluate_variants(points, signs, wide, evaluate) if points else []
+    out = Path(out_dir)
+    files.write_atomic(out / robust.ROBUSTNESS_RESULTS_CSV, tables.to_csv(text, VARIANT_COLUMNS))
+    rows = [tables.typed(r) for r in text]
+    at_search_angles = [r for r in rows if r["inclination_deg"] in config.inclinations_deg]
+    per_variant = variant_tables(at_search_angles, 1 + len(signs), config)
+    worst = worst_case(per_variant, config)
+    second = list(config.objectives)[1]
+    summary = []
+    for k, d in enumerate(front):
+        mine = [r for r in rows if r["design_id"] == k]
+        nominal_at = {r["inclination_deg"]: r for r in mine if r["variant"] == 0}
+        summary.append({
+            "design_id": d["design_id"], "climb_speed_m_s": d["climb_speed_m_s"], second: d[second],
+            **{f"feasible_at_{a:g}_deg": nominal_at[a]["feasible"] for a in unseen},
+            "perturbed_feasible": sum(t[k]["feasible"] for t in per_variant[1:]),
+            "perturbed_variants": len(signs),
+            "worst_climb_speed_m_s": worst[k]["climb_speed_m_s"], f"worst_{second}": worst[k][second],
+            "stays_feasible": all(r["feasible"] for r in mine),
+            "fails": "; ".join(sorted({f"{r['reason']} at {r['inclination_deg']:g} deg"
+                                       + (" (perturbed)" if r["variant"] else "") for r in mine if not r["feasible"]})),
+        })
+    columns = tuple(summary[0]) if summary else ("design_id",)
+    files.write_atomic(out / robust.ROBUSTNESS_CSV, tables.to_csv(summary, columns))
+    return summary
+
+
+
+
+def reevaluate_folder(folder, evaluate) -> list[dict]:
+    """reevaluate() of the front of a results folder (its pareto.csv), written into the folder."""
+    config = config_of(folder)
+    front = [tables.typed(r) for r in tables.read_csv(Path(folder) / "pareto.csv")]
+    return reevaluate(front, config, evaluate, folder)
+
+
+def _claim(out: Path, config: SweepConfig, options: SearchOptions) -> None:
+    """Marks out as this search's folder, or refuses one that holds another search or a sweep."""
+    stamp = out / "config.json"
+    text = json.dumps({"config": config.to_dict(), "search": asdict(options)}, indent=2) + "\n"
+    if not stamp.exists():
+        files.write_atomic(stamp, text)
+    elif stamp.read_text() != text:
+        raise ValueError(f"{out} holds another search or sweep ({stamp}); remove it or choose --out")
+
+
+def _history(table: list[dict], sizes: list[int], variants: int, objectives: dict[str, str]) -> list[dict]:
+    """Per generation, the search so far: simulations, feasible designs, best feasible speed, and
+    the hypervolume of its feasible designs (reference: pareto.reference_point of the whole search)."""
+    reference = pareto.reference_point(table, objectives)
+    history, end = [], 0
+    for generation, size in enumerate(sizes):
+        end += size
+        so_far = table[:end]
+        speeds = [d["climb_speed_m_s"] for d in so_far if d["feasible"]]
+        history.append({"generation": generation, "simulations": end * variants, "designs": end,
+                        "feasible": len(speeds), "best_feasible_speed_m_s": max(speeds) if speeds else None,
+                        "hypervolume": pareto.table_hypervolume(so_far, objectives, reference)})
+    return history
+
+
+def _plot_history(path: Path, history: list[dict], name: str) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig, (ax_score, ax_speed) = plt.subplots(1, 2, figsize=(10, 4))
-    for k in sorted({h["member"] for h in history}):
-        rows = [h for h in history if h["member"] == k]
-        label = f"weight on speed {rows[0]['weight_speed']:.2f}"
-        iterations = [h["iteration"] for h in rows]
-        (line,) = ax_score.plot(iterations, [h["score"] for h in rows], marker="o", label=label)
-        ax_score.plot(iterations, [h["elite_score"] for h in rows], ls="--", color=line.get_color())
-    ax_score.set(xlabel="iteration", ylabel="scalarised score (lower is better)",
-                 title="Search convergence (dashed: each member's best so far)")
-    ax_score.legend(fontsize=8)
-    best = [h["best_feasible_speed_m_s"] for h in history if h["member"] == 0]
-    ax_speed.plot(range(len(best)), [np.nan if b is None else 1e3 * b for b in best], marker="o")
-    ax_speed.set(xlabel="iteration", ylabel="best feasible climb speed (mm/s)", title="Best feasible design")
+    fig, (ax_volume, ax_speed) = plt.subplots(1, 2, figsize=(10, 4))
+    simulations = [h["simulations"] for h in history]
+    ax_volume.plot(simulations, [h["hypervolume"] for h in history], marker="o")
+    ax_volume.set(xlabel="simulations", ylabel="hypervolume of the feasible designs so far",
+                  title=f"Search convergence ({name})")
+    best = [np.nan if h["best_feasible_speed_m_s"] is None else 1e3 * h["best_feasible_speed_m_s"] for h in history]
+    ax_speed.plot(simulations, best, marker="o")
+    ax_speed.set(xlabel="simulations", ylabel="best feasible climb speed (mm/s)", title="Best feasible design")
     fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)

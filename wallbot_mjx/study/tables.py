@@ -113,12 +113,18 @@ def designs(rows: list[dict], config: SweepConfig) -> list[dict]:
     by_design: dict[int, list[dict]] = {}
     for row in rows:
         by_design.setdefault(row["design_id"], []).append(row)
-    table = [_design(design_id, group, config.aggregate) for design_id, group in by_design.items()]
+    return rank([_design(design_id, group, config.aggregate) for design_id, group in by_design.items()], config)
+
+
+def rank(table: list[dict], config: SweepConfig) -> list[dict]:
+    """The table with each feasible design's Pareto rank over config.objectives (None if infeasible)."""
+    for d in table:
+        d["pareto_rank"] = None
     feasible = [d for d in table if d["feasible"]]
     if feasible:
         values = np.array([[d[k] for k in config.objectives] for d in feasible])
-        for d, rank in zip(feasible, pareto.ranks(values, [s == "max" for s in config.objectives.values()])):
-            d["pareto_rank"] = int(rank)
+        for d, level in zip(feasible, pareto.ranks(values, [s == "max" for s in config.objectives.values()])):
+            d["pareto_rank"] = int(level)
     return table
 
 
@@ -127,14 +133,15 @@ def _design(design_id: int, rows: list[dict], how: str) -> dict:
     simulated = rows[0]["finite"] is not None
     for metric, worse in WORSE.items():
         values = [r[metric] for r in rows]
-        out[metric] = _aggregate(values, worse, how) if simulated else None
+        out[metric] = aggregate(values, worse, how) if simulated else None
     out["feasible"] = all(r["feasible"] for r in rows)
     out["pareto_rank"] = None
     out["reason"] = _reason(rows) if simulated else rows[0]["reason"]
     return out
 
 
-def _aggregate(values: list, worse: str | None, how: str):
+def aggregate(values: list, worse: str | None, how: str):
+    """One metric's values combined as WORSE[metric] (`worse`) and the aggregate `how` say."""
     if worse == "true":
         return any(values)
     if worse == "false":

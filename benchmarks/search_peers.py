@@ -1,0 +1,162 @@
+"""Our search against the optimisers designers already use, at equal simulation budgets.
+
+    nice -n 10 python benchmarks/search_peers.py                  # everything (~25 min, 2-core CPU)
+    python benchmarks/search_peers.py --figures-only              # the table and plot from the files
+
+Every method of `wallbot search --method` (es: ours; nsga2 and tpe: Optuna's; pymoo-nsga2;
+cmaes on our scalarisations; sobol: no model) runs on benchmarks/search_peers.toml for each
+seed up to the largest budget, one batch of 20 designs a generation, the initial sample (20)
+counted. None of the methods is told the budget, so its first b simulations are what a
+search of budget b would have run: each run's hypervolume is read at every budget from its
+designs.csv. Hypervolume: climb speed (mm/s) up, mean power (W) down, over the feasible
+designs; reference zero speed and the largest feasible power of any run (one reference for
+every figure).
+
+Then the robust objective on the same problem (seed 0, the default method, the largest
+budget): the nominal search's front and the robust search's front, each re-evaluated
+nominal and perturbed at the search's angle and 30, 60, 75 deg (study/robust.py).
+
+Kept under --out (default benchmarks/results/search_peers/): runs/<method>/seed_<s>/ (each
+search's folder: every evaluation in results.csv and designs.csv, its front, history.csv),
+fronts/<method>_seed<s>_budget<b>.csv, robust/, figures.json (every hypervolume),
+table.md and hypervolume_vs_budget.png. A rerun resumes: finished searches are read back.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from wallbot_mjx import engines
+from wallbot_mjx.study import config as sweep_config
+from wallbot_mjx.study import files, pareto, robust, search, tables
+
+HERE = Path(__file__).parent
+MM = 1e3
+
+
+def run_folder(out: Path, method: str, seed: int) -> Path:
+    return out / "runs" / method / f"seed_{seed}"
+
+
+def read_table(folder: Path) -> list[dict]:
+    return [tables.typed(r) for r in tables.read_csv(folder / "designs.csv")]
+
+
+def figures(out: Path, config, methods, seeds, budgets) -> dict:
+    """Every run's hypervolume at every budget, from the runs' designs.csv; writes the fronts."""
+    runs = {(m, s): read_table(run_folder(out, m, s)) for m in methods for s in seeds}
+    feasible_power = [d["mean_power_w"] for t in runs.values() for d in t if d["feasible"]]
+    reference = (0.0, float(max(feasible_power)))
+    volumes = {m: {b: [] for b in budgets} for m in methods}
+    for (m, s), table in runs.items():
+        for b in budgets:
+            first = tables.rank([dict(d) for d in table if d["design_id"] < b], config)
+            volumes[m][b].append(MM * pareto.table_hypervolume(first, config.objectives, reference))
+            front = pareto.front(first)
+            files.write_atomic(out / "fronts" / f"{m}_seed{s}_budget{b}.csv", tables.to_csv(front, tables.DESIGN_COLUMNS))
+    return {"reference_speed_m_s_power_w": reference, "hypervolume_mm_s_w": volumes}
+
+
+def table_text(volumes: dict, budgets) -> str:
+    best = {b: max(volumes, key=lambda m: np.mean(volumes[m][b])) for b in budgets}
+    head = "| method | " + " | ".join(f"{b} simulations" for b in budgets) + " |"
+    lines = [head, "|---|" + "---|" * len(budgets)]
+    for m in volumes:
+        cells = []
+        for b in budgets:
+            v = np.asarray(volumes[m][b])
+            cell = f"{v.mean():.1f} ± {v.std(ddof=1) if len(v) > 1 else 0.0:.1f}"
+            cells.append(f"**{cell}**" if m == best[b] else cell)
+        lines.append(f"| {m} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def plot(path: Path, volumes: dict, budgets) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    for m, by_budget in volumes.items():
+        mean = np.array([np.mean(by_budget[b]) for b in budgets])
+        std = np.array([np.std(by_budget[b], ddof=1) for b in budgets])
+        (line,) = ax.plot(budgets, mean, marker="o", label=m)
+        ax.fill_between(budgets, mean - std, mean + std, color=line.get_color(), alpha=0.15)
+    ax.set(xlabel="simulations (initial sample included)", ylabel="hypervolume (mm/s · W)",
+           title="Search methods at equal budgets (mean ± std over seeds)")
+    ax.legend(fontsize=8)
+    fig.savefig(path, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+
+
+def robust_comparison(out: Path, config, budget: int, evaluate) -> list[dict]:
+    """The default method at `budget`, nominal and robust objective (seed 0), each front re-evaluated."""
+    summary = []
+    for robust_objective in (False, True):
+        folder = out / "robust" / ("robust" if robust_objective else "nominal")
+        options = search.SearchOptions(budget=budget, members=4, pairs=2, robust=robust_objective)
+        front = search.run_search(config, folder, options, evaluate=evaluate)
+        if not robust_objective:
+            search.reevaluate(front, config, evaluate, folder)  # the robust search re-evaluates its own
+        rows = robust.read_summary(folder)
+        if not rows:
+            summary.append({"objective": "worst case" if robust_objective else "nominal", "front": 0})
+            continue
+        summary.append({"objective": "worst case" if robust_objective else "nominal",
+                        "front": len(rows), "stays_feasible": sum(r["stays_feasible"] for r in rows),
+                        "perturbed_feasible": f"{sum(r['perturbed_feasible'] for r in rows):.0f}/"
+                                              f"{sum(r['perturbed_variants'] for r in rows):.0f}",
+                        **{k: sum(r[k] for r in rows) for k in rows[0] if k.startswith("feasible_at")},
+                        "fastest_nominal_mm_s": MM * max(r["climb_speed_m_s"] for r in rows),
+                        "fastest_worst_case_mm_s": MM * max(r["worst_climb_speed_m_s"] for r in rows)})
+    return summary
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--config", default=str(HERE / "search_peers.toml"))
+    parser.add_argument("--methods", nargs="+", default=list(search.METHOD_NAMES), choices=search.METHOD_NAMES)
+    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2, 3, 4])
+    parser.add_argument("--budgets", nargs="+", type=int, default=[60, 140, 260])
+    parser.add_argument("--engine", default="auto")
+    parser.add_argument("--out", default=str(HERE / "results" / "search_peers"))
+    parser.add_argument("--figures-only", action="store_true", help="recompute the figures from the kept runs")
+    parser.add_argument("--no-robust", action="store_true", help="skip the robust-objective comparison")
+    args = parser.parse_args()
+    config, out, budgets = sweep_config.load(args.config), Path(args.out), sorted(args.budgets)
+    evaluate = None if args.figures_only else engines.choose(args.engine)
+    timings = {}
+    if not args.figures_only:
+        for seed in args.seeds:
+            for m in args.methods:
+                tick = time.perf_counter()
+                options = search.SearchOptions(method=m, budget=budgets[-1], members=4, pairs=2)
+                search.run_search(dataclasses.replace(config, seed=seed), run_folder(out, m, seed), options,
+                                  evaluate=evaluate)
+                timings[f"{m}/seed_{seed}"] = round(time.perf_counter() - tick, 1)
+                print(f"{m} seed {seed}: {timings[f'{m}/seed_{seed}']} s", flush=True)
+    result = figures(out, config, args.methods, args.seeds, budgets)
+    text = table_text(result["hypervolume_mm_s_w"], budgets)
+    plot(out / "hypervolume_vs_budget.png", result["hypervolume_mm_s_w"], budgets)
+    before = json.loads((out / "figures.json").read_text()) if (out / "figures.json").exists() else {}
+    if not args.no_robust and not args.figures_only:
+        result["robust"] = robust_comparison(out, config, budgets[-1], evaluate)
+    else:
+        result["robust"] = before.get("robust")
+    result.update(budgets=budgets, seeds=args.seeds, config=args.config, wall_s=timings or before.get("wall_s"))
+    files.write_atomic(out / "figures.json", json.dumps(result, indent=2) + "\n")
+    files.write_atomic(out / "table.md", text)
+    print(text)
+    for row in result.get("robust") or []:
+        print(row)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,108 @@
+"""What every search method of `wallbot search --method` shares: the problem it is handed, its
+init / ask / tell, and the three ways a method reads an evaluated design (its objectives, how
+many constraints it breaks, one weighted Chebyshev score).
+
+A method is three functions around a state tuple:
+
+    init(problem) -> state                  the initial sample is already evaluated: told here
+    ask(state) -> (state, points)           one generation: field mappings to simulate in one batch
+    tell(state, rows) -> state              their designs.csv rows, in order
+
+Each method is deterministic for the problem's seed, and its asks depend only on the rows it
+was told: a search replayed from its generation files asks the same points (search.py's resume).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Callable, NamedTuple
+
+import numpy as np
+
+if TYPE_CHECKING:  # annotations only: this module sits below every study module it serves
+    from wallbot_mjx.study.config import SweepConfig
+
+
+class Problem(NamedTuple):
+    config: SweepConfig
+    points: list[dict]  # the initial sample (design 0, the baseline, first)
+    rows: list[dict]  # its designs.csv rows
+    batch: int  # designs per generation
+    seed: int
+
+
+class Method(NamedTuple):
+    init: Callable
+    ask: Callable
+    tell: Callable
+
+
+# A design that failed validation was never simulated: it breaks this many constraints, more
+# than a simulated design usually does, so methods that count violations rank it last.
+UNSIMULATED_VIOLATIONS = 3
+# Added to the scalarised score of an infeasible design: above any feasible score, and
+# more the more it breaks (ranks only see the order).
+INFEASIBLE, PER_VIOLATION = 2.0, 1.0
+# Objective values told for a design with none (not simulated, or NaN): worse than any real
+# one, and finite, since libraries reject NaN. Its constraint violations rank it anyway.
+NO_VALUE = {"max": -1e3, "min": 1e6}
+
+
+def violations(row: dict) -> int:
+    """How many constraints an evaluated design breaks (0: feasible)."""
+    if row["feasible"]:
+        return 0
+    if row["finite"] is None:
+        return UNSIMULATED_VIOLATIONS
+    return len(row["reason"].split("; "))
+
+
+def objective_values(row: dict, objectives: dict[str, str]) -> list[float]:
+    """The design's objective values in the config's order, finite (NO_VALUE for none)."""
+    values = []
+    for key, sense in objectives.items():
+        value = row[key]
+        values.append(float(value) if value is not None and np.isfinite(value) else NO_VALUE[sense])
+    return values
+
+
+class Scalarise:
+    """Weighted Chebyshev scalarisation of the two objectives (config.objectives: climb speed up,
+    then mean power down or climb height per charge up), each a gap to the best of the initial
+    sample, normalised by that sample; lower is better."""
+
+    def __init__(self, table: list[dict], objectives: dict[str, str]):
+        self.keys = tuple(objectives)
+        self.sign = np.array([-1.0 if sense == "max" else 1.0 for sense in objectives.values()])
+        # Scaled by the feasible designs: a fallen robot's "speed" is its slide down the wall
+        # (metres per second), whose spread would drown every real difference in speed.
+        usable = [d for d in table if d["feasible"]]
+        if len(usable) < 2:
+            usable = [d for d in table if d["finite"] and not d["fell"]] or [d for d in table if d["finite"]]
+        values = np.array([[d[k] for k in self.keys] for d in usable], float).reshape(-1, len(self.keys))
+        self.ideal = np.where(self.sign < 0, values.max(0), values.min(0)) if len(values) else np.zeros(2)
+        self.scale = np.maximum(np.ptp(values, 0), 1e-9) if len(values) else np.ones(2)
+
+    def __call__(self, d: dict, weight: float) -> float:
+        if d[self.keys[0]] is None:  # failed validation: never simulated
+            return INFEASIBLE + UNSIMULATED_VIOLATIONS * PER_VIOLATION
+        gaps = self.sign * (np.array([d[k] for k in self.keys], float) - self.ideal) / self.scale
+        w = np.array([weight, 1.0 - weight])
+        score = float(np.max(w * gaps) + 0.05 * np.sum(w * gaps))
+        if not np.isfinite(score):
+            score = INFEASIBLE
+        return score + (INFEASIBLE + PER_VIOLATION * violations(d) if not d["feasible"] else 0.0)
+
+
+def member_weights(members: int) -> np.ndarray:
+    """Each member's weight on climb speed, evenly spread over (0, 1)."""
+    return (np.arange(members) + 0.5) / members
+
+
+def distinct_starts(initial: list[dict], weights: np.ndarray, scalarise: Scalarise) -> list[int]:
+    """For each weight, the initial design that scores best for it and no member took before:
+    members that start apart trace different stretches of the front."""
+    taken: list[int] = []
+    for w in weights:
+        free = [i for i in range(len(initial)) if i not in taken] or list(range(len(initial)))
+        taken.append(min(free, key=lambda i: scalarise(initial[i], w)))
+    return taken
