@@ -24,10 +24,10 @@ RANGES = {
     "body_length_m": (0.16, 0.24), "body_width_m": (0.11, 0.17), "body_thickness_m": (0.003, 0.006),
     "link_width_m": (0.015, 0.025), "link_wall_m": (0.001, 0.003),
     "cup_diameter_m": (0.03, 0.06), "cup_height_m": (0.008, 0.016), "vacuum_kpa": (30.0, 60.0),
-    "cup_area_factor": (0.6, 0.9), "friction": (0.4, 1.0), "n_pumps": (1, 4), "payload_kg": (0.0, 0.3),
+    "cup_area_factor": (0.6, 0.9), "n_pumps": (1, 4), "payload_kg": (0.0, 0.3),
     "stride_m": (0.02, 0.06), "period_s": (3.0, 6.0), "lift_height_m": (0.01, 0.03),
     "attach_dwell_s": (0.2, 0.4), "release_dwell_s": (0.1, 0.2), "cup_press_m": (0.0, 0.002),
-    "lip_gap_um": (0.0, 12.0), "foothold_feedback": (0.0, 1.0),  # gait and vacuum only: no model field
+    "foothold_feedback": (0.0, 1.0),  # gait only: no model field
 }
 
 # (rtol, atol) per field the builder sets. Both sides start from the same float32 Params and
@@ -36,7 +36,9 @@ RANGES = {
 SPEC = (1e-6, 1e-9)  # the same float32 formulas: a few ulp (1.2e-7 each); atol for zeros that come out 1e-10
 ANGLES = (0.0, 2e-6)  # IK angles (|x| < 6 rad, float32 ulp <= 4.8e-7) jitted here, op by op in model.py:
 # arctan2/arcsin differ by a few ulp between the two; observed 9.5e-7
-SUMS = (1e-5, 1e-9)  # sums of float32 products over the tree (CRB, subtree masses): observed < 3e-6
+SUMS = (1e-5, 1e-8)  # sums of float32 products over the tree (CRB, subtree masses): observed < 3e-6
+# relative; atol: the CRB takes inertias about the tree's centre of mass, ~0.2 m from the feet, where
+# a 0.19 kg magnet is ~8e-3 kg m^2 that cancels to its ball joint's 1.3e-4: ~3e-9 left (observed 2.6e-9)
 INVERSE = (1e-4, 0.0)  # through M^-1 at qpos0: cond(M) ~ 2e4 bounds the float32 error by ~1e-3; observed
 # < 3e-6, so 1e-4 has margin yet catches a wrong formula (not averaging the free joint's dofs moves
 # them by 5-30 %, a missing cup armature by orders of magnitude)

@@ -37,7 +37,7 @@ def test_mass_budget_adds_up_to_the_model():
 
 @pytest.mark.parametrize("changes, field", [
     ({"a1_m": -0.05}, "a1_m"), ({"vacuum_kpa": -5}, "vacuum_kpa"), ({"material": "wood"}, "material"),
-    ({"friction": "high"}, "friction"), ({"wingspan_m": 1.0}, "wingspan_m"), ({"vacuum_kpa": 90}, "vacuum_kpa"),
+    ({"surface": "ice"}, "surface"), ({"effector": "glue"}, "effector"), ({"wingspan_m": 1.0}, "wingspan_m"), ({"vacuum_kpa": 90}, "vacuum_kpa"),
     ({"cup_area_factor": 1.5}, "cup_area_factor"), ({"n_pumps": 1.5}, "n_pumps"), ({"period_s": math.nan}, "period_s"),
 ])
 def test_bad_design_values_name_the_field(changes, field):

@@ -90,7 +90,7 @@ def test_shear_on_a_wall_is_at_most_a_quarter_of_the_weight_per_cup(holds, name)
     mu F / (m g / 4). Below it by the legs' squeeze: the position servos hold the legs' diagonal
     stance against the sagging body, an internal force along the wall (~3-4 N a cup)."""
     d, run = DESIGNS[name], holds[(name, 90.0)]
-    bound = d.friction * run["cup_force_n"] / (weight_n(d) / 4)
+    bound = float(Params.from_designs(d).friction) * run["cup_force_n"] / (weight_n(d) / 4)
     assert run["min_shear_margin"] <= bound * (1 + 1e-4)  # a strict bound; 1e-4: float32 sums
     assert run["min_shear_margin"] > 0.5 * bound  # the squeeze is internal, smaller than the weight's share
     # mu F / T and F / P bound the combined margin mu F / (T + mu P) from above where P > 0
@@ -238,7 +238,7 @@ def test_current_is_the_sum_of_torque_over_k_t_plus_idle():
         (servo["voltage_v"] * expected / efficiency + others) / battery["voltage_v"], rel=1e-5)
     # The shear and pull-off margins of these cups: mu F / 3 N and F / (F - 30 N)
     force = float(adhesion.cup_force_n(Params.from_designs(d)))
-    assert out["min_shear_margin"] == pytest.approx(d.friction * force / 3.0, rel=1e-5)
+    assert out["min_shear_margin"] == pytest.approx(float(Params.from_designs(d).friction) * force / 3.0, rel=1e-5)
     assert out["min_pull_off_margin"] == pytest.approx(force / (force - 30.0), rel=1e-5)
 
 

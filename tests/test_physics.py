@@ -22,7 +22,8 @@ def statics_vacuum_kpa(d: Design) -> float:
     4 mu F = m g (gravity along the wall adds no normal load; the tipping moment only
     shifts normal force between upper and lower cups)."""
     area = np.pi * (d.cup_diameter_m / 2) ** 2 * d.cup_area_factor
-    return total_mass(d) * components.constant("physics", "gravity_m_s2") / (4 * d.friction * area * 1e3)
+    friction = components.spec("surface", d.surface)["friction"]
+    return total_mass(d) * components.constant("physics", "gravity_m_s2") / (4 * friction * area * 1e3)
 
 
 THRESHOLD_KPA = statics_vacuum_kpa(BASE)

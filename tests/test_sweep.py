@@ -46,7 +46,7 @@ def fake_evaluate(designs, inclinations_deg, cfg, calls=None, delay_s=0.0):
     col = lambda f: np.array([getattr(d, f) for d in designs], float)[:, None]  # noqa: E731
     mass = 1.6 + 0.3 * np.array([d.material == "aluminium_6061" for d in designs], float)[:, None]
     cup_force = col("vacuum_kpa") * 1e3 * np.pi * (col("cup_diameter_m") / 2) ** 2 * 0.8
-    margin = 3 * cup_force * col("friction") / (mass * 9.8 * np.sin(angle) + 1e-3)
+    margin = 3 * cup_force * 0.6 / (mass * 9.8 * np.sin(angle) + 1e-3)  # 0.6: the default surface's friction
     speed = col("stride_m") / col("period_s") * (1 - 0.5 * np.sin(angle) * mass / 2)
     power = 16 + 12 * np.sin(angle) * mass + 300 * speed
     out = {m: np.zeros((n, angle.size), np.float32) for m in METRICS}
@@ -231,7 +231,9 @@ CONTACT_RTOL = {"peak_torque_ratio": 1e-2, "min_adhesion_margin": 1e-2,
                 "mean_power_w": 1e-2, "servo_power_w": 2e-2,  # design 17: 26.60 vs 26.68 W (0.3 %) here
                 # the limits' contact-force and torque metrics, as the margin and peak torque: 8 designs
                 # measured 0.48 % (pull-off), 0.31 % (shear), 0.29 % (RMS torque); currents 0.05 %
-                "min_shear_margin": 1e-2, "min_pull_off_margin": 1e-2, "rms_torque_ratio": 1e-2}
+                "min_shear_margin": 1e-2, "min_pull_off_margin": 1e-2, "rms_torque_ratio": 1e-2,
+                # from the margins, m (margin / S - 1): design 17 measured 0.13 % (3.073 vs 3.069 kg)
+                "max_payload_kg": 1e-2}
 # time_above_continuous_s is 0 or inf for a held servo away from its rating (designs 0, 17, 42: inf,
 # 0, 0) and equal so; next to the rating it counts steps of a flickering crossing (design 50, at
 # 1.0005 of its rating: 0.280 s alone vs 0.286 s in the batch), so no design near it is checked.

@@ -1,5 +1,7 @@
 """The pump-down, the pump curve and the lip's leak against closed forms of vacuum practice."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -9,8 +11,10 @@ from wallbot_mjx.robot.design import Design, Params
 ATM_PA = components.constant("physics", "atmosphere_kpa") * 1e3
 
 
-def params(**changes) -> Params:
-    return Params.from_designs(Design.baseline().replace(**changes))
+def params(lip_gap_um: float | None = None, **changes) -> Params:
+    """The baseline's Params with design changes and, optionally, the surface's lip gap set directly."""
+    p = Params.from_designs(Design.baseline().replace(**changes))
+    return p if lip_gap_um is None else dataclasses.replace(p, lip_gap_um=np.float32(lip_gap_um))
 
 
 def step_until(p: Params, wait_s: float, dt: float = 1e-4) -> float:

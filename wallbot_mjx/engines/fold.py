@@ -198,7 +198,9 @@ METRICS = {
     "endurance_s": "usable battery energy / mean_power_w",
     "climb_height_per_charge_m": "endurance_s * climb speed: distance up the surface per charge",
     "mass_kg": "total mass",
-    "cup_force_n": "holding force of one cup at full vacuum",
+    "cup_force_n": "holding force of one cup (claw, magnet) at full vacuum (engagement)",
+    "max_payload_kg": "heaviest payload carried with the smallest shear, pull-off and combined margins at the data "
+                      "file's safety factors: margins scaled by weight (limits.max_payload_kg); 0 if it fell or peeled",
     "cycle_period_s": "gait cycle actually run (stretched if the vacuum or swing needs it)",
     "measured_s": "length of the measurement window",
     "reachable": "every IK target of the run was reachable within the servo range",
@@ -253,6 +255,8 @@ def summarize(p: Params, acc, start, end) -> dict:
         "climb_height_per_charge_m": endurance * jnp.maximum(speed, 0.0),
         "mass_kg": total_mass,
         "cup_force_n": adhesion.cup_force_n(p),
+        "max_payload_kg": jnp.where(acc.fell | ~finite | acc.peeled, 0.0, limits.max_payload_kg(
+            p, acc.min_shear_margin, acc.min_pull_off_margin, acc.min_load_factor)),
         "cycle_period_s": gait.timing(p).cycle,
         "measured_s": end - start,
         "reachable": acc.reachable,

@@ -7,6 +7,10 @@ that force itself, as `xfrc_applied` on the cup body, from the contacts of the s
 `ctrl` here is the cup's vacuum fraction, which builds through the pump and decays
 through the valve or a broken seal (`update_vacuum`); `gait.csv` of an export carries the
 same number to a native adhesion actuator in MuJoCo C.
+
+A claw or a magnet (effectors.py) holds the same way, with its own force and friction: its
+"vacuum" is its engagement, which ramps up over its engage time once it touches (held at 0 on
+a surface it cannot grip) and decays through its release time constant.
 """
 
 from __future__ import annotations
@@ -28,8 +32,9 @@ LOAD_FACTOR_CAP = 100.0  # unloaded cups have an unbounded margin; report this i
 
 
 def cup_force_n(p: Params) -> jnp.ndarray:
-    """Holding force of one cup at full vacuum: vacuum x effective area."""
-    return p.vacuum_kpa * 1e3 * cup_area_m2(p) * p.cup_area_factor
+    """Holding force of one effector at full vacuum (engagement): a cup's vacuum x effective area,
+    a claw's or magnet's from the data file (effectors.py)."""
+    return jnp.where(p.suction > 0, p.vacuum_kpa * 1e3 * cup_area_m2(p) * p.cup_area_factor, p.effector_hold_n)
 
 
 def cup_volume_m3(p: Params) -> jnp.ndarray:
@@ -64,20 +69,28 @@ def _pump_down(p: Params) -> tuple[jnp.ndarray, jnp.ndarray, jnp.ndarray]:
 
 
 def held_vacuum_fraction(p: Params) -> jnp.ndarray:
-    """The vacuum a sealed cup reaches, as a fraction of the set point: 1 unless the leak wins first."""
+    """The vacuum a sealed cup reaches, as a fraction of the set point: 1 unless the leak wins first.
+    A claw or magnet engages fully where it can hold at all, not at all elsewhere."""
     _, held, _ = _pump_down(p)
-    return jnp.minimum(held / jnp.maximum(p.vacuum_kpa * 1e3, 1.0), 1.0)
+    cup = jnp.minimum(held / jnp.maximum(p.vacuum_kpa * 1e3, 1.0), 1.0)
+    return jnp.where(p.suction > 0, cup, jnp.where(p.effector_hold_n > 0, 1.0, 0.0))
 
 
 def load_wait_s(p: Params) -> jnp.ndarray:
     """Time from sealing until the vacuum reaches LOAD_VACUUM of the set point (the integral of
-    _pump_down's ODE from no vacuum, in closed form); inf if the pumps cannot hold that much."""
+    _pump_down's ODE from no vacuum, in closed form); inf if the pumps cannot hold that much.
+    A claw or magnet: LOAD_VACUUM of its engage time (the gait cannot tell a surface it will not grip)."""
     a, r1, r2 = _pump_down(p)
     target = LOAD_VACUUM * p.vacuum_kpa * 1e3
     reachable = target < r1
     safe = jnp.where(reachable, target, 0.5 * r1)
     wait = cup_volume_m3(p) / (a * (r2 - r1)) * jnp.log(r1 * (r2 - safe) / ((r1 - safe) * r2))
-    return jnp.where(reachable, wait, jnp.inf)
+    return jnp.where(p.suction > 0, jnp.where(reachable, wait, jnp.inf), LOAD_VACUUM * p.engage_time_s)
+
+
+def release_wait_s(p: Params) -> jnp.ndarray:
+    """Time from release until the hold has fallen to 1 - LOAD_VACUUM of full (first-order decay)."""
+    return -p.release_tau_s * jnp.log(1.0 - LOAD_VACUUM)
 
 
 def sealed(face_height: jnp.ndarray, axis_normal_cos: jnp.ndarray) -> jnp.ndarray:
@@ -93,14 +106,16 @@ def update_vacuum(p: Params, vacuum, valve_open, is_sealed, dt):
     """One step of the vacuum (4,), as a fraction of the set point: _pump_down's ODE (explicit
     Euler: its time constant, V / S ~ 0.2 s, is 100 steps) while the valve is open and the lip
     sealed, up to the set point where the vacuum switch stops pumping; toward 0 otherwise,
-    first order (vent through the valve, or the leak of a lifted lip)."""
+    first order (vent through the valve, or the leak of a lifted lip). A claw's or magnet's
+    engagement ramps linearly over its engage time instead, up to held_vacuum_fraction."""
     a, r1, r2 = _pump_down(p)
     set_point = jnp.maximum(p.vacuum_kpa * 1e3, 1.0)  # Pa; a cup with no vacuum set holds none (F = 0)
     pa = vacuum * set_point
     pumped = jnp.clip(pa + dt * a * (pa - r1) * (pa - r2) / cup_volume_m3(p), 0.0, set_point) / set_point
-    tau = jnp.where(valve_open, LEAK_TAU_S, p.valve_release_tau_s)
+    engaged = jnp.minimum(vacuum + dt / p.engage_time_s, held_vacuum_fraction(p))
+    tau = jnp.where(valve_open, LEAK_TAU_S, p.release_tau_s)
     vented = vacuum * jnp.exp(-dt / tau)
-    return jnp.where(valve_open & is_sealed, pumped, vented)
+    return jnp.where(valve_open & is_sealed, jnp.where(p.suction > 0, pumped, engaged), vented)
 
 
 def pump_load(p: Params, vacuum, valve_open) -> jnp.ndarray:

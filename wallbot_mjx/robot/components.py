@@ -1,4 +1,4 @@
-"""The world's numbers: materials, servos, batteries, pumps, valves (data/components.toml)."""
+"""The world's numbers: materials, servos, batteries, pumps, valves, surfaces, end effectors (data/components.toml)."""
 
 from __future__ import annotations
 
@@ -16,6 +16,8 @@ CATEGORIES = {
     "regulator": "regulators",
     "pump": "pumps",
     "valve": "valves",
+    "surface": "surfaces",
+    "effector": "effectors",
 }
 
 

@@ -17,7 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from wallbot_mjx.robot import components
+from wallbot_mjx.robot import components, effectors
 
 
 @dataclass(frozen=True)
@@ -45,13 +45,15 @@ class Design:
     cup_height_m: float = 0.012  # passive joint to cup face (its lever for peeling under shear)
     vacuum_kpa: float = 45.0  # the vacuum switch's set point (gauge): pumping stops there; at most the pump's maximum
     cup_area_factor: float = 0.8  # effective area / nominal area (the lip deforms inward)
-    lip_gap_um: float = 1.0  # effective gap under the lip, which the wall's roughness leaves (~0.7 Ra)
-    friction: float = 0.6  # cup rubber on the wall
     # Components, by name in data/components.toml.
     material: str = "aluminium_6061"
     servo: str = "mg996r"
     battery: str = "lipo_3s_2200"
     regulator: str = "pololu_d24v150f6"  # the servos' supply (UBEC/BEC)
+    # What the robot climbs and holds with: the surface sets the friction, the suction lip's leak
+    # gap and what a claw or magnet grips (effectors.py); the effector replaces the cup at each tip.
+    surface: str = "painted_wall"
+    effector: str = "suction_cup"
     pump: str = "diaphragm_12v_370"
     n_pumps: int = 2
     valve: str = "solenoid_12v_mini"
@@ -116,10 +118,9 @@ _BOUNDS = {
     "reach_fraction": (0.05, 0.99),
     "foothold_feedback": (0.0, 1.0),
     "cup_area_factor": (0.0, 1.0),
-    "friction": (0.0, 3.0),
     "n_pumps": (1, 8),
 }
-_MAY_BE_ZERO = {"vacuum_kpa", "lip_gap_um", "payload_kg", "cup_press_m", "attach_dwell_s", "release_dwell_s", "friction",
+_MAY_BE_ZERO = {"vacuum_kpa", "payload_kg", "cup_press_m", "attach_dwell_s", "release_dwell_s",
                 "cup_area_factor", "approach_angle_deg", "stride_m"}
 
 
@@ -201,8 +202,6 @@ class Params:
     cup_height_m: jax.Array
     vacuum_kpa: jax.Array
     cup_area_factor: jax.Array
-    lip_gap_um: jax.Array
-    friction: jax.Array
     payload_kg: jax.Array
     stride_m: jax.Array
     period_s: jax.Array
@@ -237,7 +236,14 @@ class Params:
     pump_mass_kg: jax.Array
     valve_power_w: jax.Array
     valve_mass_kg: jax.Array
-    valve_release_tau_s: jax.Array
+    release_tau_s: jax.Array  # the hold's decay once released: the valve's venting, or the effector's
+    # The effector on the surface (effectors.py):
+    suction: jax.Array  # 1 for the suction cup (pump-down, pumps and valves on board), 0 otherwise
+    friction: jax.Array  # the effector's sliding friction on the surface
+    lip_gap_um: jax.Array  # the gap the surface's roughness leaves under a cup's lip
+    effector_hold_n: jax.Array  # a claw's or magnet's normal holding force (a cup's is its vacuum's)
+    effector_mass_kg: jax.Array  # a claw's or magnet's mass (a cup's follows its size)
+    engage_time_s: jax.Array  # a claw's or magnet's time from touching to full hold
 
     @staticmethod
     def from_designs(designs: "Design | list[Design]") -> "Params":
@@ -282,6 +288,8 @@ def _numbers(d: Design) -> dict:
         pump_mass_kg=pump["mass_kg"],
         valve_power_w=valve["power_w"],
         valve_mass_kg=valve["mass_kg"],
-        valve_release_tau_s=valve["release_time_constant_s"],
+        release_tau_s=valve["release_time_constant_s"],
     )
+    out.update(effectors.numbers(components.spec("effector", d.effector), components.spec("surface", d.surface),
+                                 components.constant("cups", "lip_gap_over_ra")))
     return out

@@ -51,9 +51,11 @@ class Command(NamedTuple):
 
 
 def timing(p: Params) -> Timing:
+    """The dwells follow the effector: attach until it can hold, release until it has let go."""
     attach = jnp.maximum(p.attach_dwell_s, adhesion.load_wait_s(p))
-    slot = jnp.maximum(p.period_s / 4, p.release_dwell_s + attach + MIN_SWING_S)
-    return Timing(p.release_dwell_s, slot - p.release_dwell_s - attach, attach)
+    release = jnp.maximum(p.release_dwell_s, adhesion.release_wait_s(p))
+    slot = jnp.maximum(p.period_s / 4, release + attach + MIN_SWING_S)
+    return Timing(release, slot - release - attach, attach)
 
 
 def smoothstep(x):

@@ -8,6 +8,8 @@ a time, each with a safety factor S: shear, a cup loaded along the wall (cases I
 while T <= mu F, so S = mu F / T; pull-off, a cup pulled straight off as on a ceiling (case I),
 holds while P <= F, so S = F / P. adhesion.load_factor is both at once, mu F / (T + mu P).
 Unloaded directions have no bound; they report adhesion.LOAD_FACTOR_CAP, as load_factor does.
+A claw or magnet (effectors.py) is judged the same way with its own F and mu: mu F is its
+capacity along the wall, F straight off it.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from typing import TYPE_CHECKING
 
 import jax.numpy as jnp
 
-from wallbot_mjx.robot import power
+from wallbot_mjx.robot import components, geometry, mass, power
 from wallbot_mjx.robot.adhesion import LOAD_FACTOR_CAP as MARGIN_CAP  # an unloaded cup's margin
 
 if TYPE_CHECKING:  # for annotations: Params is read by field (duck-typed pytree), never built here
@@ -43,3 +45,20 @@ def above_continuous(p: Params, force, velocity) -> jnp.ndarray:
     """Which servos (shape of `force`) carry more than their continuous rating: the winding's
     torque (power.winding_torque_nm, what heats them) above continuous_torque_fraction x stall."""
     return jnp.abs(power.winding_torque_nm(p, force, velocity)) > p.servo_continuous_torque_nm
+
+
+def max_payload_kg(p: Params, shear, pull_off, combined) -> jnp.ndarray:
+    """The heaviest payload the robot carries with its smallest shear, pull-off and combined
+    margins (a run's, scalars) still at the data file's safety factors S: closed-form statics.
+    The effectors' loads come from the weight the legs carry (the gait is quasi-static): the
+    robot's mass m less the effectors' own, which bear on the wall directly. A payload D more
+    scales those loads by (m + D) / m and each margin by m / (m + D), which meets S at
+    D = m (margin / S - 1). The payload rides at the body's centre, near the robot's centre of
+    mass, so the lever arms stay. The effectors' weight does load them a little (a pull-off
+    scales with the whole weight), so D errs on the safe side. Returns the present payload plus
+    the smallest D, at least 0."""
+    factor = lambda key: components.constant("safety_factors", key)  # noqa: E731
+    carried = mass.total_mass_kg(p) - geometry.N_LEGS * mass.cup_mass_kg(p)
+    extra = carried * jnp.minimum(jnp.minimum(shear / factor("shear") - 1.0, pull_off / factor("pull_off") - 1.0),
+                                     combined / factor("combined") - 1.0)
+    return jnp.maximum(p.payload_kg + extra, 0.0)

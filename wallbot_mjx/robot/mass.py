@@ -38,8 +38,9 @@ def tube_section_m2(p: Params) -> jnp.ndarray:
 
 
 def cup_mass_kg(p: Params) -> jnp.ndarray:
+    """One end effector: a cup's fitting and rubber, or a claw's or magnet's data-file mass."""
     rubber = components.constant("cups", "rubber_areal_density_kg_m2") * geometry.cup_area_m2(p)
-    return components.constant("cups", "base_mass_kg") + rubber
+    return jnp.where(p.suction > 0, components.constant("cups", "base_mass_kg") + rubber, p.effector_mass_kg)
 
 
 def _combine(parts) -> Inertial:

@@ -60,6 +60,7 @@ WORSE = {
     "climb_height_per_charge_m": "lower",
     "mass_kg": None,
     "cup_force_n": None,
+    "max_payload_kg": "lower",
     "cycle_period_s": None,
     "measured_s": None,
     "reachable": "false",
