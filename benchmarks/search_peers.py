@@ -18,8 +18,9 @@ nominal and perturbed at the search's angle and 30, 60, 75 deg (study/robust.py)
 
 Kept under --out (default benchmarks/results/search_peers/): runs/<method>/seed_<s>/ (each
 search's folder: every evaluation in results.csv and designs.csv, its front, history.csv),
-fronts/<method>_seed<s>_budget<b>.csv, robust/, figures.json (every hypervolume),
-table.md and hypervolume_vs_budget.png. A rerun resumes: finished searches are read back.
+fronts/<method>_seed<s>_budget<b>.csv, robust/ (both searches, robustness.csv of each front),
+figures.json (every hypervolume, the robust comparison), table.md, hypervolume_vs_budget.png and
+robust_fronts.png. A rerun resumes: finished searches are read back.
 """
 
 from __future__ import annotations
@@ -119,6 +120,32 @@ def robust_comparison(out: Path, config, budget: int, evaluate) -> list[dict]:
     return summary
 
 
+def plot_robust_fronts(out: Path) -> None:
+    """The nominal search's front, nominal and at its worst case over the tolerances, and the
+    robust search's front (worst case): how the front moves."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    nominal, worst = robust.read_summary(out / "robust" / "nominal"), robust.read_summary(out / "robust" / "robust")
+    ax.plot([r["mean_power_w"] for r in nominal], [MM * r["climb_speed_m_s"] for r in nominal], "o",
+            color="tab:blue", label="nominal search, nominal")
+    ax.plot([r["worst_mean_power_w"] for r in nominal], [MM * r["worst_climb_speed_m_s"] for r in nominal], "x",
+            color="tab:blue", label="nominal search, worst case over the tolerances")
+    ax.plot([r["worst_mean_power_w"] for r in worst], [MM * r["worst_climb_speed_m_s"] for r in worst], "s",
+            color="tab:orange", mfc="none", label="robust search (worst case)")
+    for r in nominal + worst:
+        if r["stays_feasible"]:
+            ax.plot(r["worst_mean_power_w"], MM * r["worst_climb_speed_m_s"], ".", color="k")
+    ax.set(xlabel="mean power (W)", ylabel="climb speed (mm/s)",
+           title="Fronts off the nominal point (black dot: feasible at every angle and corner)")
+    ax.legend(fontsize=8)
+    fig.savefig(out / "robust_fronts.png", dpi=120, bbox_inches="tight")
+    plt.close(fig)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--config", default=str(HERE / "search_peers.toml"))
@@ -150,6 +177,8 @@ def main() -> None:
         result["robust"] = robust_comparison(out, config, budgets[-1], evaluate)
     else:
         result["robust"] = before.get("robust")
+    if (out / "robust" / "robust" / robust.ROBUSTNESS_CSV).exists():
+        plot_robust_fronts(out)
     result.update(budgets=budgets, seeds=args.seeds, config=args.config, wall_s=timings or before.get("wall_s"))
     files.write_atomic(out / "figures.json", json.dumps(result, indent=2) + "\n")
     files.write_atomic(out / "table.md", text)

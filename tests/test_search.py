@@ -7,6 +7,7 @@ import numpy as np
 import optax
 import pytest
 
+from wallbot_mjx import cli
 from wallbot_mjx.export.report import render
 from wallbot_mjx.study import es, optimisers, pareto, robust, sampling, search, tables
 from wallbot_mjx.study.config import parse
@@ -209,3 +210,11 @@ def test_bad_options_are_one_line_errors():
         search.SearchOptions(method="bayes")
     with pytest.raises(ValueError, match="budget"):
         search.SearchOptions(budget=0)
+
+
+def test_the_command_refuses_bad_input_in_one_line(tmp_path, capsys):
+    assert cli.main(["search", "sweeps/quick.toml", "--budget", "0", "--out", str(tmp_path / "out")]) == 2
+    assert capsys.readouterr().err.strip() == "wallbot search: error: budget: must be >= 1, got 0"
+    with pytest.raises(SystemExit):  # argparse names the choices
+        cli.main(["search", "sweeps/quick.toml", "--method", "bayes"])
+    assert not (tmp_path / "out").exists()

@@ -13,7 +13,7 @@ from pathlib import Path
 COMMANDS = {
     "simulate": ("wallbot_mjx.cli.simulate", "run one design at one or more inclinations"),
     "sweep": ("wallbot_mjx.cli.sweep", "run a design sweep from a sweeps/*.toml config"),
-    "search": ("wallbot_mjx.cli.search", "optimise designs with an evolution-strategy gradient and optax"),
+    "search": ("wallbot_mjx.cli.search", "search a sweep's design space at a budget of simulations (TPE, NSGA-II, ...)"),
     "export": ("wallbot_mjx.cli.export", "write a design as MJCF with its gait for plain MuJoCo"),
     "replay": ("wallbot_mjx.cli.replay", "run an exported model and its gait.csv in MuJoCo C"),
     "render": ("wallbot_mjx.cli.render", "render an exported model climbing to a GIF, MP4 or PNG"),

@@ -79,6 +79,7 @@ class Scalarise:
         if len(usable) < 2:
             usable = [d for d in table if d["finite"] and not d["fell"]] or [d for d in table if d["finite"]]
         values = np.array([[d[k] for k in self.keys] for d in usable], float).reshape(-1, len(self.keys))
+        values = values[np.isfinite(values).all(axis=1)]  # a mission leg not advanced on takes forever
         self.ideal = np.where(self.sign < 0, values.max(0), values.min(0)) if len(values) else np.zeros(2)
         self.scale = np.maximum(np.ptp(values, 0), 1e-9) if len(values) else np.ones(2)
 

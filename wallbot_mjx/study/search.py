@@ -1,6 +1,6 @@
 """A search over a sweep's design space at a budget of simulations (`wallbot search`).
 
-The loop is the same for every method (optimisers.py's init / ask / tell; METHODS): the
+The loop is the same for every method (optimisers.py's init / ask / tell; METHOD_NAMES): the
 config's initial sample (design 0, the baseline, then its sampler's draws) is simulated and
 told, then one generation at a time the method asks a batch, the batch is simulated as one
 (in chunks of the config's chunk_size) and told, until the budget, the initial sample
@@ -31,13 +31,12 @@ from wallbot_mjx.study.members import ES_LEARNING_RATE, ES_SIGMA, cmaes_method, 
 from wallbot_mjx.study.config import Constraints, SweepConfig
 from wallbot_mjx.study.optimisers import Problem
 
-# The method `wallbot search` runs unless told otherwise: the best mean hypervolume at every
-# budget of benchmarks/search_peers.py (README, "Search methods").
+# The method `wallbot search` runs unless told otherwise: the best mean hypervolume of
+# benchmarks/search_peers.py (README, "Search (`wallbot search`)").
 DEFAULT_METHOD = "tpe"
 METHOD_NAMES = ("es", "nsga2", "tpe", "pymoo-nsga2", "cmaes", "sobol")
 HISTORY_COLUMNS = ("generation", "simulations", "designs", "feasible", "best_feasible_speed_m_s", "hypervolume")
 ROBUST_RESULTS_CSV = "robust_results.csv"
-VARIANT_COLUMNS = (*tables.RESULT_COLUMNS, "variant")  # variant 0 is the nominal design
 
 
 @dataclass(frozen=True)
@@ -87,7 +86,7 @@ def method(options: SearchOptions):
 
 class Evaluator:
     """Simulates one generation's points (and their perturbed variants), or reads them back from
-    the generation's file; keeps every result row (CSV text, VARIANT_COLUMNS)."""
+    the generation's file; keeps every result row (CSV text, variant_columns(config))."""
 
     def __init__(self, config: SweepConfig, evaluate, out: Path, options: SearchOptions):
         self.config, self.evaluate, self.out = config, evaluate, out
@@ -108,17 +107,19 @@ class Evaluator:
             self._check(path, text, points)
         else:
             text = evaluate_variants(points, self.signs, self.config, self.evaluate, self.designs)
-            files.write_atomic(path, tables.to_csv(text, VARIANT_COLUMNS))
+            files.write_atomic(path, tables.to_csv(text, variant_columns(self.config)))
             self.simulated += len(points) * (1 + len(self.signs))
         self.designs += len(points)
         self.text_rows += text
         return self.table(text)
 
     def _check(self, path: Path, text: list[dict], points: list[dict]) -> None:
-        first = self.config.inclinations_deg[0]
-        stored = [r for r in text if r["variant"] == "0" and float(r["inclination_deg"]) == first]
-        asked = [sweep_fields(p) for p in points]
-        if [{f: r[f] for f in tables.FIELD_TYPES} for r in stored] != asked:
+        first_rows: dict[str, dict] = {}  # each design's first nominal row
+        for r in text:
+            if r["variant"] == "0":
+                first_rows.setdefault(r["design_id"], r)
+        stored = [{f: r[f] for f in tables.FIELD_TYPES} for r in first_rows.values()]
+        if stored != [sweep_fields(p) for p in points]:
             raise ValueError(f"{path}: holds other designs than this search asks (another method, seed or "
                              "code?); remove the folder or choose --out")
 
@@ -159,7 +160,7 @@ def run_search(config: SweepConfig, out_dir, options: SearchOptions = SearchOpti
     nominal = [{k: v for k, v in r.items() if k != "variant"} for r in evaluator.text_rows if r["variant"] == "0"]
     tables.write_tables(out, nominal, table)
     if options.robust:
-        files.write_atomic(out / ROBUST_RESULTS_CSV, tables.to_csv(evaluator.text_rows, VARIANT_COLUMNS))
+        files.write_atomic(out / ROBUST_RESULTS_CSV, tables.to_csv(evaluator.text_rows, variant_columns(config)))
         reevaluate(pareto.front(table), config, evaluate, out)
     history = _history(table, sizes, options.variants, config.objectives)
     files.write_atomic(out / "history.csv", tables.to_csv(history, HISTORY_COLUMNS))
@@ -170,8 +171,13 @@ def run_search(config: SweepConfig, out_dir, options: SearchOptions = SearchOpti
     return pareto.front(table)
 
 
+def variant_columns(config: SweepConfig) -> tuple[str, ...]:
+    """The columns of a search's result rows: results.csv's and the variant (0: the nominal design)."""
+    return (*tables.RESULT_COLUMNS, "variant")
+
+
 def variant_tables(rows: list[dict], count: int, config: SweepConfig) -> list[list[dict]]:
-    """designs.csv-style tables of typed VARIANT_COLUMNS rows, one per variant 0..count-1."""
+    """designs.csv-style tables of typed variant_columns(config) rows, one per variant 0..count-1."""
     return [tables.designs([r for r in rows if r["variant"] == v], config) for v in range(count)]
 
 
@@ -213,7 +219,7 @@ def config_of(folder) -> SweepConfig:
 
 def evaluate_variants(points: list[dict], signs: np.ndarray, config: SweepConfig, evaluate,
                       first_id: int = 0) -> list[dict]:
-    """VARIANT_COLUMNS rows (as CSV text) of every point and its variants at config's angles,
+    """variant_columns(config) rows (as CSV text) of every point and its variants at config's angles,
     the points numbered from first_id; in batches of at most config.chunk_size designs."""
     count = 1 + len(signs)
     candidates = [sweep.candidate(v) for p in points for v in robust.variants(p, signs)]
@@ -236,7 +242,7 @@ def reevaluate(front: list[dict], config: SweepConfig, evaluate, out_dir) -> lis
     points = [{f: d[f] for f in tables.FIELD_TYPES} for d in front]
     text = evaluate_variants(points, signs, wide, evaluate) if points else []
     out = Path(out_dir)
-    files.write_atomic(out / robust.ROBUSTNESS_RESULTS_CSV, tables.to_csv(text, VARIANT_COLUMNS))
+    files.write_atomic(out / robust.ROBUSTNESS_RESULTS_CSV, tables.to_csv(text, variant_columns(config)))
     rows = [tables.typed(r) for r in text]
     at_search_angles = [r for r in rows if r["inclination_deg"] in config.inclinations_deg]
     per_variant = variant_tables(at_search_angles, 1 + len(signs), config)
