@@ -17,7 +17,8 @@ budget): the nominal search's front and the robust search's front, each re-evalu
 nominal and perturbed at the search's angle and 30, 60, 75 deg (study/robust.py).
 
 Kept under --out (default benchmarks/results/search_peers/): runs/<method>/seed_<s>/ (each
-search's folder: every evaluation in results.csv and designs.csv, its front, history.csv),
+search's folder: every evaluation in designs.csv, its front, history.csv; its generations/,
+results.csv and plots/ stay out of git),
 fronts/<method>_seed<s>_budget<b>.csv, robust/ (both searches, robustness.csv of each front),
 figures.json (every hypervolume, the robust comparison), table.md, hypervolume_vs_budget.png and
 robust_fronts.png. A rerun resumes: finished searches are read back.
