@@ -66,6 +66,15 @@ def test_every_method_spends_the_budget_deterministically(method, tmp_path):
         assert d["material"] in CONFIG.choices["material"]
 
 
+@pytest.mark.parametrize("method", ["tpe", "pymoo-nsga2"])
+def test_each_generation_is_one_batch(method, tmp_path):
+    calls = []
+    run_counting = lambda d, a, c: (calls.append(len(d)), fake_evaluate(d, a, c))[1]  # noqa: E731
+    options = search.SearchOptions(**{**OPTIONS.__dict__, "method": method})
+    search.run_search(CONFIG, tmp_path, options, evaluate=run_counting)
+    assert calls == [8, 15, 15, 15, 15, 2]  # the initial sample, four generations, the budget's last 2
+
+
 class Killed(Exception):
     pass
 
