@@ -206,7 +206,7 @@ def test_carrying_the_max_payload_leaves_the_margins_at_the_safety_factors(holds
         worst = min(float(np.asarray(out[m])[i, j]) / s for m, s in factors.items())
         # >= 1 less 1 %: the payload moves the centre of mass a little (it rides on top of the
         # body, at its middle); <= 1.1: the effectors' own weight, left out of the carried mass,
-        # makes the closed form err on the safe side by its share (3 % measured on the ceiling)
+        # makes the closed form err on the safe side by its share (2.4 % on the ceiling, 0.4 % on the wall)
         assert 0.99 <= worst <= 1.1, (angle, worst)
 
 
@@ -270,3 +270,19 @@ def test_mjx_holds_the_effectors_as_mujoco_c_does(holds, mjx_holds, key):
         # 79 N pull: compared as a load, 0.11 N apart measured (magnet), 0.25 N allowed
         pull = float(adhesion.cup_force_n(Params.from_designs(HOLDS[key])))
         assert pull / x["min_pull_off_margin"] == pytest.approx(pull / c["min_pull_off_margin"], abs=0.25)
+
+
+@pytest.mark.slow  # Warp's CPU device: ~35 s of kernels and steps on 2 cores
+def test_warp_holds_the_effectors_as_mujoco_c_does(holds):
+    """The Warp engine runs the native adhesion actuator as MuJoCo C does: the same verdicts, and the
+    binding shear margin within the engines' 2.5 % (magnet 2.084 vs 2.083, claw 3.237 vs 3.240 measured)."""
+    pytest.importorskip("warp")
+    from wallbot_mjx import engines
+
+    keys = [("magnet", "painted_steel"), ("claw", "rough_concrete_brick"), ("claw", "glass")]
+    out, _ = engines.choose("warp")([HOLDS[k] for k in keys], [90.0], HOLD)
+    for i, key in enumerate(keys):
+        c = holds[(*key, 90.0)]
+        assert (bool(out["fell"][i, 0]), bool(out["peeled"][i, 0])) == (bool(c["fell"]), bool(c["peeled"])), key
+        if not c["fell"]:
+            assert float(out["min_shear_margin"][i, 0]) == pytest.approx(c["min_shear_margin"], rel=0.025), key
