@@ -20,7 +20,8 @@ Kept under --out (default benchmarks/results/search_peers/): runs/<method>/seed_
 search's folder: every evaluation in designs.csv, its front, history.csv; its generations/,
 results.csv and plots/ stay out of git),
 fronts/<method>_seed<s>_budget<b>.csv, robust/ (both searches, robustness.csv of each front),
-figures.json (every hypervolume, the robust comparison), table.md, hypervolume_vs_budget.png and
+figures.json (every hypervolume, the robust comparison), table.md (mean ± std), seeds.md (every
+run), hypervolume_vs_budget.png and
 robust_fronts.png. A rerun resumes: finished searches are read back.
 """
 
@@ -76,6 +77,16 @@ def table_text(volumes: dict, budgets) -> str:
             cell = f"{v.mean():.1f} ± {v.std(ddof=1) if len(v) > 1 else 0.0:.1f}"
             cells.append(f"**{cell}**" if m == best[b] else cell)
         lines.append(f"| {m} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def seeds_text(volumes: dict, budgets, seeds) -> str:
+    """Every run's hypervolume: a row per method and seed."""
+    lines = ["| method | seed | " + " | ".join(f"{b} simulations" for b in budgets) + " |",
+             "|---|---|" + "---|" * len(budgets)]
+    for m in volumes:
+        for k, seed in enumerate(seeds):
+            lines.append(f"| {m} | {seed} | " + " | ".join(f"{volumes[m][b][k]:.1f}" for b in budgets) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -182,7 +193,10 @@ def main() -> None:
         plot_robust_fronts(out)
     result.update(budgets=budgets, seeds=args.seeds, config=args.config, wall_s=timings or before.get("wall_s"))
     files.write_atomic(out / "figures.json", json.dumps(result, indent=2) + "\n")
+    per_seed = seeds_text(result["hypervolume_mm_s_w"], budgets, args.seeds)
     files.write_atomic(out / "table.md", text)
+    files.write_atomic(out / "seeds.md", per_seed)
+    print(per_seed)
     print(text)
     for row in result.get("robust") or []:
         print(row)
