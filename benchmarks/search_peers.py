@@ -61,7 +61,7 @@ def figures(out: Path, config, methods, seeds, budgets) -> dict:
         for b in budgets:
             first = tables.rank([dict(d) for d in table if d["design_id"] < b], config)
             volumes[m][b].append(MM * pareto.table_hypervolume(first, config.objectives, reference))
-            front = pareto.front(first)
+            front = pareto.front(first, config.objectives)
             files.write_atomic(out / "fronts" / f"{m}_seed{s}_budget{b}.csv", tables.to_csv(front, tables.DESIGN_COLUMNS))
     return {"reference_speed_m_s_power_w": reference, "hypervolume_mm_s_w": volumes}
 

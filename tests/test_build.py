@@ -28,6 +28,8 @@ RANGES = {
     "stride_m": (0.02, 0.06), "period_s": (3.0, 6.0), "lift_height_m": (0.01, 0.03),
     "attach_dwell_s": (0.2, 0.4), "release_dwell_s": (0.1, 0.2), "cup_press_m": (0.0, 0.002),
     "foothold_feedback": (0.0, 1.0),  # gait only: no model field
+    "heading_deg": (-180.0, 180.0), "turn_deg_s": (-5.0, 5.0),  # gait only, as is the obstacle (a flat wall here):
+    "obstacle_height_m": (0.0, 0.03), "obstacle_width_m": (0.0, 0.05), "obstacle_at_m": (0.1, 0.5),
 }
 
 # (rtol, atol) per field the builder sets. Both sides start from the same float32 Params and
@@ -62,7 +64,8 @@ def random_designs(n: int, seed: int) -> list[Design]:
     for _ in range(n):
         values = {k: (int(rng.integers(lo, hi + 1)) if isinstance(lo, int) else float(rng.uniform(lo, hi)))
                   for k, (lo, hi) in RANGES.items()}
-        values.update({k: str(rng.choice(components.choices(k))) for k in CATEGORICAL_FIELDS})
+        # an obstacle adds scene geometry (a topology the MJX template lacks: MJX refuses it)
+        values.update({k: str(rng.choice(components.choices(k))) for k in CATEGORICAL_FIELDS if k != "obstacle"})
         designs.append(Design.from_dict(values))
     return designs
 

@@ -55,6 +55,7 @@ def test_design_toml_round_trip(tmp_path):
 @pytest.mark.parametrize("argv, field", [
     (["--set", "bogus_key=1"], "bogus_key"), (["--set", "a3_m=-0.1"], "a3_m"),
     (["--set", "vacuum_kpa=-1"], "vacuum_kpa"), (["--inclination", "200"], "inclination"),
+    (["--heading", "400"], "heading_deg"), (["--turn", "-120"], "turn_deg_s"),
 ])
 def test_simulate_bad_input_is_a_one_line_error(argv, field, tmp_path):
     run = subprocess.run([sys.executable, "-m", "wallbot_mjx.cli", "simulate", "--out", str(tmp_path), *argv],

@@ -111,7 +111,7 @@ def test_hold_table_mirrors_hold_command():
     p = Params.from_designs(Design.baseline())
     table = open_loop.open_loop(p, 200, hold=True)
     assert table.ctrl.shape == (200, 20) and (table.vacuum == 1).all() and table.valve_open.all()
-    assert table.loaded.all() and (table.body_advance == 0).all() and table.reachable.all()
+    assert table.loaded.all() and (table.body_xy == 0).all() and table.reachable.all()
     np.testing.assert_allclose(table.gravity_scale, open_loop.open_loop(p, 200).gravity_scale)
     stance = np.asarray(ik.solve_legs(p, ik.stance_feet(p)).theta).reshape(-1)
     np.testing.assert_allclose(table.servo[0], stance, atol=1e-6)  # not pressed yet at t = 0

@@ -51,15 +51,20 @@ def exported(tmp_path_factory) -> dict[str, Path]:
 # few ulps of another CPU's vector math: 1e-6). metrics.json is the MJX prediction, which the
 # contact dynamics make sensitive to last-bit differences: on another 2-core x86-64 machine the
 # baseline's climb speed came out 0.7 % off (3.549 vs 3.523 mm/s) and its power 0.1 % (issue 15),
-# so speed-derived metrics get 3 %, power 1 %, contact-force metrics (margin, torque ratio)
-# 5 %, slip 0.5 mm, and the design's own numbers (mass, cup force, cycle) 1e-5.
+# so speed-derived metrics get 3 %, power 1 %, contact-force metrics (margins, torques,
+# currents) 5 %, slip 0.5 mm, and the design's own numbers (mass, cup force, cycle) 1e-5.
+# The straight climb's near-zero sideways motion follows the same noise as the speed (0.7 % of
+# ~4 mm/s is 3e-5 m/s; here it is 5e-5 m/s, 0.7 deg off the heading, 0.01 deg/s of yaw):
+# absolute tolerances a few times that.
 XML_RTOL, GAIT_RTOL = 2e-5, 1e-6
 PREDICTION_TOLERANCES = {  # metric: (rtol, atol)
-    "climb_speed_m_s": (0.03, 0.0), "energy_per_m_j": (0.03, 0.0), "cost_of_transport": (0.03, 0.0),
-    "climb_height_per_charge_m": (0.03, 0.0), "mean_power_w": (0.01, 0.0), "servo_power_w": (0.02, 0.0),
-    "endurance_s": (0.01, 0.0), "min_adhesion_margin": (0.05, 0.0), "peak_torque_ratio": (0.05, 0.0),
-    "slip_m": (0.0, 5e-4),
+    "climb_speed_m_s": (0.03, 0.0), "speed_m_s": (0.03, 0.0), "energy_per_m_j": (0.03, 0.0),
+    "cost_of_transport": (0.03, 0.0), "climb_height_per_charge_m": (0.03, 0.0), "mean_power_w": (0.01, 0.0),
+    "servo_power_w": (0.02, 0.0), "endurance_s": (0.01, 0.0), "slip_m": (0.0, 5e-4),
+    "lateral_drift_m_s": (0.0, 2e-4), "heading_error_deg": (0.0, 3.0), "yaw_rate_deg_s": (0.0, 0.05),
 }
+DESIGN_NUMBERS = ("mass_kg", "cup_force_n", "cycle_period_s", "measured_s")  # no physics in these: 1e-5
+CONTACT_RTOL = 0.05  # every other metric comes from the contact forces and torques
 NUMBER = re.compile(r"-?\d+\.?\d*(?:e[-+]?\d+)?")
 
 
@@ -86,7 +91,7 @@ def test_exporting_again_reproduces_the_committed_models(exported, name):
         if isinstance(old[key], (bool, type(None))) or key == "min_attached_cups":
             assert new[key] == old[key], key
         else:
-            rtol, atol = PREDICTION_TOLERANCES.get(key, (1e-5, 0.0))
+            rtol, atol = PREDICTION_TOLERANCES.get(key, (1e-5 if key in DESIGN_NUMBERS else CONTACT_RTOL, 0.0))
             assert new[key] == pytest.approx(old[key], rel=rtol, abs=atol), key
 
 

@@ -168,11 +168,12 @@ def fold_metrics(d: Design, servo_force: np.ndarray, servo_speed=None) -> dict:
     cup = np.tile(np.array([[30.0, 3.0, 0.0]], np.float32), (4, 1))
     values = dict(
         t=T[:n], torso_pos=np.tile([0.0, 0.0, float(p.standoff_m)], (n, 1)), torso_up=np.ones(n),
+        torso_yaw=np.zeros(n),
         finite=np.ones(n, bool), servo_force=servo_force,
         servo_speed=np.zeros((n, 16)) if servo_speed is None else servo_speed,
         faces=np.zeros((n, 4, 3)), axis_cos=np.ones((n, 4)), cup_force=np.tile(cup, (n, 1, 1)),
         applied=np.full((n, 4), float(adhesion.cup_force_n(p))), vacuum=np.ones((n, 4)),
-        valve_open=np.ones((n, 4), bool), loaded=np.ones((n, 4), bool), body_advance=np.zeros(n),
+        valve_open=np.ones((n, 4), bool), loaded=np.ones((n, 4), bool), body_xy=np.zeros((n, 2)),
         reachable=np.ones((n, 4), bool))
     steps = fold.Observation(**{k: jnp.asarray(v, jnp.float32 if np.asarray(v).dtype.kind == "f" else None)
                                 for k, v in values.items()})

@@ -223,8 +223,10 @@ def test_a_batch_of_64_variants_runs_on_the_cpu(variants):
 # given another's numbers fails. The hold drift is not well conditioned: it is float32 noise
 # around zero (design 17 drifted -8.5e-5 m/s alone and +3.3e-5 m/s in the batch, on this CPU
 # and on another x86-64 machine, while the 64 designs' drifts spread 7e-5 m/s), so the drift and
-# what divides by it are checked as a verdict: the robot holds, both ways.
-DRIFT_METRICS = ("climb_speed_m_s", "slip_m", "climb_height_per_charge_m", "energy_per_m_j", "cost_of_transport")
+# what divides by it are checked as a verdict: the robot holds, both ways. The drift's other
+# components (along the heading, across it, its direction, the yaw) are the same noise.
+DRIFT_METRICS = ("climb_speed_m_s", "slip_m", "climb_height_per_charge_m", "energy_per_m_j", "cost_of_transport",
+                 "speed_m_s", "lateral_drift_m_s", "heading_error_deg", "yaw_rate_deg_s")
 HOLD_DRIFT_M_S = 5e-4  # 4x the largest batch-vs-alone difference seen; a slipping cup drifts > 1e-3 m/s
 HOLD_SLIP_M = 1e-4  # over the 0.5 s window; slip differences measured < 2e-6 m
 CONTACT_RTOL = {"peak_torque_ratio": 1e-2, "min_adhesion_margin": 1e-2,

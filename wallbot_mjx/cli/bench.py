@@ -63,7 +63,8 @@ def main(args) -> int:
 def _run(engine: str, batch: int, args, options: dict) -> dict:
     if engine == "mjx":
         return benchmark.mjx_run(batch, args.steps, options, args.unroll)
-    # imported here: warp-lang is optional, and the Warp engine imports benchmark itself
+    # imported here: warp-lang is optional
     warp_options = {**options, "jacobian": args.jacobian, "graph_mode": args.graph_mode}
     return importlib.import_module("wallbot_mjx.engines.warp").bench_run(
-        batch, args.steps, {k: v for k, v in warp_options.items() if v is not None})
+        benchmark.designs_around_baseline(batch), benchmark.BENCH_INCLINATION_DEG, args.steps,
+        {k: v for k, v in warp_options.items() if v is not None})

@@ -36,7 +36,7 @@ def main(args) -> int:
                             args.robust)
     out = Path(args.out or Path("results") / f"{config.name}-search")
     front = run_search(config, out, options, evaluate=engines.choose(args.engine))
-    print(f"{len(front)} designs on the front; fastest: "
-          + (f"{front[0]['climb_speed_m_s']:.4g} m/s at {front[0]['mean_power_w']:.4g} W" if front else "none feasible"))
+    best = ", ".join(f"{key} {front[0][key]:.4g}" for key in config.objectives) if front else "none feasible"
+    print(f"{len(front)} designs on the front; best in {next(iter(config.objectives))}: {best}")
     print(f"results in {out}/")
     return 0

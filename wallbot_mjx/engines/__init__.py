@@ -46,6 +46,13 @@ def auto_name() -> str:
     return "mjx"
 
 
+def refuse_obstacles(designs, engine: str) -> None:
+    """ValueError if a design has an obstacle: the MJX engines batch one template scene, a flat wall."""
+    if any(d.obstacle != "none" for d in designs):
+        raise ValueError(f"engine {engine!r} runs flat walls only (one template scene for the batch); "
+                         "run obstacle designs with --engine mujoco_c")
+
+
 def warp_installed() -> bool:
     """Whether warp-lang (the optional `gpu` extra) is importable here."""
     return importlib.util.find_spec("warp") is not None

@@ -13,7 +13,7 @@ from typing import NamedTuple
 import jax.numpy as jnp
 import numpy as np
 
-from wallbot_mjx.robot import adhesion, components, gait, ik, limits, mass, power
+from wallbot_mjx.robot import adhesion, components, gait, ik, limits, mass, power, terrain
 from wallbot_mjx.robot.design import Params
 from wallbot_mjx.robot.spec import TIMESTEP_S
 
@@ -22,6 +22,7 @@ SETTLE_S = 0.1  # contacts and vacuum settle at the start; checks start after th
 FALL_LIFT_M = 0.1  # body this far beyond its stand-off: it has left the wall
 FALL_DROP_M = 0.2  # body this far below its start: it has slid off
 FALL_TILT_COS = np.cos(np.radians(45.0))
+TRAVELLED_M = 1e-3  # below this the direction of travel is noise: no heading error
 N_SERVOS = 4 * ik.N_LEGS
 
 
@@ -43,8 +44,11 @@ class RunConfig(NamedTuple):
 class Accumulator(NamedTuple):
     """The run's running totals and flags (one robot)."""
 
-    y_start: jnp.ndarray  # body up-slope position when the measurement window opens
-    y_end: jnp.ndarray  # ... and when it closes
+    xy_start: jnp.ndarray  # (2,) body place in the wall plane when the measurement window opens
+    xy_end: jnp.ndarray  # (2,) ... and when it closes
+    yaw: jnp.ndarray  # body yaw about the wall normal, unwrapped (turns add up past 180 deg)
+    yaw_start: jnp.ndarray  # ... when the window opens
+    yaw_end: jnp.ndarray  # ... and when it closes
     energy_j: jnp.ndarray  # (4,) servos, pumps, valves, electronics, inside the window
     peak_torque_ratio: jnp.ndarray
     min_load_factor: jnp.ndarray
@@ -65,6 +69,8 @@ class Accumulator(NamedTuple):
     current_peak_a: jnp.ndarray  # the servos' summed supply current, largest
     current_sq: jnp.ndarray  # ... squared, summed over the window's steps
     battery_peak_a: jnp.ndarray
+    reached_s: jnp.ndarray  # when the body's front cups reached the obstacle (terrain.crossing_places); inf before
+    cleared_s: jnp.ndarray  # when its rear cups had cleared it; inf before
 
 
 class Observation(NamedTuple):
@@ -74,6 +80,7 @@ class Observation(NamedTuple):
     t: jnp.ndarray  # time at the start of the step
     torso_pos: jnp.ndarray  # (3,) after the step
     torso_up: jnp.ndarray  # z component of the body's normal
+    torso_yaw: jnp.ndarray  # body yaw about the wall normal in (-pi, pi] (torso_yaw of its quaternion)
     finite: jnp.ndarray  # the state stayed finite
     servo_force: jnp.ndarray  # (16,) actuator forces
     servo_speed: jnp.ndarray  # (16,) joint speeds
@@ -84,8 +91,27 @@ class Observation(NamedTuple):
     vacuum: jnp.ndarray  # (4,) vacuum fraction after it
     valve_open: jnp.ndarray  # (4,)
     loaded: jnp.ndarray  # (4,) the gait needs this cup to hold
-    body_advance: jnp.ndarray  # commanded up-slope travel
+    body_xy: jnp.ndarray  # (2,) the gait's planned body place
     reachable: jnp.ndarray  # (4,) the IK reached every target
+
+
+def sealed_on_wall(p: Params, faces, axis_normal_cos) -> jnp.ndarray:
+    """adhesion.sealed on the design's wall (terrain.py): faces (4, 3) in the wall frame,
+    axis_normal_cos (4,); the face's height is taken above the wall under it, and a lip seals
+    only on a flat patch."""
+    s = terrain.along(p, faces[:, :2])
+    return adhesion.sealed(faces[:, 2] - terrain.height(p, s), axis_normal_cos) & terrain.flat(p, s)
+
+
+def torso_yaw(quat) -> jnp.ndarray:
+    """The body's yaw about the wall normal (rad) from its free joint's quaternion (w, x, y, z): the
+    heading of its x axis in the wall plane. quat (..., 4) -> (...)."""
+    w, x, y, z = (quat[..., i] for i in range(4))
+    return jnp.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def _wrap(angle):
+    return jnp.mod(angle + jnp.pi, 2.0 * jnp.pi) - jnp.pi
 
 
 def window(p: Params, cfg: RunConfig) -> tuple[jnp.ndarray, jnp.ndarray]:
@@ -102,7 +128,8 @@ def window(p: Params, cfg: RunConfig) -> tuple[jnp.ndarray, jnp.ndarray]:
 def initial_accumulator(faces, reachable) -> Accumulator:
     """Before the first step: cup faces (4, 3) at the start, the start pose's IK reachability (4,)."""
     return Accumulator(
-        y_start=jnp.zeros(()), y_end=jnp.zeros(()), energy_j=jnp.zeros(4), peak_torque_ratio=jnp.zeros(()),
+        xy_start=jnp.zeros(2), xy_end=jnp.zeros(2), yaw=jnp.zeros(()), yaw_start=jnp.zeros(()),
+        yaw_end=jnp.zeros(()), energy_j=jnp.zeros(4), peak_torque_ratio=jnp.zeros(()),
         min_load_factor=jnp.asarray(adhesion.LOAD_FACTOR_CAP), slip_m=jnp.zeros(4),
         face_xy=faces[:, :2], fell=jnp.zeros((), bool), peeled=jnp.zeros((), bool),
         min_attached=jnp.asarray(ik.N_LEGS), reachable=jnp.all(reachable),
@@ -110,7 +137,7 @@ def initial_accumulator(faces, reachable) -> Accumulator:
         measured_steps=jnp.zeros((), jnp.int32), torque_sq=jnp.zeros(N_SERVOS), leading=jnp.ones(N_SERVOS, bool),
         above_lead=jnp.zeros(N_SERVOS, jnp.int32), above_run=jnp.zeros(N_SERVOS, jnp.int32),
         above_longest=jnp.zeros(N_SERVOS, jnp.int32), current_peak_a=jnp.zeros(()), current_sq=jnp.zeros(()),
-        battery_peak_a=jnp.zeros(()))
+        battery_peak_a=jnp.zeros(()), reached_s=jnp.asarray(jnp.inf), cleared_s=jnp.asarray(jnp.inf))
 
 
 def accumulate(p: Params, cfg: RunConfig, acc: Accumulator, obs: Observation):
@@ -121,15 +148,16 @@ def accumulate(p: Params, cfg: RunConfig, acc: Accumulator, obs: Observation):
     settled = obs.t >= SETTLE_S
     # Attached is the seal's geometry and the vacuum, not contact: a sealed lip may lose
     # contact for a step while it rests across the contact margin.
-    attached = adhesion.sealed(obs.faces[:, 2], obs.axis_cos) & (obs.vacuum >= adhesion.ATTACHED_VACUUM)
+    attached = sealed_on_wall(p, obs.faces, obs.axis_cos) & (obs.vacuum >= adhesion.ATTACHED_VACUUM)
     # Holding is judged by the vacuum the cup had during the step, attached by the seal after it:
     # a lip that lets go loses its vacuum within the step (LEAK_TAU_S), which must not hide the peel.
     holding = obs.loaded & (obs.applied >= adhesion.LOAD_VACUUM * adhesion.cup_force_n(p))
     watts = power.power(p, obs.servo_force, obs.servo_speed, obs.valve_open,
                         adhesion.pump_load(p, obs.vacuum, obs.valve_open))
     load = jnp.where(holding, adhesion.load_factor(p, obs.applied, obs.cup_force), adhesion.LOAD_FACTOR_CAP)
-    y = obs.torso_pos[1]
-    fell = ((obs.torso_pos[2] - p.standoff_m > FALL_LIFT_M) | (y - obs.body_advance < -FALL_DROP_M)
+    xy = obs.torso_pos[:2]
+    yaw = acc.yaw + _wrap(obs.torso_yaw - acc.yaw)  # unwrapped: a step turns the body far less than pi
+    fell = ((obs.torso_pos[2] - p.standoff_m > FALL_LIFT_M) | (xy[1] - obs.body_xy[1] < -FALL_DROP_M)
             | (obs.torso_up < FALL_TILT_COS) | ~obs.finite)
     moved = jnp.linalg.norm(obs.faces[:, :2] - acc.face_xy, axis=1)
     gate = jnp.where(measuring, 1.0, 0.0)
@@ -139,9 +167,14 @@ def accumulate(p: Params, cfg: RunConfig, acc: Accumulator, obs: Observation):
     run = jnp.where(above, acc.above_run + 1, 0)
     current = power.servo_current_a(p, obs.servo_force, obs.servo_speed).sum()
     battery = power.battery_current_a(p, current, watts.pumps + watts.valves + watts.electronics)
+    body_wall = terrain.along(p, xy)
+    reach, clear = terrain.crossing_places(p, ik.stance_feet(p)[:, :2])
     acc = Accumulator(
-        y_start=jnp.where(after <= start, y, acc.y_start),
-        y_end=jnp.where(after <= end, y, acc.y_end),
+        xy_start=jnp.where(after <= start, xy, acc.xy_start),
+        xy_end=jnp.where(after <= end, xy, acc.xy_end),
+        yaw=yaw,
+        yaw_start=jnp.where(after <= start, yaw, acc.yaw_start),
+        yaw_end=jnp.where(after <= end, yaw, acc.yaw_end),
         energy_j=acc.energy_j + gate * TIMESTEP_S * jnp.stack(watts),
         peak_torque_ratio=jnp.maximum(
             acc.peak_torque_ratio, gate * jnp.max(jnp.abs(obs.servo_force)) / p.servo_stall_torque_nm),
@@ -164,6 +197,8 @@ def accumulate(p: Params, cfg: RunConfig, acc: Accumulator, obs: Observation):
         current_peak_a=jnp.maximum(acc.current_peak_a, gate * current),
         current_sq=acc.current_sq + gate * current**2,
         battery_peak_a=jnp.maximum(acc.battery_peak_a, gate * battery),
+        reached_s=jnp.minimum(acc.reached_s, jnp.where(body_wall >= reach, after, jnp.inf)),
+        cleared_s=jnp.minimum(acc.cleared_s, jnp.where(body_wall >= clear, after, jnp.inf)),
     )
     return acc, attached, watts.total
 
@@ -171,13 +206,17 @@ def accumulate(p: Params, cfg: RunConfig, acc: Accumulator, obs: Observation):
 # The keys of metrics.json / results.csv, in order, with what they mean.
 METRICS = {
     "climb_speed_m_s": "body travel up-slope per second over whole gait cycles after warm-up (drift in hold mode)",
+    "speed_m_s": "body travel along the gait's heading per second, same window (climb_speed_m_s at heading 0)",
+    "lateral_drift_m_s": "body travel per second across the heading, to its right (0 on a straight path)",
+    "heading_error_deg": "direction the body travelled minus the heading (None if it travelled < 1 mm)",
+    "yaw_rate_deg_s": "body yaw rate about the wall normal, counter-clockwise seen from outside",
     "mean_power_w": "mean electrical power drawn from the battery over the same window",
     "servo_power_w": "part of mean_power_w drawn by the 16 servos (holding torque included)",
     "pump_power_w": "part drawn by the pumps",
     "valve_power_w": "part drawn by the solenoid valves",
     "electronics_power_w": "part drawn by controller and relay board",
-    "energy_per_m_j": "mean_power_w / climb_speed_m_s (inf if it does not climb)",
-    "cost_of_transport": "mean_power_w / (mass * g * climb_speed) (inf if it does not climb)",
+    "energy_per_m_j": "mean_power_w / speed_m_s (inf if it does not advance)",
+    "cost_of_transport": "mean_power_w / (mass * g * speed_m_s) (inf if it does not advance)",
     "slip_m": "largest travel of one cup along the wall while it had to hold",
     "fell": "the body left the wall, slid 0.2 m below its path, tilted past 45 deg or went NaN",
     "peeled": "a cup that had to hold lost its seal",
@@ -205,18 +244,28 @@ METRICS = {
     "measured_s": "length of the measurement window",
     "reachable": "every IK target of the run was reachable within the servo range",
     "finite": "the simulation stayed finite",
+    "crossed": "the body passed the obstacle (its rear cups beyond it) with three cups attached throughout, no "
+               "peel and no fall (without an obstacle: the run kept three cups and did not fall)",
+    "crossing_time_s": "time from the front cups reaching the obstacle to the rear cups clearing it "
+                       "(None without an obstacle or if it did not cross)",
+    "crossing_delay_s": "crossing_time_s minus the gait's time over the same distance on a flat wall",
 }
 
 
 def summarize(p: Params, acc, start, end) -> dict:
     """Metrics from the rollout's accumulator; `start`, `end` bound the window (s)."""
     span = jnp.maximum(end - start, 1e-9)
-    speed = (acc.y_end - acc.y_start) / span
+    travel = acc.xy_end - acc.xy_start
+    heading = jnp.radians(p.heading_deg)
+    along = travel[0] * jnp.sin(heading) + travel[1] * jnp.cos(heading)
+    across = travel[0] * jnp.cos(heading) - travel[1] * jnp.sin(heading)
+    climb = travel[1] / span
+    speed = along / span
     watts = acc.energy_j / span
     total = watts.sum()
     total_mass = mass.total_mass_kg(p)
     g = components.constant("physics", "gravity_m_s2")
-    climbing = speed > 1e-6
+    climbing = speed > 1e-6  # advancing along the heading
     endurance = p.battery_energy_j / total
     finite = jnp.isfinite(speed) & jnp.isfinite(total)
     steps = jnp.maximum(acc.measured_steps, 1)
@@ -226,8 +275,19 @@ def summarize(p: Params, acc, start, end) -> dict:
     always = (acc.above_lead >= acc.measured_steps) & (acc.measured_steps > 0)
     longest = jnp.where(always, jnp.inf, jnp.maximum(acc.above_longest, acc.above_lead + acc.above_run) * TIMESTEP_S)
     current_rms = jnp.sqrt(acc.current_sq / steps)
+    obstacle = p.obstacle_kind > 0
+    crossed = ((~obstacle | jnp.isfinite(acc.cleared_s)) & ~acc.fell & finite & ~acc.peeled
+               & (acc.min_attached >= ik.N_LEGS - 1))
+    crossing = jnp.where(obstacle & crossed, acc.cleared_s - acc.reached_s, jnp.nan)
+    reach, clear = terrain.crossing_places(p, ik.stance_feet(p)[:, :2])
+    flat_time = (clear - reach) * gait.timing(p).cycle / jnp.maximum(p.stride_m, 1e-9)
     return {
-        "climb_speed_m_s": speed,
+        "climb_speed_m_s": climb,
+        "speed_m_s": speed,
+        "lateral_drift_m_s": across / span,
+        "heading_error_deg": jnp.where(jnp.hypot(along, across) > TRAVELLED_M,
+                                       jnp.degrees(jnp.arctan2(across, along)), jnp.nan),
+        "yaw_rate_deg_s": jnp.degrees(acc.yaw_end - acc.yaw_start) / span,
         "mean_power_w": total,
         "servo_power_w": watts[0],
         "pump_power_w": watts[1],
@@ -252,7 +312,7 @@ def summarize(p: Params, acc, start, end) -> dict:
         "battery_current_peak_a": acc.battery_peak_a,
         "battery_current_ratio": acc.battery_peak_a / p.battery_max_current_a,
         "endurance_s": endurance,
-        "climb_height_per_charge_m": endurance * jnp.maximum(speed, 0.0),
+        "climb_height_per_charge_m": endurance * jnp.maximum(climb, 0.0),
         "mass_kg": total_mass,
         "cup_force_n": adhesion.cup_force_n(p),
         "max_payload_kg": jnp.where(acc.fell | ~finite | acc.peeled, 0.0, limits.max_payload_kg(
@@ -261,6 +321,9 @@ def summarize(p: Params, acc, start, end) -> dict:
         "measured_s": end - start,
         "reachable": acc.reachable,
         "finite": finite,
+        "crossed": crossed,
+        "crossing_time_s": crossing,
+        "crossing_delay_s": crossing - flat_time,
     }
 
 

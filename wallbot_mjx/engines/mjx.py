@@ -9,7 +9,7 @@ import jax.numpy as jnp
 import numpy as np
 from mujoco import mjx
 
-from wallbot_mjx.engines import distributed, mjx_model
+from wallbot_mjx.engines import distributed, mjx_model, refuse_obstacles
 from wallbot_mjx.engines.fold import RunConfig
 from wallbot_mjx.engines.mjx_rollout import rollout
 from wallbot_mjx.robot import spec
@@ -59,8 +59,9 @@ def simulate_batch(designs: list[Design], inclinations_deg, cfg: RunConfig = Run
     Returns (metrics: dict of numpy arrays (n_designs, n_inclinations), trace or None) with
     trace leaves of shape (n_designs, n_inclinations, n_rows, ...).
     """
-    base, _ = template()
     designs = list(designs)
+    refuse_obstacles(designs, "mjx")
+    base, _ = template()
     mesh = distributed.local_mesh(devices)
     padded = designs + designs[-1:] * (distributed.padded_size(len(designs), mesh) - len(designs))
     params = Params.from_designs(padded)

@@ -75,11 +75,12 @@ def step(mx: mjx.Model, p: Params, idx: Index, cfg: RunConfig, state: State, i) 
                                  np.stack([idx.cup_geoms, idx.seal_geoms], 1))
     obs = Observation(
         t=t, torso_pos=d.xpos[idx.torso_body], torso_up=d.xmat[idx.torso_body][2, 2],
+        torso_yaw=fold.torso_yaw(d.qpos[3:7]),
         finite=jnp.all(jnp.isfinite(d.qpos)), servo_force=d.actuator_force[idx.servo_actuators],
         servo_speed=d.qvel[idx.leg_dof.reshape(-1)], faces=faces, axis_cos=axis_cos,
         cup_force=cups.force.sum(axis=1), applied=vacuum * adhesion.cup_force_n(p),
         vacuum=adhesion.update_vacuum(p, vacuum, cmd.valve_open, adhesion.sealed(faces[:, 2], axis_cos), TIMESTEP_S),
-        valve_open=cmd.valve_open, loaded=cmd.loaded, body_advance=cmd.body_advance, reachable=angles.reachable)
+        valve_open=cmd.valve_open, loaded=cmd.loaded, body_xy=cmd.body_xy, reachable=angles.reachable)
     acc, attached, watts = fold.accumulate(p, cfg, acc, obs)
     row = (t + TIMESTEP_S, obs.torso_pos, watts, obs.vacuum, attached)
     return State(d, obs.vacuum, acc), row

@@ -159,7 +159,7 @@ def recording(m: mujoco.MjModel, first: tuple, state: np.ndarray, sensordata: np
         face_pos=sensordata[:, s["faces"]].reshape(n, ik.N_LEGS, 3),
         axis_cos=sensordata[:, s["face_axes"]].reshape(n, ik.N_LEGS, 3)[..., 2],
         # The sensor reports the cup's force on the wall; the wall's on the cup, in its frame.
-        cup_force=-net @ WALL_FRAME.T)
+        cup_force=-net @ WALL_FRAME.T, torso_quat=qpos[:, 3:7])
     return Recording(*(np.concatenate([np.asarray(a)[None], b]) for a, b in zip(first, rows)))
 
 
@@ -187,11 +187,16 @@ def simulate_batch(designs: list[Design], inclinations_deg, cfg: RunConfig = Run
     numpy arrays (n_designs, n_inclinations), None); no trace rows (cfg.trace_every is ignored)."""
     designs = list(designs)
     angles = np.asarray(inclinations_deg, np.float32).reshape(-1)  # as simulate_batch passes them
-    position = {d: i for i, d in enumerate(dict.fromkeys(designs))}  # the sweep pads a batch with copies
-    unique = list(position)
+    # A chunk's runs share their MjData, so their models one layout: an obstacle adds geometry.
+    by_obstacle = {}
+    for d in dict.fromkeys(designs):  # the sweep pads a batch with copies
+        by_obstacle.setdefault(d.obstacle, []).append(d)
+    unique = [d for group in by_obstacle.values() for d in group]
     chunk = max(1, min(len(unique), CHUNK_BYTES // (len(angles) * cfg.n_steps * BYTES_PER_STEP)))
     with mj_rollout.Rollout(nthread=threads or os.cpu_count() or 1) as runner:
-        parts = [_chunk(runner, unique[i:i + chunk], angles, cfg, chunk) for i in range(0, len(unique), chunk)]
+        parts = [_chunk(runner, group[i:i + chunk], angles, cfg, chunk)
+                 for group in by_obstacle.values() for i in range(0, len(group), chunk)]
+    position = {d: i for i, d in enumerate(unique)}
     rows = np.array([position[d] for d in designs], int)
     return {k: np.concatenate([part[k] for part in parts])[rows] for k in parts[0]}, None
 
@@ -245,7 +250,7 @@ def closed_loop(runner: mj_rollout.Rollout, models: list[mujoco.MjModel], start:
     state = start
     for c in range(0, n, SEAL_STEPS):
         rows = slice(c, min(c + SEAL_STEPS, n))
-        is_sealed = np.asarray(adhesion.sealed(faces[..., 2], axis_cos))
+        is_sealed = np.asarray(_sealed(params, faces, axis_cos))
         during, after = _vacuum_steps(params, vacuum[:, c], valve_open[:, rows], is_sealed)
         vacuum[:, rows], vacuum[:, rows.stop] = during, after
         control[:, rows, suction] = during
@@ -275,6 +280,12 @@ def _servo_steps(params: Params, times, torso_xy):
 
 
 @jax.jit
+def _sealed(params: Params, faces, axis_cos):
+    """Runs (R,): whether each cup seals, (R, 4), from its face (R, 4, 3) on the design's wall (fold.sealed_on_wall)."""
+    return jax.vmap(fold.sealed_on_wall)(params, faces, axis_cos)
+
+
+@jax.jit
 def _vacuum_steps(params: Params, vacuum, valve_open, is_sealed):
     """Runs (R,): vacuum (R, 4) stepped through valve_open (R, k, 4) with the seal is_sealed (R, 4)
     held: (vacuum during each step (R, k, 4), after them (R, 4))."""
@@ -297,6 +308,7 @@ class Recording(NamedTuple):
     face_pos: np.ndarray  # (n, 4, 3)
     axis_cos: np.ndarray  # (n, 4) cup axis . wall normal
     cup_force: np.ndarray  # (n, 4, 3) contact-frame force summed over each cup's contacts
+    torso_quat: np.ndarray  # (n, 4) the body's free-joint quaternion
 
 
 def observe(m: mujoco.MjModel, d: mujoco.MjData, idx: spec.Index) -> tuple:
@@ -310,7 +322,7 @@ def observe(m: mujoco.MjModel, d: mujoco.MjData, idx: spec.Index) -> tuple:
         cup_force[leg] = rows[mine].sum(axis=0)
     return (d.xpos[idx.torso_body].copy(), d.xmat[idx.torso_body][8], np.isfinite(d.qpos).all(),
             d.actuator_force[idx.servo_actuators].copy(), d.qvel[idx.leg_dof.reshape(-1)].copy(),
-            d.site_xpos[idx.cup_sites].copy(), d.site_xmat[idx.cup_sites][:, 8].copy(), cup_force)
+            d.site_xpos[idx.cup_sites].copy(), d.site_xmat[idx.cup_sites][:, 8].copy(), cup_force, d.qpos[3:7].copy())
 
 
 def observations(p: Params, table: OpenLoop, rec: Recording, vacuum: np.ndarray | None = None
@@ -325,10 +337,11 @@ def observations(p: Params, table: OpenLoop, rec: Recording, vacuum: np.ndarray 
     # The rollout applies the vacuum of the step's start and judges holding by the one after it.
     now = Recording(*(x[1:] for x in rec))  # after each step
     steps = fold.Observation(
-        t=table.time_s, torso_pos=now.torso_pos, torso_up=now.torso_up, finite=now.finite,
+        t=table.time_s, torso_pos=now.torso_pos, torso_up=now.torso_up, torso_yaw=fold.torso_yaw(now.torso_quat),
+        finite=now.finite,
         servo_force=now.servo_force, servo_speed=now.servo_speed, faces=now.face_pos, axis_cos=now.axis_cos,
         cup_force=now.cup_force, applied=vacuum[:-1] * float(adhesion.cup_force_n(p)), vacuum=vacuum[1:],
-        valve_open=table.valve_open, loaded=table.loaded, body_advance=table.body_advance,
+        valve_open=table.valve_open, loaded=table.loaded, body_xy=table.body_xy,
         reachable=table.reachable)
     as_rollout = lambda x: np.asarray(x, np.float32 if x.dtype.kind == "f" else x.dtype)  # noqa: E731
     return as_rollout(rec.face_pos[0]), jax.tree.map(as_rollout, steps)

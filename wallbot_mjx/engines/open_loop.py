@@ -26,7 +26,7 @@ class OpenLoop(NamedTuple):
     gravity_scale: np.ndarray  # (n,)
     valve_open: np.ndarray  # (n, 4)
     loaded: np.ndarray  # (n, 4)
-    body_advance: np.ndarray  # (n,)
+    body_xy: np.ndarray  # (n, 2) the gait's planned body place
     reachable: np.ndarray  # (n, 4)
 
     @property
@@ -50,15 +50,15 @@ def _open_loop(p: Params, n_steps: int, hold: bool):
     def at(t):
         cmd = command(p, t)
         angles = ik.solve_legs(p, cmd.feet)
-        return angles.theta.reshape(-1), angles.reachable, cmd.valve_open, cmd.loaded, cmd.body_advance
+        return angles.theta.reshape(-1), angles.reachable, cmd.valve_open, cmd.loaded, cmd.body_xy
 
-    servo, reachable, valve, loaded, advance = jax.vmap(at)(times)
+    servo, reachable, valve, loaded, body_xy = jax.vmap(at)(times)
 
     def pump(vacuum, valve_open):
         return adhesion.update_vacuum(p, vacuum, valve_open, valve_open, TIMESTEP_S), vacuum
 
     _, vacuum = jax.lax.scan(pump, jnp.ones(ik.N_LEGS), valve)
-    return servo, vacuum, gait.let_go(times), valve, loaded, advance, reachable
+    return servo, vacuum, gait.let_go(times), valve, loaded, body_xy, reachable
 
 
 def check_reachable(p: Params, table: OpenLoop) -> None:

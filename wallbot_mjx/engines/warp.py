@@ -29,7 +29,7 @@ import numpy as np
 import warp as wp  # the optional dependency: an ImportError here tells engines.get this engine cannot run
 from mujoco import mjx
 
-from wallbot_mjx.engines import benchmark, fold, mjx_model, mjx_private, mjx_rollout, mujoco_c
+from wallbot_mjx.engines import fold, mjx_model, mjx_private, mjx_rollout, mujoco_c, refuse_obstacles
 from wallbot_mjx.engines import mjx as mjx_engine
 from wallbot_mjx.engines.fold import Observation, RunConfig
 from wallbot_mjx.robot import adhesion, gait, ik, spec
@@ -173,12 +173,13 @@ def step(t: Template, mx: mjx.Model, p: Params, cfg: RunConfig, state: State, i)
     axis_cos = d.site_xmat[idx.cup_sites][:, 2, 2]
     obs = Observation(
         t=time_s, torso_pos=d.xpos[idx.torso_body], torso_up=d.xmat[idx.torso_body][2, 2],
+        torso_yaw=fold.torso_yaw(d.qpos[3:7]),
         finite=jnp.all(jnp.isfinite(d.qpos)), servo_force=d.actuator_force[idx.servo_actuators],
         servo_speed=d.qvel[idx.leg_dof.reshape(-1)], faces=faces, axis_cos=axis_cos,
         cup_force=cup_force(t, d), applied=vacuum * adhesion.cup_force_n(p),
         vacuum=adhesion.update_vacuum(p, vacuum, cmd.valve_open, adhesion.sealed(faces[:, 2], axis_cos),
                                       spec.TIMESTEP_S),
-        valve_open=cmd.valve_open, loaded=cmd.loaded, body_advance=cmd.body_advance, reachable=angles.reachable)
+        valve_open=cmd.valve_open, loaded=cmd.loaded, body_xy=cmd.body_xy, reachable=angles.reachable)
     acc = fold.accumulate(p, cfg, acc, obs)[0]
     niter = mjx_private.solver_iterations(d)
     limited, overflow = mjx_private.overflow(d)
@@ -222,19 +223,21 @@ def simulate_batch(designs: list[Design], inclinations_deg, cfg: RunConfig = Run
     """The engine interface on MuJoCo Warp: (metrics dict of numpy arrays (n_designs,
     n_inclinations), None); no trace rows (cfg.trace_every is ignored)."""
     designs = list(designs)
+    refuse_obstacles(designs, "warp")
     k = np.asarray(inclinations_deg).size
     out, _ = run_worlds(designs, inclinations_deg, cfg)
     return {key: v.reshape(len(designs), k) for key, v in out.items()}, None
 
 
-def bench_run(batch: int, n_steps: int, options: dict | None = None, seed: int = 0) -> dict:
-    """Times benchmark.mjx_run's run (`batch` designs around the baseline at 90 deg, `n_steps`
+def bench_run(designs: list[Design], inclination_deg: float, n_steps: int, options: dict | None = None) -> dict:
+    """Times benchmark.mjx_run's run (its designs around the baseline at its inclination, `n_steps`
     steps measured from the first) on Warp with Options `options`."""
     options = Options(**(options or {}))
     t = template(options)
     cfg = RunConfig(duration_s=n_steps * spec.TIMESTEP_S, warmup_cycles=0)
-    params = Params.from_designs(benchmark.designs_around_baseline(batch, seed))
-    angles = jnp.full((batch,), benchmark.BENCH_INCLINATION_DEG, jnp.float32)
+    batch = len(designs)
+    params = Params.from_designs(designs)
+    angles = jnp.full((batch,), inclination_deg, jnp.float32)
     data = make_data(t, batch)
     start = time.perf_counter()
     compiled = batched_rollout(cfg, options).lower(data, params, angles).compile()

@@ -18,6 +18,7 @@ CATEGORIES = {
     "valve": "valves",
     "surface": "surfaces",
     "effector": "effectors",
+    "obstacle": "obstacles",
 }
 
 

@@ -17,7 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from wallbot_mjx.robot import components, effectors
+from wallbot_mjx.robot import components, effectors, geometry
 
 
 @dataclass(frozen=True)
@@ -68,6 +68,18 @@ class Design:
     release_dwell_s: float = 0.15  # vent before lifting
     cup_press_m: float = 0.001  # cup targets this far into the wall to keep the lip pressed
     foothold_feedback: float = 0.0  # share of the measured body error the moving leg's foothold corrects (0: open loop)
+    # Where the gait goes (gait.py): the direction of travel in the wall plane, 0 up-slope, 90 to
+    # the right, 180 down-slope; and the body's yaw rate about the wall normal (counter-clockwise
+    # seen from outside), 0 for a straight walk. stride_m = 0 with a turn rate turns in place.
+    heading_deg: float = 0.0
+    turn_deg_s: float = 0.0
+    # The wall's obstacle across the path (terrain.py): "none", a "step" up of obstacle_height_m, a
+    # "ridge" that high and obstacle_width_m wide along the heading, or a "crack" that wide; its
+    # near edge obstacle_at_m along the heading from the body's start.
+    obstacle: str = "none"
+    obstacle_height_m: float = 0.0
+    obstacle_width_m: float = 0.0
+    obstacle_at_m: float = 0.25
 
     @classmethod
     def baseline(cls) -> "Design":
@@ -117,11 +129,14 @@ _BOUNDS = {
     "approach_angle_deg": (0.0, 90.0),
     "reach_fraction": (0.05, 0.99),
     "foothold_feedback": (0.0, 1.0),
+    "heading_deg": (-360.0, 360.0),
+    "turn_deg_s": (-90.0, 90.0),
     "cup_area_factor": (0.0, 1.0),
     "n_pumps": (1, 8),
 }
 _MAY_BE_ZERO = {"vacuum_kpa", "payload_kg", "cup_press_m", "attach_dwell_s", "release_dwell_s",
-                "cup_area_factor", "approach_angle_deg", "stride_m"}
+                "cup_area_factor", "approach_angle_deg", "stride_m",
+                "obstacle_height_m", "obstacle_width_m", "obstacle_at_m"}
 
 
 def _coerce(name: str, value):
@@ -161,6 +176,10 @@ def validate(design: Design) -> Design:
     if design.vacuum_kpa > pump["max_vacuum_kpa"]:
         raise ValueError(f"vacuum_kpa: {design.vacuum_kpa} exceeds the {design.pump} pump's "
                          f"maximum of {pump['max_vacuum_kpa']} kPa")
+    if design.obstacle in ("step", "ridge") and not design.obstacle_height_m > 0:
+        raise ValueError(f"obstacle_height_m: a {design.obstacle} needs a height > 0")
+    if design.obstacle in ("ridge", "crack") and not design.obstacle_width_m > 0:
+        raise ValueError(f"obstacle_width_m: a {design.obstacle} needs a width > 0")
     if design.link_wall_m * 2 >= design.link_width_m:
         raise ValueError(f"link_wall_m: {design.link_wall_m} leaves no hollow in a {design.link_width_m} m tube")
     return design
@@ -210,6 +229,12 @@ class Params:
     release_dwell_s: jax.Array
     cup_press_m: jax.Array
     foothold_feedback: jax.Array
+    heading_deg: jax.Array
+    turn_deg_s: jax.Array
+    obstacle_height_m: jax.Array
+    obstacle_width_m: jax.Array
+    obstacle_at_m: jax.Array
+    obstacle_kind: jax.Array  # the index of the design's obstacle in geometry.OBSTACLE_KINDS
     n_pumps: jax.Array
     density_kg_m3: jax.Array
     servo_stall_torque_nm: jax.Array
@@ -262,6 +287,7 @@ def _numbers(d: Design) -> dict:
     valve = components.spec("valve", d.valve)
     out = {f: float(getattr(d, f)) for f in NUMERIC_FIELDS if f != "approach_angle_deg"}
     out["approach_angle_rad"] = math.radians(d.approach_angle_deg)
+    out["obstacle_kind"] = geometry.OBSTACLE_KINDS.index(d.obstacle)
     out.update(
         density_kg_m3=components.spec("material", d.material)["density_kg_m3"],
         servo_stall_torque_nm=servo["stall_torque_nm"],

@@ -1,4 +1,5 @@
-"""Where the robot's parts are: the four legs' hips and directions, and the cup's face, from `Params`.
+"""Where the robot's parts are: the four legs' hips and directions, and the cup's face, from `Params`;
+and the kinds of obstacle a wall may have across the path (terrain.py draws them).
 
 A leaf of the robot layer: ik, mass, adhesion and the spec read the same positions here.
 """
@@ -19,6 +20,8 @@ LEG_SIGNS = ((1, 1), (-1, 1), (-1, -1), (1, -1))
 N_LEGS = len(LEG_SIGNS)
 # Each leg points out along its body diagonal.
 LEG_YAWS = tuple(math.atan2(sy, sx) for sx, sy in LEG_SIGNS)
+# A design's `obstacle` is traced as its index here (Params.obstacle_kind): 0 is a flat wall.
+OBSTACLE_KINDS = ("none", "step", "ridge", "crack")
 
 
 def hip_position(p: Params, leg: int) -> jnp.ndarray:

@@ -14,7 +14,7 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 
-from wallbot_mjx.robot import adhesion, components, ik, mass, power
+from wallbot_mjx.robot import adhesion, components, ik, mass, power, terrain
 from wallbot_mjx.robot.design import Design, Params
 
 TIMESTEP_S = 0.002
@@ -92,6 +92,7 @@ def build_spec(design: Design, inclination_deg: float = 90.0, native_adhesion: b
     spec.worldbody.add_geom(
         name="wall", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[1.5, 1.5, 0.01],
         contype=0, conaffinity=0, friction=friction, rgba=[0.75, 0.75, 0.72, 1])
+    walls = ["wall"] + _add_obstacle(spec, design, p, friction)
 
     torso = spec.worldbody.add_body(name="torso", pos=[0, 0, float(p.standoff_m)])
     torso.add_freejoint(name="root")
@@ -140,10 +141,11 @@ def build_spec(design: Design, inclination_deg: float = 90.0, native_adhesion: b
                       contype=0, conaffinity=0, condim=3, friction=friction, margin=CUP_MARGIN_M,
                       rgba=[0.9, 0.3, 0.2, 1])
 
-    for geom in ["torso_plate"] + [name(leg, part) for leg in range(ik.N_LEGS) for part in ("cup", "seal")]:
-        pair = spec.add_pair(geomname1="wall", geomname2=geom, condim=3, friction=[friction[0], friction[0], friction[1], friction[2], friction[2]],
-                             margin=0.0 if geom == "torso_plate" else CUP_MARGIN_M)
-        pair.solreffriction = FRICTION_SOLREF
+    for wall in walls:
+        for geom in ["torso_plate"] + [name(leg, part) for leg in range(ik.N_LEGS) for part in ("cup", "seal")]:
+            pair = spec.add_pair(geomname1=wall, geomname2=geom, condim=3, friction=[friction[0], friction[0], friction[1], friction[2], friction[2]],
+                                 margin=0.0 if geom == "torso_plate" else CUP_MARGIN_M)
+            pair.solreffriction = FRICTION_SOLREF
 
     kp = float(p.servo_kp_nm_rad)
     for leg in range(ik.N_LEGS):
@@ -164,6 +166,24 @@ def build_spec(design: Design, inclination_deg: float = 90.0, native_adhesion: b
             act.ctrlrange = [0, 1]
             act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
     return spec
+
+
+def _add_obstacle(spec: mujoco.MjSpec, design: Design, p: Params, friction) -> list[str]:
+    """The obstacle across the path (terrain.py) as a box on the wall, turned to the heading: a step or
+    a ridge the robot's cups and body plate touch (the names returned, for their contact pairs), or a
+    crack drawn on the wall (no geometry: fold.sealed_on_wall keeps cups from sealing over it)."""
+    if design.obstacle == "none":
+        return []
+    near, far = (float(e) for e in terrain.edges(p))
+    direction = np.asarray(terrain.heading_direction(p), np.float64)
+    raised = design.obstacle != "crack"
+    depth = float(p.obstacle_height_m) if raised else 1e-4  # a crack's drawing sits just on the wall
+    spec.worldbody.add_geom(
+        name="obstacle", type=mujoco.mjtGeom.mjGEOM_BOX, size=[1.5, (far - near) / 2, depth / 2],
+        pos=[*(direction * (near + far) / 2), depth / 2], quat=_quat_z(-math.radians(design.heading_deg)),
+        contype=0, conaffinity=0, friction=friction,
+        rgba=[0.62, 0.6, 0.56, 1] if raised else [0.1, 0.1, 0.1, 1])
+    return ["obstacle"] if raised else []
 
 
 def mujoco_c_spec(design: Design, inclination_deg: float) -> mujoco.MjSpec:

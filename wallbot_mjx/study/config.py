@@ -33,6 +33,11 @@
     battery_current_ratio_at_most = 1.0       # and the battery's max continuous discharge
     climb_height_per_charge_at_least_m = 0.0  # a mission requirement; 0 = none
 
+    [[mission]]                    # instead of inclinations_deg: the job, leg by leg (study/mission.py)
+    inclination_deg = 90           # each leg: its wall, where it goes, any design field it sets;
+    distance_m = 2.0               # the objectives are then mission_time_s and mission_energy_j,
+    surface = "painted_steel"      # both "min", and the constraints hold on every leg
+
 The defaults of the constraints are these values, each from the data file's source where one
 applies (README, "Limits from practice").
 
@@ -50,6 +55,7 @@ from dataclasses import asdict, dataclass, field
 from wallbot_mjx.robot import components
 from wallbot_mjx.robot.design import CATEGORICAL_FIELDS, FIELD_TYPES, Design
 from wallbot_mjx.robot.spec import TIMESTEP_S
+from wallbot_mjx.study import mission as missions
 
 SAMPLERS = ("grid", "random", "sobol", "lhs")
 # Sizes this tool can hold. Every design's fields and rows stay in memory (~10 kB a design
@@ -138,6 +144,7 @@ class SweepConfig:
     aggregate: str = "mean"
     objectives: dict[str, str] = field(default_factory=lambda: dict(OBJECTIVES))
     constraints: Constraints = Constraints()
+    mission: tuple[missions.Leg, ...] = ()  # legs; inclinations_deg is then each leg's
 
     @property
     def varied(self) -> tuple[str, ...]:
@@ -150,12 +157,13 @@ class SweepConfig:
         data["inclinations_deg"] = list(self.inclinations_deg)
         data["ranges"] = {k: list(v) for k, v in self.ranges.items()}
         data["choices"] = {k: list(v) for k, v in self.choices.items()}
+        data["mission"] = list(data["mission"])
         return data
 
 
 _TOP_KEYS = ("name", "seed", "samples", "sampler", "inclinations_deg", "duration_s", "chunk_size",
-             "aggregate", "design", "objectives", "constraints")
-_REQUIRED = ("name", "samples", "sampler", "inclinations_deg", "duration_s", "design")
+             "aggregate", "design", "objectives", "constraints", "mission")
+_REQUIRED = ("name", "samples", "sampler", "duration_s", "design")
 
 
 def load(path) -> SweepConfig:
@@ -180,17 +188,17 @@ def parse(data: dict) -> SweepConfig:
     name = _string("name", data["name"])
     if not re.fullmatch(r"[A-Za-z0-9_.-]+", name) or name.startswith("."):
         raise ValueError(f"name: {name!r} must be a folder name (letters, digits, '_', '-', '.')")
-    inclinations = data["inclinations_deg"]
-    if not isinstance(inclinations, list) or not inclinations:
-        raise ValueError(f"inclinations_deg: expected a non-empty list of angles, got {inclinations!r}")
-    angles = tuple(_number(f"inclinations_deg[{i}]", a, low=0.0, high=180.0) for i, a in enumerate(inclinations))
-    if len(set(angles)) < len(angles):
-        raise ValueError(f"inclinations_deg: angles repeat in {inclinations!r}")
+    if ("inclinations_deg" in data) == ("mission" in data):
+        raise ValueError("inclinations_deg: give the climb angles, or a [[mission]] of legs (each with its "
+                         "inclination_deg), one of them")
+    legs = missions.parse(data["mission"], _limited, _field_value) if "mission" in data else ()
+    angles = tuple(leg.inclination_deg for leg in legs) or _inclinations(data["inclinations_deg"])
     ranges, choices, fixed = _design_space(_table("design", data["design"]))
     if not ranges and not choices:
         raise ValueError("design: nothing varies; give a numeric field a [min, max] range or a "
                          "categorical field a list of choices")
-    _check_designs(ranges, fixed)
+    _check_designs(ranges, fixed, legs)
+    default_objectives = missions.OBJECTIVES if legs else OBJECTIVES
     return SweepConfig(
         name=name,
         samples=int(_number("samples", data["samples"], low=2, high=MAX_SAMPLES, integer=True)),
@@ -201,9 +209,30 @@ def parse(data: dict) -> SweepConfig:
         seed=int(_number("seed", data.get("seed", 0), low=0, integer=True)),
         chunk_size=int(_number("chunk_size", data.get("chunk_size", 16), low=1, high=MAX_CHUNK, integer=True)),
         aggregate=_one_of("aggregate", data.get("aggregate", "mean"), AGGREGATES),
-        objectives=_objectives(_table("objectives", data.get("objectives", dict(OBJECTIVES)))),
+        objectives=_objectives(_table("objectives", data.get("objectives", dict(default_objectives))), legs),
         constraints=_constraints(_table("constraints", data.get("constraints", {}))),
+        mission=legs,
     )
+
+
+def _inclinations(inclinations) -> tuple[float, ...]:
+    if not isinstance(inclinations, list) or not inclinations:
+        raise ValueError(f"inclinations_deg: expected a non-empty list of angles, got {inclinations!r}")
+    angles = tuple(_number(f"inclinations_deg[{i}]", a, low=0.0, high=180.0) for i, a in enumerate(inclinations))
+    if len(set(angles)) < len(angles):
+        raise ValueError(f"inclinations_deg: angles repeat in {inclinations!r}")
+    return angles
+
+
+def _limited(where: str, value, low, high):
+    return _number(where, value, low=low, high=high)
+
+
+def _field_value(where: str, key: str, value):
+    """One design field's single value, checked as the [design] table checks it."""
+    if key in CATEGORICAL_FIELDS:
+        return _choice(where, key, value)
+    return _number(where, value, integer=FIELD_TYPES[key] == "int")
 
 
 def _design_space(table: dict):
@@ -225,13 +254,19 @@ def _design_space(table: dict):
     return ranges, choices, fixed
 
 
-def _check_designs(ranges: dict, fixed: dict) -> None:
+def _check_designs(ranges: dict, fixed: dict, legs=()) -> None:
     """The fixed values, and each end of each range with them, make valid designs: a range that
-    reaches below zero or past a bound would sweep designs that can never be built."""
+    reaches below zero or past a bound would sweep designs that can never be built. So does
+    each mission leg's set of fields."""
     try:
         base = Design.from_dict(fixed)
     except ValueError as err:
         raise ValueError(f"design.{str(err).split(':')[0]}: {err}") from None
+    for i, leg in enumerate(legs):
+        try:
+            leg.design(base)
+        except ValueError as err:
+            raise ValueError(f"mission[{i}]: {err}") from None
     for key, (low, high) in ranges.items():
         for end, value in (("min", low), ("max", high)):
             try:
@@ -264,8 +299,13 @@ def _choice(where: str, key: str, value) -> str:
     return name
 
 
-def _objectives(table: dict) -> dict[str, str]:
-    """Climb speed first, then the second objective the table names."""
+def _objectives(table: dict, legs=()) -> dict[str, str]:
+    """Climb speed first, then the second objective the table names; a mission's time and energy."""
+    if legs:
+        if table != missions.OBJECTIVES:
+            wanted = ", ".join(f'{k} = "{v}"' for k, v in missions.OBJECTIVES.items())
+            raise ValueError(f"objectives: a mission sweep optimises {wanted}; got {table!r}")
+        return dict(table)
     first, sense = next(iter(OBJECTIVES.items()))
     seconds = [k for k in table if k != first]
     if (table.get(first) != sense or len(seconds) != 1 or seconds[0] not in SECOND_OBJECTIVES

@@ -46,10 +46,13 @@ def hypervolume_2d(values: np.ndarray, maximize, reference) -> float:
     return area
 
 
-def front(table: list[dict]) -> list[dict]:
-    """The designs of rank 0, fastest first (then least power, then design_id)."""
+def front(table: list[dict], objectives: dict[str, str] | None = None) -> list[dict]:
+    """The designs of rank 0, best first in the first objective, then the second, then design_id
+    (by default: fastest first, then least power)."""
+    objectives = objectives or {"climb_speed_m_s": "max", "mean_power_w": "min"}
+    sign = [-1.0 if sense == "max" else 1.0 for sense in objectives.values()]
     on_front = [d for d in table if d["pareto_rank"] == 0]
-    return sorted(on_front, key=lambda d: (-d["climb_speed_m_s"], d["mean_power_w"], d["design_id"]))
+    return sorted(on_front, key=lambda d: (*(s * d[k] for s, k in zip(sign, objectives)), d["design_id"]))
 
 
 def reference_point(table: list[dict], objectives: dict[str, str]) -> tuple[float, float]:

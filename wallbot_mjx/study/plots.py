@@ -3,8 +3,10 @@
 speed_vs_angle.png, power_vs_angle.png  the baseline and the top designs against the climb
     angle (the paper's Figs. 13 and 14); crosses mark angles where a constraint broke
 pareto.png  feasible designs in the two objectives (speed x power, or x climb height per
-    charge), coloured by mass, the front joined
+    charge; a mission's time x energy), coloured by mass, the front joined
 speed_by_parameter.png, power_by_parameter.png  each varied field against the objectives
+    (a mission: time_by_parameter.png, energy_by_parameter.png, and legs.png, each leg's time
+    for the baseline and the front's best)
 
 A robot that fell has no meaningful speed (it is the speed of its fall), so designs and
 angles where it fell are left out of the figures; the legends count them.
@@ -14,26 +16,55 @@ from __future__ import annotations
 
 import io
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from matplotlib.figure import Figure
 
 from wallbot_mjx.study import files, pareto
-from wallbot_mjx.study.config import SweepConfig
+
+if TYPE_CHECKING:  # for annotations: a config is read by field, never built here
+    from wallbot_mjx.study.config import SweepConfig
 
 TOP_DESIGNS = 5
 OBJECTIVE_AXES = {"climb_speed_m_s": ("climb speed (mm/s)", 1e3), "mean_power_w": ("mean power (W)", 1.0),
-                  "climb_height_per_charge_m": ("climb height per charge (m)", 1.0)}
+                  "climb_height_per_charge_m": ("climb height per charge (m)", 1.0),
+                  "mission_time_s": ("mission time (s)", 1.0), "mission_energy_j": ("mission energy (kJ)", 1e-3)}
 
 
 def write_all(folder: Path, rows: list[dict], table: list[dict], config: SweepConfig) -> None:
     """Every figure of the sweep; rows are the typed rows of results.csv, table those of designs.csv."""
-    top = [d["design_id"] for d in pareto.front(table) if d["design_id"] != 0][:TOP_DESIGNS]
-    for metric, name in (("climb_speed_m_s", "speed_vs_angle"), ("mean_power_w", "power_vs_angle")):
-        _save(folder / f"{name}.png", versus_angle(rows, [0, *top], metric))
-    _save(folder / "pareto.png", front(table, list(config.objectives)[1]))
-    for metric, name in (("climb_speed_m_s", "speed_by_parameter"), ("mean_power_w", "power_by_parameter")):
+    top = [d["design_id"] for d in pareto.front(table, config.objectives) if d["design_id"] != 0][:TOP_DESIGNS]
+    if config.mission:
+        _save(folder / "legs.png", legs(rows, [0, *top], config))
+        panels = (("mission_time_s", "time_by_parameter"), ("mission_energy_j", "energy_by_parameter"))
+    else:
+        for metric, name in (("climb_speed_m_s", "speed_vs_angle"), ("mean_power_w", "power_vs_angle")):
+            _save(folder / f"{name}.png", versus_angle(rows, [0, *top], metric))
+        panels = (("climb_speed_m_s", "speed_by_parameter"), ("mean_power_w", "power_by_parameter"))
+    _save(folder / "pareto.png", front(table, config.objectives))
+    for metric, name in panels:
         _save(folder / f"{name}.png", by_parameter(table, config, metric))
+
+
+def legs(rows: list[dict], design_ids: list[int], config: SweepConfig) -> Figure:
+    """Each mission leg's time for the given designs, side by side (a leg never finished: no bar)."""
+    fig = Figure(figsize=(7, 4), layout="constrained")
+    ax = fig.add_subplot()
+    names = [leg.name for leg in config.mission]
+    width = 0.8 / max(len(design_ids), 1)
+    for k, design_id in enumerate(design_ids):
+        mine = sorted((r for r in rows if r["design_id"] == design_id and r["finite"] is not None),
+                      key=lambda r: r["leg"])
+        if mine:
+            times = [r["leg_time_s"] if np.isfinite(r["leg_time_s"]) else np.nan for r in mine]
+            ax.bar(np.arange(len(mine)) + k * width, times, width,
+                   label="baseline" if design_id == 0 else f"design {design_id}")
+    ax.set_xticks(np.arange(len(names)) + width * (len(design_ids) - 1) / 2, names, fontsize=8, rotation=10)
+    ax.set(ylabel="leg time (s)", title="mission legs: the baseline and the front's best")
+    ax.grid(alpha=0.3, axis="y")
+    ax.legend(fontsize=8)
+    return fig
 
 
 def versus_angle(rows: list[dict], design_ids: list[int], metric: str) -> Figure:
@@ -59,31 +90,34 @@ def versus_angle(rows: list[dict], design_ids: list[int], metric: str) -> Figure
     return fig
 
 
-def front(table: list[dict], second: str = "mean_power_w") -> Figure:
-    """Feasible designs in climb speed x the second objective, the front joined."""
-    label, scale = OBJECTIVE_AXES[second]
+def front(table: list[dict], objectives: dict[str, str]) -> Figure:
+    """Feasible designs in the first objective x the second, the front joined."""
+    first, second = objectives
+    (xlabel, xscale), (label, scale) = OBJECTIVE_AXES[first], OBJECTIVE_AXES[second]
     fig = Figure(figsize=(6, 4.5), layout="constrained")
     ax = fig.add_subplot()
     feasible = [d for d in table if d["feasible"]]
     others = [d for d in table if not d["feasible"] and _on_wall(d)]
     if others:
-        ax.scatter([d["climb_speed_m_s"] * 1e3 for d in others], [d[second] * scale for d in others],
+        ax.scatter([d[first] * xscale for d in others], [d[second] * scale for d in others],
                    marker="x", color="0.75", label=f"infeasible ({_fell_count(table)} that fell not shown)")
     if feasible:
-        dots = ax.scatter([d["climb_speed_m_s"] * 1e3 for d in feasible], [d[second] * scale for d in feasible],
+        dots = ax.scatter([d[first] * xscale for d in feasible], [d[second] * scale for d in feasible],
                           c=[d["mass_kg"] for d in feasible], cmap="viridis", edgecolor="k", linewidth=0.3)
         fig.colorbar(dots, ax=ax, label="mass (kg)")
-        best = pareto.front(table)
-        ax.plot([d["climb_speed_m_s"] * 1e3 for d in best], [d[second] * scale for d in best], "-", color="C3",
+        best = pareto.front(table, objectives)
+        ax.plot([d[first] * xscale for d in best], [d[second] * scale for d in best], "-", color="C3",
                 label="Pareto front")
     else:
         ax.text(0.5, 0.5, "no feasible design", transform=ax.transAxes, ha="center")
     baseline = next(d for d in table if d["design_id"] == 0)
     if _on_wall(baseline):
-        ax.plot(baseline["climb_speed_m_s"] * 1e3, baseline[second] * scale, "s", mfc="none", mec="k",
+        ax.plot(baseline[first] * xscale, baseline[second] * scale, "s", mfc="none", mec="k",
                 markersize=10, label="baseline")
-    ax.set(xlabel=OBJECTIVE_AXES["climb_speed_m_s"][0], ylabel=label,
-           title="designs: faster is right, " + ("cheaper is down" if second == "mean_power_w" else "farther is up"))
+    better = {"climb_speed_m_s": "faster is right", "mission_time_s": "faster is left",
+              "mean_power_w": "cheaper is down", "mission_energy_j": "cheaper is down",
+              "climb_height_per_charge_m": "farther is up"}
+    ax.set(xlabel=xlabel, ylabel=label, title=f"designs: {better[first]}, {better[second]}")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     return fig

@@ -13,12 +13,15 @@ from __future__ import annotations
 
 import itertools
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.stats import qmc
 
-from wallbot_mjx.study.config import SweepConfig
 from wallbot_mjx.robot.design import Design
+
+if TYPE_CHECKING:  # for annotations: a config is read by field, never built here
+    from wallbot_mjx.study.config import SweepConfig
 
 
 def base_point(config: SweepConfig) -> dict:

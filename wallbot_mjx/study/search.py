@@ -119,7 +119,7 @@ class Evaluator:
             if r["variant"] == "0":
                 first_rows.setdefault(r["design_id"], r)
         stored = [{f: r[f] for f in tables.FIELD_TYPES} for r in first_rows.values()]
-        if stored != [sweep_fields(p) for p in points]:
+        if stored != [sweep_fields(p, self.config.mission) for p in points]:
             raise ValueError(f"{path}: holds other designs than this search asks (another method, seed or "
                              "code?); remove the folder or choose --out")
 
@@ -129,14 +129,16 @@ class Evaluator:
         return worst_case(variant_tables(rows, 1 + len(self.signs), self.config), self.config)
 
 
-def sweep_fields(point: dict) -> dict:
+def sweep_fields(point: dict, legs=()) -> dict:
     """A point's design fields as results.csv writes them (the validated design's, where it is valid)."""
-    return {f: tables.csv_cell(v) for f, v in sweep.candidate(point).fields.items()}
+    return {f: tables.csv_cell(v) for f, v in sweep.candidate(point, legs).fields.items()}
 
 
 def run_search(config: SweepConfig, out_dir, options: SearchOptions = SearchOptions(), *, evaluate) -> list[dict]:
     """Searches (or resumes a search of) the design space of `config` with the engine `evaluate`
     (an engine's simulate_batch) into out_dir; returns the Pareto front (rows of pareto.csv)."""
+    if options.robust and config.mission:
+        raise ValueError("robust: a mission sweep is not searched robustly yet; its legs fix the climb angles")
     started = time.perf_counter()
     out = Path(out_dir)
     _claim(out, config, options)
@@ -158,22 +160,22 @@ def run_search(config: SweepConfig, out_dir, options: SearchOptions = SearchOpti
 
     table = evaluator.table(evaluator.text_rows)
     nominal = [{k: v for k, v in r.items() if k != "variant"} for r in evaluator.text_rows if r["variant"] == "0"]
-    tables.write_tables(out, nominal, table)
+    tables.write_tables(out, nominal, table, config)
     if options.robust:
         files.write_atomic(out / ROBUST_RESULTS_CSV, tables.to_csv(evaluator.text_rows, variant_columns(config)))
-        reevaluate(pareto.front(table), config, evaluate, out)
+        reevaluate(pareto.front(table, config.objectives), config, evaluate, out)
     history = _history(table, sizes, options.variants, config.objectives)
     files.write_atomic(out / "history.csv", tables.to_csv(history, HISTORY_COLUMNS))
     _plot_history(out / "plots" / "convergence.png", history, options.method)
     tables.write_manifest(out, config, {"wall_s": round(time.perf_counter() - started, 3),
                                         "simulations": evaluator.simulations,
                                         "simulations_computed": evaluator.simulated, "search": asdict(options)})
-    return pareto.front(table)
+    return pareto.front(table, config.objectives)
 
 
 def variant_columns(config: SweepConfig) -> tuple[str, ...]:
     """The columns of a search's result rows: results.csv's and the variant (0: the nominal design)."""
-    return (*tables.RESULT_COLUMNS, "variant")
+    return (*tables.columns(config)[0], "variant")
 
 
 def variant_tables(rows: list[dict], count: int, config: SweepConfig) -> list[list[dict]]:
@@ -222,7 +224,7 @@ def evaluate_variants(points: list[dict], signs: np.ndarray, config: SweepConfig
     """variant_columns(config) rows (as CSV text) of every point and its variants at config's angles,
     the points numbered from first_id; in batches of at most config.chunk_size designs."""
     count = 1 + len(signs)
-    candidates = [sweep.candidate(v) for p in points for v in robust.variants(p, signs)]
+    candidates = [sweep.candidate(v, config.mission) for p in points for v in robust.variants(p, signs)]
     shape = min(config.chunk_size, len(candidates))
     rows = []
     for start in range(0, len(candidates), shape):

@@ -13,17 +13,18 @@ from __future__ import annotations
 import json
 import time
 from pathlib import Path
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
 from wallbot_mjx.engines import distributed
 from wallbot_mjx.engines.fold import RunConfig
-from wallbot_mjx.engines.fold import METRICS
 from wallbot_mjx.robot.design import Design
-from wallbot_mjx.study import files, pareto, plots, sampling, tables
-from wallbot_mjx.study.config import SweepConfig
+from wallbot_mjx.study import files, mission, pareto, plots, sampling, tables
 from wallbot_mjx.study.progress import Progress
+
+if TYPE_CHECKING:  # for annotations: a config is read by field, never built here
+    from wallbot_mjx.study.config import SweepConfig
 
 
 class Candidate(NamedTuple):
@@ -35,11 +36,17 @@ class Candidate(NamedTuple):
     invalid: str | None
 
 
-def candidate(point: dict) -> Candidate:
+def candidate(point: dict, legs: tuple[mission.Leg, ...] = ()) -> Candidate:
+    """A sampled point as a design, or why it is none (invalid, or invalid on a mission leg)."""
     try:
         design = Design.from_dict(point)
     except ValueError as err:
         return Candidate(point, None, str(err))
+    for leg in legs:
+        try:
+            leg.design(design)
+        except ValueError as err:
+            return Candidate(design.to_dict(), None, f"{leg.name}: {err}")
     return Candidate(design.to_dict(), design, None)
 
 
@@ -50,7 +57,7 @@ def run_sweep(config: SweepConfig, out_dir, evaluate) -> list[dict] | None:
     evaluate is an engine's simulate_batch: (designs, inclinations_deg, RunConfig) ->
     (dict of metric -> (n_designs, n_inclinations) arrays, trace)."""
     started = time.perf_counter()
-    candidates = [candidate(p) for p in sampling.points(config)]
+    candidates = [candidate(p, config.mission) for p in sampling.points(config)]
     out = Path(out_dir)
     _claim(out, config)
     n = len(candidates)
@@ -66,7 +73,7 @@ def run_sweep(config: SweepConfig, out_dir, evaluate) -> list[dict] | None:
         tick = time.perf_counter()
         rows = chunk_rows(chunks[k], candidates, config, evaluate, shape)
         seconds += time.perf_counter() - tick
-        files.write_atomic(paths[k], tables.to_csv(rows, tables.RESULT_COLUMNS))
+        files.write_atomic(paths[k], tables.to_csv(rows, tables.columns(config)[0]))
         bar.advance(len(chunks[k]))
     bar.close()
     if not all(path.exists() for path in paths):
@@ -77,7 +84,7 @@ def run_sweep(config: SweepConfig, out_dir, evaluate) -> list[dict] | None:
     text_rows = [row for path in paths for row in tables.read_csv(path)]
     rows = [tables.typed(r) for r in text_rows]
     table = tables.designs(rows, config)
-    tables.write_tables(out, text_rows, table)
+    tables.write_tables(out, text_rows, table, config)
     plots.write_all(out / "plots", rows, table, config)
     computed = n - resumed
     tables.write_manifest(out, config, {
@@ -116,22 +123,41 @@ def chunk_rows(ids: range, candidates: list[Candidate], config: SweepConfig, eva
     if valid:
         batch = [candidates[i].design for i in valid]
         batch += [batch[0]] * (shape - len(batch))
-        out, _ = evaluate(batch, list(config.inclinations_deg), RunConfig(duration_s=config.duration_s))
-        metrics = {i: {m: np.asarray(out[m])[j] for m in METRICS} for j, i in enumerate(valid)}
-    return [row for i in ids for row in tables.result_rows(
+        cfg = RunConfig(duration_s=config.duration_s)
+        if config.mission:
+            out = mission.simulate(batch, config.mission, cfg, evaluate)
+        else:
+            out, _ = evaluate(batch, list(config.inclinations_deg), cfg)
+        metrics = {i: {m: np.asarray(v)[j] for m, v in out.items()} for j, i in enumerate(valid)}
+    rows = [row for i in ids for row in tables.result_rows(
         i, candidates[i].fields, config.inclinations_deg, metrics.get(i), candidates[i].invalid, config.constraints)]
+    if config.mission:
+        n_legs = len(config.mission)
+        for k, row in enumerate(rows):
+            _add_leg(row, metrics.get(ids[k // n_legs]), k % n_legs)
+    return rows
+
+
+def _add_leg(row: dict, metrics: dict | None, leg: int) -> None:
+    """A mission's results.csv row gets its leg's figures; a leg the design does not get through
+    (no advance, or an obstacle not crossed) breaks it."""
+    row.update({m: None if metrics is None else metrics[m][leg] for m in mission.LEG_METRICS}, leg=leg)
+    if metrics is not None and not np.isfinite(row["leg_time_s"]):
+        row.update(feasible=False, reason="; ".join(filter(None, [row["reason"], "does not get through"])))
 
 
 SUMMARY_ROWS = 10
 
 
 def summary(table: list[dict], config: SweepConfig) -> str:
-    """The best designs as a text table: the front, fastest first, and the baseline."""
-    best = pareto.front(table)[:SUMMARY_ROWS]
+    """The best designs as a text table: the front, best first, and the baseline."""
+    best = pareto.front(table, config.objectives)[:SUMMARY_ROWS]
     shown = best + [d for d in table if d["design_id"] == 0 and d not in best]
-    columns = ["design_id", "climb_speed_m_s", "mean_power_w", "energy_per_m_j", "mass_kg", *config.varied]
-    heading = (f"{len(table)} designs, {sum(d['feasible'] for d in table)} feasible, {len(pareto.front(table))} on the "
-               f"Pareto front ({config.aggregate} over {', '.join(f'{a:g}' for a in config.inclinations_deg)} deg); "
-               f"best {len(best)} and the baseline (design 0):")
+    figures = [*mission.MISSION_METRICS] if config.mission else ["climb_speed_m_s", "mean_power_w", "energy_per_m_j"]
+    columns = ["design_id", *figures, "mass_kg", *config.varied]
+    over = (f"{len(config.mission)} mission legs" if config.mission
+            else f"{config.aggregate} over {', '.join(f'{a:g}' for a in config.inclinations_deg)} deg")
+    heading = (f"{len(table)} designs, {sum(d['feasible'] for d in table)} feasible, {len(best)} shown of the "
+               f"Pareto front ({over}); the best and the baseline (design 0):")
     rows = [[d[c] for c in columns] + [d["reason"] if not d["feasible"] else ""] for d in shown]
     return heading + "\n" + tables.text_table(columns + ["infeasible because"], rows)

@@ -19,13 +19,16 @@ import json
 import subprocess
 from importlib import metadata
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from wallbot_mjx.engines.fold import METRICS
 from wallbot_mjx.robot.design import FIELD_TYPES, Design
-from wallbot_mjx.study import files, pareto
-from wallbot_mjx.study.config import Constraints, SweepConfig
+from wallbot_mjx.study import files, mission, pareto
+
+if TYPE_CHECKING:  # for annotations: a config is read by field, never built here
+    from wallbot_mjx.study.config import Constraints, SweepConfig
 
 # How each metric combines over inclinations. With aggregate = "worst", a metric where
 # "higher" is worse takes its maximum and one where "lower" is worse its minimum; flags are
@@ -33,6 +36,10 @@ from wallbot_mjx.study.config import Constraints, SweepConfig
 # every angle); None: a property of the design, equal at every angle, averaged.
 WORSE = {
     "climb_speed_m_s": "lower",
+    "speed_m_s": "lower",
+    "lateral_drift_m_s": None,
+    "heading_error_deg": None,
+    "yaw_rate_deg_s": None,
     "mean_power_w": "higher",
     "servo_power_w": "higher",
     "pump_power_w": "higher",
@@ -65,11 +72,24 @@ WORSE = {
     "measured_s": None,
     "reachable": "false",
     "finite": "false",
+    "crossed": "false",
+    "crossing_time_s": "higher",
+    "crossing_delay_s": "higher",
 }
 FLAGS = tuple(m for m, worse in WORSE.items() if worse in ("true", "false"))
 
 RESULT_COLUMNS = ("design_id", "inclination_deg", *FIELD_TYPES, *METRICS, "feasible", "reason")
 DESIGN_COLUMNS = ("design_id", *FIELD_TYPES, *METRICS, "feasible", "pareto_rank", "reason")
+
+
+def columns(config: SweepConfig) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """(results.csv, designs.csv) columns: a mission's add each leg's and the mission's figures."""
+    if not config.mission:
+        return RESULT_COLUMNS, DESIGN_COLUMNS
+    at = RESULT_COLUMNS.index("feasible")
+    results = RESULT_COLUMNS[:at] + tuple(mission.LEG_METRICS) + RESULT_COLUMNS[at:]
+    at = DESIGN_COLUMNS.index("feasible")
+    return results, DESIGN_COLUMNS[:at] + tuple(mission.MISSION_METRICS) + DESIGN_COLUMNS[at:]
 INVALID = "invalid design: "
 
 
@@ -102,7 +122,7 @@ def typed(row: dict) -> dict:
             out[key] = text == "True"
         elif FIELD_TYPES.get(key) == "str":
             out[key] = text
-        elif FIELD_TYPES.get(key) == "int" or key in ("design_id", "pareto_rank"):
+        elif FIELD_TYPES.get(key) == "int" or key in ("design_id", "pareto_rank", "leg"):
             out[key] = int(text)
         else:
             out[key] = float(text)
@@ -114,7 +134,12 @@ def designs(rows: list[dict], config: SweepConfig) -> list[dict]:
     by_design: dict[int, list[dict]] = {}
     for row in rows:
         by_design.setdefault(row["design_id"], []).append(row)
-    return rank([_design(design_id, group, config.aggregate) for design_id, group in by_design.items()], config)
+    table = [_design(design_id, group, config.aggregate) for design_id, group in by_design.items()]
+    if config.mission:
+        for d, group in zip(table, by_design.values()):
+            simulated = group[0]["finite"] is not None
+            d.update(mission.totals(group) if simulated else dict.fromkeys(mission.MISSION_METRICS))
+    return rank(table, config)
 
 
 def rank(table: list[dict], config: SweepConfig) -> list[dict]:
@@ -153,12 +178,14 @@ def aggregate(values: list, worse: str | None, how: str):
 
 
 def _reason(rows: list[dict]) -> str:
-    """'fell at 45, 90 deg; adhesion margin at 90 deg' from the rows' broken constraints."""
-    angles: dict[str, list[str]] = {}
+    """'fell at 45, 90 deg; adhesion margin at 90 deg' from the rows' broken constraints (a
+    mission's: 'stalled on legs 0, 2')."""
+    where: dict[str, list[str]] = {}
     for row in rows:
         for broken in filter(None, row["reason"].split("; ")):
-            angles.setdefault(broken, []).append(f"{row['inclination_deg']:g}")
-    return "; ".join(f"{broken} at {', '.join(a)} deg" for broken, a in angles.items())
+            where.setdefault(broken, []).append(f"{row['leg']}" if "leg" in row else f"{row['inclination_deg']:g}")
+    on = ("on legs {}" if "leg" in rows[0] else "at {} deg").format
+    return "; ".join(f"{broken} {on(', '.join(w))}" for broken, w in where.items())
 
 
 def to_csv(rows: list[dict], columns) -> str:
@@ -210,11 +237,12 @@ def design_from_row(row: dict) -> Design:
     return Design.from_dict({k: v for k, v in row.items() if k in FIELD_TYPES})
 
 
-def write_tables(out: Path, result_text_rows: list[dict], table: list[dict]) -> None:
+def write_tables(out: Path, result_text_rows: list[dict], table: list[dict], config: SweepConfig) -> None:
     """results.csv (rows as read from the chunks), designs.csv and pareto.csv."""
-    files.write_atomic(out / "results.csv", to_csv(result_text_rows, RESULT_COLUMNS))
-    files.write_atomic(out / "designs.csv", to_csv(table, DESIGN_COLUMNS))
-    files.write_atomic(out / "pareto.csv", to_csv(pareto.front(table), DESIGN_COLUMNS))
+    results, design_columns = columns(config)
+    files.write_atomic(out / "results.csv", to_csv(result_text_rows, results))
+    files.write_atomic(out / "designs.csv", to_csv(table, design_columns))
+    files.write_atomic(out / "pareto.csv", to_csv(pareto.front(table, config.objectives), design_columns))
 
 
 PACKAGES = ("wallbot_mjx", "jax", "jaxlib", "mujoco", "mujoco-mjx", "numpy", "scipy", "matplotlib")
