@@ -7,6 +7,7 @@ signature whose numbers follow the design the way the physics does; the tests af
 
 import dataclasses
 import functools
+import json
 import os
 import signal
 import subprocess
@@ -289,3 +290,14 @@ def test_quick_like_sweep_follows_the_physics(tmp_path):
     assert any(d["material"] == "carbon_fibre" for d in front)
     assert all(d["cup_diameter_m"] != 0.025 for d in front)
     assert 0 < sum(d["feasible"] for d in table) < len(table)
+
+
+def test_manifest_of_a_source_tree_run(tmp_path, monkeypatch):
+    """Run from a checkout on PYTHONPATH (not pip-installed), the package has no version: the
+    manifest says so instead of failing a finished sweep (seen on the GPU host's CPU)."""
+    def not_installed(name):
+        raise tables.metadata.PackageNotFoundError(name)
+
+    monkeypatch.setattr(tables.metadata, "version", not_installed)
+    tables.write_manifest(tmp_path, FAKE, {})
+    assert set(json.loads((tmp_path / "manifest.json").read_text())["packages"].values()) == {None}

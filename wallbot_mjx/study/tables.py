@@ -255,12 +255,21 @@ def write_manifest(out: Path, config: SweepConfig, timings: dict) -> None:
     manifest = {
         "config": config.to_dict(),
         "seed": config.seed,
-        "packages": {name: metadata.version(name) for name in PACKAGES},
+        "packages": {name: _version(name) for name in PACKAGES},
         "git_commit": _git_commit(),
         "device": f"{device.platform}: {device.device_kind} (x{jax.device_count()})",
         "timings": timings,
     }
     files.write_atomic(out / "manifest.json", json.dumps(manifest, indent=2) + "\n")
+
+
+def _version(name: str) -> str | None:
+    """The installed version of a package; None where it runs from a source tree (PYTHONPATH), not
+    installed: the manifest must not cost a finished sweep its tables."""
+    try:
+        return metadata.version(name)
+    except metadata.PackageNotFoundError:
+        return None
 
 
 def _git_commit() -> str | None:
