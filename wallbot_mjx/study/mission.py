@@ -66,10 +66,6 @@ class Leg:
             fields.update(stride_m=0.0, turn_deg_s=math.copysign(abs(fields["turn_deg_s"]), self.turn_deg))
         return design.replace(**fields)
 
-    def to_dict(self) -> dict:
-        return {"name": self.name, "inclination_deg": self.inclination_deg, "distance_m": self.distance_m,
-                "turn_deg": self.turn_deg, **self.fields}
-
 
 def parse(legs, number, check_field) -> tuple[Leg, ...]:
     """The [[mission]] array of tables as legs. `number(where, value, low, high)` and
