@@ -79,7 +79,7 @@ def step(mx: mjx.Model, p: Params, idx: Index, cfg: RunConfig, state: State, i) 
         finite=jnp.all(jnp.isfinite(d.qpos)), servo_force=d.actuator_force[idx.servo_actuators],
         servo_speed=d.qvel[idx.leg_dof.reshape(-1)], faces=faces, axis_cos=axis_cos,
         cup_force=cups.force.sum(axis=1), applied=vacuum * adhesion.cup_force_n(p),
-        vacuum=adhesion.update_vacuum(p, vacuum, cmd.valve_open, adhesion.sealed(faces[:, 2], axis_cos), TIMESTEP_S),
+        vacuum=adhesion.update_vacuum(p, vacuum, cmd.valve_open, fold.sealed_on_wall(p, faces, axis_cos), TIMESTEP_S),
         valve_open=cmd.valve_open, loaded=cmd.loaded, body_xy=cmd.body_xy, reachable=angles.reachable)
     acc, attached, watts = fold.accumulate(p, cfg, acc, obs)
     row = (t + TIMESTEP_S, obs.torso_pos, watts, obs.vacuum, attached)

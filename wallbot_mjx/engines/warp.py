@@ -177,7 +177,7 @@ def step(t: Template, mx: mjx.Model, p: Params, cfg: RunConfig, state: State, i)
         finite=jnp.all(jnp.isfinite(d.qpos)), servo_force=d.actuator_force[idx.servo_actuators],
         servo_speed=d.qvel[idx.leg_dof.reshape(-1)], faces=faces, axis_cos=axis_cos,
         cup_force=cup_force(t, d), applied=vacuum * adhesion.cup_force_n(p),
-        vacuum=adhesion.update_vacuum(p, vacuum, cmd.valve_open, adhesion.sealed(faces[:, 2], axis_cos),
+        vacuum=adhesion.update_vacuum(p, vacuum, cmd.valve_open, fold.sealed_on_wall(p, faces, axis_cos),
                                       spec.TIMESTEP_S),
         valve_open=cmd.valve_open, loaded=cmd.loaded, body_xy=cmd.body_xy, reachable=angles.reachable)
     acc = fold.accumulate(p, cfg, acc, obs)[0]
