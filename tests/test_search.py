@@ -79,8 +79,9 @@ class Killed(Exception):
     pass
 
 
-@pytest.mark.parametrize("method", ["es", "tpe", "pymoo-nsga2", "cmaes"])
-def test_a_killed_search_resumes_to_the_same_files(method, tmp_path):
+@pytest.mark.parametrize("method", ["es", "tpe", "tpe-es", "pymoo-nsga2", "cmaes"])
+def test_a_killed_search_resumes_to_the_same_files(method, tmp_path, monkeypatch):
+    monkeypatch.setattr(search, "TPE_ES_HANDOVER", 23)  # tpe-es hands over before the kill
     run(tmp_path / "whole", method)
     calls = []
 
@@ -114,6 +115,26 @@ def test_the_search_improves_on_its_initial_sample(searched):
     initial = [d for d in table if d["design_id"] < CONFIG.samples]
     assert pareto.table_hypervolume(front, CONFIG.objectives, reference) > pareto.table_hypervolume(
         initial, CONFIG.objectives, reference)
+
+
+def test_tpe_es_asks_as_tpe_then_starts_es_on_every_design_told(tmp_path, monkeypatch):
+    monkeypatch.setattr(search, "TPE_ES_HANDOVER", 23)  # the initial 8 and one TPE generation
+    run(tmp_path / "tpe", "tpe")
+    run(tmp_path / "both", "tpe-es")
+    tpe, both = read(tmp_path / "tpe"), read(tmp_path / "both")
+    fields = lambda table: [{f: d[f] for f in CONFIG.varied} for d in table]  # noqa: E731
+    assert fields(both[:23]) == fields(tpe[:23])
+    assert fields(both[23:]) != fields(tpe[23:])
+    # Each es member's first centre is the told design that scores best for its weights (a
+    # distinct one per member), as es starts on an initial sample.
+    scalarise = optimisers.Scalarise(both[:23], CONFIG.objectives)
+    weights = optimisers.member_weights(OPTIONS.members)
+    starts = optimisers.distinct_starts(both[:23], weights, scalarise)
+    per_member = 2 * OPTIONS.pairs + 1
+    for k, start in enumerate(starts):
+        centre = both[23 + k * per_member]
+        for f in CONFIG.ranges:
+            assert centre[f] == pytest.approx(both[start][f], rel=1e-3), f  # round_sig's 4 digits
 
 
 def test_the_es_elite_never_worsens():

@@ -134,7 +134,7 @@ def accuracy_guard(options: dict, n: int = 32, duration_s: float = 12.0) -> dict
 def mujoco_c_run(batch: int, n_steps: int, threads: int | None = None) -> dict:
     """Times mujoco.rollout of the baseline's MuJoCo C scene (the engine's), `batch` rollouts of
     `n_steps` steps from its start state under the open-loop gait."""
-    threads = threads or os.cpu_count() or 1
+    threads = threads or len(os.sched_getaffinity(0))
     p = Params.from_designs(Design.baseline())
     table = open_loop(p, n_steps)
     m = mujoco_c.scene(Design.baseline(), BENCH_INCLINATION_DEG)

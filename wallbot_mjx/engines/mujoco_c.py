@@ -185,6 +185,8 @@ def simulate_batch(designs: list[Design], inclinations_deg, cfg: RunConfig = Run
                    threads: int | None = None):
     """The engine: every design at every inclination on `threads` (default: every core): (metrics dict of
     numpy arrays (n_designs, n_inclinations), None); no trace rows (cfg.trace_every is ignored)."""
+    # The cores this process may run on (taskset, a container's quota), not the machine's: sweeps
+    # run side by side each get their own.
     designs = list(designs)
     angles = np.asarray(inclinations_deg, np.float32).reshape(-1)  # as simulate_batch passes them
     # A chunk's runs share their MjData, so their models one layout: an obstacle adds geometry.
@@ -193,7 +195,7 @@ def simulate_batch(designs: list[Design], inclinations_deg, cfg: RunConfig = Run
         by_obstacle.setdefault(d.obstacle, []).append(d)
     unique = [d for group in by_obstacle.values() for d in group]
     chunk = max(1, min(len(unique), CHUNK_BYTES // (len(angles) * cfg.n_steps * BYTES_PER_STEP)))
-    with mj_rollout.Rollout(nthread=threads or os.cpu_count() or 1) as runner:
+    with mj_rollout.Rollout(nthread=threads or len(os.sched_getaffinity(0))) as runner:
         parts = [_chunk(runner, group[i:i + chunk], angles, cfg, chunk)
                  for group in by_obstacle.values() for i in range(0, len(group), chunk)]
     position = {d: i for i, d in enumerate(unique)}

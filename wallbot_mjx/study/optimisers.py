@@ -107,3 +107,38 @@ def distinct_starts(initial: list[dict], weights: np.ndarray, scalarise: Scalari
         free = [i for i in range(len(initial)) if i not in taken] or list(range(len(initial)))
         taken.append(min(free, key=lambda i: scalarise(initial[i], w)))
     return taken
+
+
+class HandoverState(NamedTuple):
+    problem: Problem
+    first: object  # the first method's state
+    second: object  # the second method's state, None until the handover
+    points: list[dict]  # every point told so far, the initial sample's first
+    rows: list[dict]  # their designs.csv rows
+    asked: list[dict]  # the points of the generation asked last
+
+
+def handover(first: Method, second: Method, after: int) -> Method:
+    """`first` until `after` designs are told, then `second`, started on every design told so far
+    as its initial sample (a model-based method's quick start, a local method's steady climb)."""
+
+    def init(problem: Problem) -> HandoverState:
+        return HandoverState(problem, first.init(problem), None, list(problem.points), list(problem.rows), [])
+
+    def ask(state: HandoverState):
+        if state.second is None and len(state.rows) >= after:
+            told = state.problem._replace(points=state.points, rows=state.rows)
+            state = state._replace(second=second.init(told))
+        if state.second is None:
+            inner, points = first.ask(state.first)
+            return state._replace(first=inner, asked=points), points
+        inner, points = second.ask(state.second)
+        return state._replace(second=inner, asked=points), points
+
+    def tell(state: HandoverState, rows: list[dict]) -> HandoverState:
+        state = state._replace(points=state.points + state.asked, rows=state.rows + rows)
+        if state.second is None:
+            return state._replace(first=first.tell(state.first, rows))
+        return state._replace(second=second.tell(state.second, rows))
+
+    return Method(init, ask, tell)

@@ -29,12 +29,15 @@ import numpy as np
 from wallbot_mjx.study import files, pareto, peers, robust, sampling, sweep, tables
 from wallbot_mjx.study.members import ES_LEARNING_RATE, ES_SIGMA, cmaes_method, es_method
 from wallbot_mjx.study.config import Constraints, SweepConfig
-from wallbot_mjx.study.optimisers import Problem
+from wallbot_mjx.study.optimisers import Problem, handover
 
 # The method `wallbot search` runs unless told otherwise: the best mean hypervolume of
 # benchmarks/search_peers.py (README, "Search (`wallbot search`)").
 DEFAULT_METHOD = "tpe"
-METHOD_NAMES = ("es", "nsga2", "tpe", "pymoo-nsga2", "cmaes", "sobol")
+METHOD_NAMES = ("es", "nsga2", "tpe", "tpe-es", "pymoo-nsga2", "cmaes", "sobol")
+# tpe-es: TPE for the designs where it leads benchmarks/search_peers.py (its first 140), then es
+# from the best of them.
+TPE_ES_HANDOVER = 140
 HISTORY_COLUMNS = ("generation", "simulations", "designs", "feasible", "best_feasible_speed_m_s", "hypervolume")
 ROBUST_RESULTS_CSV = "robust_results.csv"
 
@@ -79,6 +82,8 @@ def method(options: SearchOptions):
         return cmaes_method(options.members)
     if options.method in ("nsga2", "tpe"):
         return peers.optuna_method(options.method)
+    if options.method == "tpe-es":
+        return handover(peers.optuna_method("tpe"), method(dataclasses.replace(options, method="es")), TPE_ES_HANDOVER)
     if options.method == "pymoo-nsga2":
         return peers.pymoo_nsga2_method()
     return peers.sobol_method()

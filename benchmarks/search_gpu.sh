@@ -1,0 +1,40 @@
+#!/usr/bin/env bash
+# The search benchmarks on the GPU host (the device tool's machine: one GPU, 16 cores), side by side:
+#   - a 100 000-simulation es search on the GPU (MJX), benchmarks/search_gpu.toml, on 2 cores;
+#   - benchmarks/search_peers.py's searches (every method x 5 seeds, MuJoCo C) on the other cores,
+#     one search a core, the dearest (tpe, tpe-es) first.
+# Each stops at LIMIT seconds and resumes from its generation files: call again until all are done;
+# the folders are copied under $OUT (or ./device_out) each time. Needs the cp312 wheels of mujoco,
+# mujoco-mjx (.whl) and the peers' (.gpu/peers) carried; RESUME=dir restores an earlier $OUT.
+#   bash benchmarks/search_gpu.sh 520
+set -u
+limit=${1:-520}
+out=${OUT:-device_out}
+work=/tmp/wallbot_search
+mkdir -p "$out" "$work"
+[ -d /tmp/site/mujoco ] || python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir \
+    --target /tmp/site .whl/*.whl .gpu/peers/*.whl || exit 1
+export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 JAX_COMPILATION_CACHE_DIR=/tmp/jax_cache
+[ -n "${RESUME:-}" ] && [ ! -d $work/peers ] && cp -r "$RESUME"/. $work/
+nvidia-smi --query-gpu=name --format=csv,noheader > "$out/gpu.txt"
+lscpu | grep 'Model name' >> "$out/gpu.txt"
+
+start=$(date +%s)
+timeout "$limit" taskset -c 0,1 python3 -m wallbot_mjx.cli search benchmarks/search_gpu.toml --engine mjx \
+    --method es --budget 100000 --members 32 --pairs 62 --out $work/gpu > "$out/gpu.log" 2>&1 &
+
+workers=$(( $(nproc) - 2 ))
+jobs=()
+for m in tpe-es tpe es nsga2 cmaes pymoo-nsga2 sobol; do for s in 0 1 2 3 4; do jobs+=("$m $s"); done; done
+for w in $(seq 0 $((workers - 1))); do
+    (for ((k = w; k < ${#jobs[@]}; k += workers)); do
+        set -- ${jobs[$k]}
+        left=$(( limit - ($(date +%s) - start) ))
+        [ $left -gt 5 ] || break
+        timeout $left taskset -c $((w + 2)) python3 benchmarks/search_peers.py --methods "$1" --seeds "$2" \
+            --budgets 60 140 260 500 1000 --engine mujoco_c --no-robust --out $work/peers >> "$out/peers_$w.log" 2>&1
+    done) &
+done
+wait
+ls -l --time-style=+%s $work/gpu/generations > "$out/gpu_generations.txt" 2>&1
+cp -r $work/. "$out/"
