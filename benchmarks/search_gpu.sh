@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # The search benchmarks on the GPU host (the device tool's machine: one GPU, 16 cores), side by side:
 #   - a 100 000-simulation es search on the GPU (MJX), benchmarks/search_gpu.toml, on 2 cores;
-#   - benchmarks/search_peers.py's searches (every method x 5 seeds, MuJoCo C) on the other cores,
-#     one search a core, the dearest (tpe, tpe-es) first.
+#   - benchmarks/search_peers.py's searches (every method x SEEDS, default 5..9, MuJoCo C) on the
+#     other cores, one search a core, the dearest (tpe, tpe-es) first.
 # Each stops at LIMIT seconds and resumes from its generation files: call again until all are done;
 # the folders are copied under $OUT (or ./device_out) each time. Needs the cp312 wheels of mujoco,
 # mujoco-mjx (.whl) and the peers' (.gpu/peers) carried; RESUME=dir restores an earlier $OUT.
@@ -25,7 +25,7 @@ timeout "$limit" taskset -c 0,1 python3 -m wallbot_mjx.cli search benchmarks/sea
 
 workers=$(( $(nproc) - 2 ))
 jobs=()
-for m in tpe-es tpe es nsga2 cmaes pymoo-nsga2 sobol; do for s in 0 1 2 3 4; do jobs+=("$m $s"); done; done
+for m in tpe-es tpe es nsga2 cmaes pymoo-nsga2 sobol; do for s in ${SEEDS:-5 6 7 8 9}; do jobs+=("$m $s"); done; done
 for w in $(seq 0 $((workers - 1))); do
     (for ((k = w; k < ${#jobs[@]}; k += workers)); do
         set -- ${jobs[$k]}
