@@ -43,4 +43,5 @@ for w in $(seq 0 $((workers - 1))); do
 done
 wait
 cat $work/peers_*.log > "$out/peers.log"
-(cd $work && tar -czf "$out/results.tar.gz" --exclude='*/plots' --exclude='gpu/generations' --exclude='gpu/results.csv' peers gpu)
+(cd $work && tar -czf "$out/results.tar.gz" --exclude='*/plots' peers \
+    $(ls gpu/history.csv gpu/pareto.csv gpu/manifest.json 2>/dev/null))

@@ -1,7 +1,9 @@
 """The search (every method, robust objective, resume) on a fast synthetic evaluator with
 simulate_batch's signature."""
 
+import json
 import shutil
+from pathlib import Path
 
 import numpy as np
 import optax
@@ -13,6 +15,8 @@ from wallbot_mjx.study import es, optimisers, pareto, robust, sampling, search, 
 from wallbot_mjx.study.config import parse
 
 from test_sweep import fake_evaluate, final_files
+
+PEERS_FIGURES = Path(__file__).parents[1] / "benchmarks" / "results" / "search_peers" / "figures.json"
 
 CONFIG = parse({
     "name": "search-test", "samples": 8, "sampler": "sobol", "seed": 3, "inclinations_deg": [0, 90],
@@ -135,6 +139,18 @@ def test_tpe_es_asks_as_tpe_then_starts_es_on_every_design_told(tmp_path, monkey
         centre = both[23 + k * per_member]
         for f in CONFIG.ranges:
             assert centre[f] == pytest.approx(both[start][f], rel=1e-3), f  # round_sig's 4 digits
+
+
+def test_auto_runs_the_benchmarks_best_method_at_every_budget_it_measured():
+    figures = json.loads(PEERS_FIGURES.read_text())
+    volumes = figures["hypervolume_mm_s_w"]
+    best = {b: max(volumes, key=lambda m: np.mean(volumes[m][str(b)])) for b in figures["budgets"]}
+    assert search.BEST_AT_BUDGET == best
+    for b, name in best.items():
+        assert search.SearchOptions(budget=b).chosen == name
+        assert search.SearchOptions(budget=b * (1 + robust.PERTURBED_VARIANTS), robust=True).chosen == name
+    assert search.SearchOptions(budget=10).chosen == best[min(best)]  # below every measured budget
+    assert search.SearchOptions(method="sobol").chosen == "sobol"
 
 
 def test_the_es_elite_never_worsens():
