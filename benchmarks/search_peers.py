@@ -169,19 +169,19 @@ def main() -> None:
     parser.add_argument("--out", default=str(HERE / "results" / "search_peers"))
     parser.add_argument("--figures-only", action="store_true", help="recompute the figures from the kept runs")
     parser.add_argument("--no-robust", action="store_true", help="skip the robust-objective comparison")
+    parser.add_argument("--robust-only", action="store_true",
+                        help="the figures from the kept runs, then the robust-objective comparison")
     args = parser.parse_args()
     config, out, budgets = sweep_config.load(args.config), Path(args.out), sorted(args.budgets)
     evaluate = None if args.figures_only else engines.choose(args.engine)
-    timings = {}
-    if not args.figures_only:
+    if not (args.figures_only or args.robust_only):
         for seed in args.seeds:
             for m in args.methods:
                 tick = time.perf_counter()
                 options = search.SearchOptions(method=m, budget=budgets[-1], members=4, pairs=2)
                 search.run_search(dataclasses.replace(config, seed=seed), run_folder(out, m, seed), options,
                                   evaluate=evaluate)
-                timings[f"{m}/seed_{seed}"] = round(time.perf_counter() - tick, 1)
-                print(f"{m} seed {seed}: {timings[f'{m}/seed_{seed}']} s", flush=True)
+                print(f"{m} seed {seed}: {time.perf_counter() - tick:.1f} s", flush=True)
     result = figures(out, config, args.methods, args.seeds, budgets)
     text = table_text(result["hypervolume_mm_s_w"], budgets)
     plot(out / "hypervolume_vs_budget.png", result["hypervolume_mm_s_w"], budgets)
@@ -192,7 +192,9 @@ def main() -> None:
         result["robust"] = before.get("robust")
     if (out / "robust" / "robust" / robust.ROBUSTNESS_CSV).exists():
         plot_robust_fronts(out)
-    result.update(budgets=budgets, seeds=args.seeds, config=args.config, wall_s=timings or before.get("wall_s"))
+    wall = {f"{m}/seed_{s}": json.loads((run_folder(out, m, s) / "manifest.json").read_text())["timings"]["wall_s"]
+            for m in args.methods for s in args.seeds}
+    result.update(budgets=budgets, seeds=args.seeds, config=args.config, wall_s=wall)
     files.write_atomic(out / "figures.json", json.dumps(result, indent=2) + "\n")
     per_seed = seeds_text(result["hypervolume_mm_s_w"], budgets, args.seeds)
     files.write_atomic(out / "table.md", text)

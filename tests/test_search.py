@@ -141,16 +141,20 @@ def test_tpe_es_asks_as_tpe_then_starts_es_on_every_design_told(tmp_path, monkey
             assert centre[f] == pytest.approx(both[start][f], rel=1e-3), f  # round_sig's 4 digits
 
 
-def test_auto_runs_the_benchmarks_best_method_at_every_budget_it_measured():
+def test_the_default_is_the_benchmarks_best_method():
+    """No method beats the default by more than the spread between seeds (the larger of the two
+    standard deviations) at any budget benchmarks/search_peers.py measured, and the default has the
+    best mean over them all."""
     figures = json.loads(PEERS_FIGURES.read_text())
-    volumes = figures["hypervolume_mm_s_w"]
-    best = {b: max(volumes, key=lambda m: np.mean(volumes[m][str(b)])) for b in figures["budgets"]}
-    assert search.BEST_AT_BUDGET == best
-    for b, name in best.items():
-        assert search.SearchOptions(budget=b).chosen == name
-        assert search.SearchOptions(budget=b * (1 + robust.PERTURBED_VARIANTS), robust=True).chosen == name
-    assert search.SearchOptions(budget=10).chosen == best[min(best)]  # below every measured budget
-    assert search.SearchOptions(method="sobol").chosen == "sobol"
+    volumes = {m: {int(b): np.asarray(v) for b, v in by_budget.items()} for m, by_budget in
+               figures["hypervolume_mm_s_w"].items()}
+    default = volumes[search.DEFAULT_METHOD]
+    for m, by_budget in volumes.items():
+        for b, v in by_budget.items():
+            spread = max(v.std(ddof=1), default[b].std(ddof=1))
+            assert v.mean() - default[b].mean() <= spread, (m, b)
+    overall = {m: np.mean([v.mean() for v in by_budget.values()]) for m, by_budget in volumes.items()}
+    assert max(overall, key=overall.get) == search.DEFAULT_METHOD
 
 
 def test_the_es_elite_never_worsens():

@@ -1,4 +1,4 @@
-"""`wallbot search sweeps/quick.toml [--method tpe] [--budget 264] [--robust]`: a search over a sweep's design space."""
+"""`wallbot search sweeps/quick.toml [--method tpe-es] [--budget 264] [--robust]`: a search over a sweep's design space."""
 
 from __future__ import annotations
 
@@ -14,8 +14,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("config", help="sweep file whose design space, climbs and constraints to search")
     parser.add_argument("--out", help="results folder (default: results/<name>-search/)")
     defaults = SearchOptions()
-    parser.add_argument("--method", choices=("auto", *METHOD_NAMES), default=defaults.method,
-                        help=f"search method (default {defaults.method}: the best measured at the search's budget, README)")
+    parser.add_argument("--method", choices=METHOD_NAMES, default=defaults.method,
+                        help=f"search method (default {defaults.method}: the best at the budgets measured, README)")
     parser.add_argument("--budget", type=int, default=defaults.budget,
                         help="simulations in all, the initial sample's included")
     for key in ("members", "pairs"):

@@ -32,12 +32,12 @@ from wallbot_mjx.study.config import Constraints, SweepConfig
 from wallbot_mjx.study.optimisers import Problem, handover
 
 METHOD_NAMES = ("es", "nsga2", "tpe", "tpe-es", "pymoo-nsga2", "cmaes", "sobol")
-# `--method auto`, the default: at each budget (designs told) that benchmarks/search_peers.py
-# measured, the method of the best mean hypervolume there (README, "Search"; tests/test_search.py
-# checks it against the benchmark's figures.json); a search between two takes the one below's.
-BEST_AT_BUDGET = {60: "tpe", 140: "tpe", 260: "es"}
-# tpe-es: TPE for the designs where it leads benchmarks/search_peers.py (its first 140), then es
-# from the best of them.
+# The method `wallbot search` runs unless told otherwise: at every budget benchmarks/search_peers.py
+# measured, no method beats it by more than the spread between seeds, and it has the best mean at
+# most (README, "Search"; tests/test_search.py checks it against the benchmark's figures.json).
+DEFAULT_METHOD = "tpe-es"
+# tpe-es: TPE for the designs where it leads the benchmark (its first 140), then es from the best
+# of them, where es climbs on at a constant cost per ask.
 TPE_ES_HANDOVER = 140
 HISTORY_COLUMNS = ("generation", "simulations", "designs", "feasible", "best_feasible_speed_m_s", "hypervolume")
 ROBUST_RESULTS_CSV = "robust_results.csv"
@@ -45,7 +45,7 @@ ROBUST_RESULTS_CSV = "robust_results.csv"
 
 @dataclass(frozen=True)
 class SearchOptions:
-    method: str = "auto"
+    method: str = DEFAULT_METHOD
     budget: int = 264  # simulations in all, the initial sample's included
     members: int = 4  # es and cmaes: scalarisations, weights evenly spread over (0, 1)
     pairs: int = 4  # es: antithetic perturbation pairs per member and generation
@@ -54,8 +54,8 @@ class SearchOptions:
     robust: bool = False  # judge each design by its worst case over robust.py's perturbations
 
     def __post_init__(self):
-        if self.method not in ("auto", *METHOD_NAMES):
-            raise ValueError(f"method: expected auto or one of {', '.join(METHOD_NAMES)}, got {self.method!r}")
+        if self.method not in METHOD_NAMES:
+            raise ValueError(f"method: expected one of {', '.join(METHOD_NAMES)}, got {self.method!r}")
         for key in ("budget", "members", "pairs"):
             if getattr(self, key) < 1:
                 raise ValueError(f"{key}: must be >= 1, got {getattr(self, key)}")
@@ -70,22 +70,14 @@ class SearchOptions:
         return self.members * (2 * self.pairs + 1)
 
     @property
-    def chosen(self) -> str:
-        """The method that runs: options.method, or for auto the best measured at this budget."""
-        if self.method != "auto":
-            return self.method
-        designs = self.budget // self.variants
-        return BEST_AT_BUDGET[max((b for b in BEST_AT_BUDGET if b <= designs), default=min(BEST_AT_BUDGET))]
-
-    @property
     def variants(self) -> int:
         """Simulations per design: 1, or the nominal design and its perturbed variants."""
         return 1 + (robust.PERTURBED_VARIANTS if self.robust else 0)
 
 
 def method(options: SearchOptions):
-    """The Method of options.chosen."""
-    name = options.chosen
+    """The Method of options.method."""
+    name = options.method
     if name == "es":
         return es_method(options.members, options.pairs, options.sigma, options.learning_rate)
     if name == "cmaes":
@@ -181,11 +173,10 @@ def run_search(config: SweepConfig, out_dir, options: SearchOptions = SearchOpti
         reevaluate(pareto.front(table, config.objectives), config, evaluate, out)
     history = _history(table, sizes, options.variants, config.objectives)
     files.write_atomic(out / "history.csv", tables.to_csv(history, HISTORY_COLUMNS))
-    _plot_history(out / "plots" / "convergence.png", history, options.chosen)
+    _plot_history(out / "plots" / "convergence.png", history, options.method)
     tables.write_manifest(out, config, {"wall_s": round(time.perf_counter() - started, 3),
                                         "simulations": evaluator.simulations,
-                                        "simulations_computed": evaluator.simulated,
-                                        "search": {**asdict(options), "method_run": options.chosen}})
+                                        "simulations_computed": evaluator.simulated, "search": asdict(options)})
     return pareto.front(table, config.objectives)
 
 
