@@ -15,7 +15,7 @@ out=${OUT:-device_out}
 work=/tmp/wallbot_search
 mkdir -p "$out" "$work"
 [ -d /tmp/site/mujoco ] || python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir \
-    --target /tmp/site .whl/*.whl .gpu/peers/*.whl || exit 1
+    --target /tmp/site .whl/*.whl $(ls .gpu/peers/*.whl 2>/dev/null) || exit 1
 export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 JAX_COMPILATION_CACHE_DIR=/tmp/jax_cache
 [ -n "${RESUME:-}" ] && [ ! -d $work/peers ] && tar -xzf "$RESUME" -C $work
 nvidia-smi --query-gpu=name --format=csv,noheader > "$out/gpu.txt"
