@@ -183,10 +183,9 @@ def _pad(tree, size: int):
 
 def simulate_batch(designs: list[Design], inclinations_deg, cfg: RunConfig = RunConfig(),
                    threads: int | None = None):
-    """The engine: every design at every inclination on `threads` (default: every core): (metrics dict of
+    """The engine: every design at every inclination on `threads` (default: every core this process
+    may run on, so that sweeps run side by side under taskset each get their own): (metrics dict of
     numpy arrays (n_designs, n_inclinations), None); no trace rows (cfg.trace_every is ignored)."""
-    # The cores this process may run on (taskset, a container's quota), not the machine's: sweeps
-    # run side by side each get their own.
     designs = list(designs)
     angles = np.asarray(inclinations_deg, np.float32).reshape(-1)  # as simulate_batch passes them
     # A chunk's runs share their MjData, so their models one layout: an obstacle adds geometry.

@@ -1,6 +1,6 @@
 """What every search method of `wallbot search --method` shares: the problem it is handed, its
-init / ask / tell, and the three ways a method reads an evaluated design (its objectives, how
-many constraints it breaks, one weighted Chebyshev score).
+init / ask / tell, the three ways a method reads an evaluated design (its objectives, how
+many constraints it breaks, one weighted Chebyshev score), and `handover`: one method, then another.
 
 A method is three functions around a state tuple:
 
