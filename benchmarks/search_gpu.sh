@@ -6,8 +6,9 @@
 # Each stops at LIMIT seconds and resumes from its generation files (in /tmp/wallbot_search): call
 # again until all are done. $OUT (or ./device_out) gets five files, as the device tool returns them:
 # gpu.txt (the machine), gpu.log, gpu_progress.txt (seconds, generations done; every 10 s, so a call
-# killed at its limit still returns it), peers.log and results.tar.gz (both searches' tables). Needs the cp312 wheels of mujoco,
-# mujoco-mjx (.whl) and the peers' (.gpu/peers) carried; RESUME=dir restores an earlier $OUT.
+# killed at its limit still returns it), peers.log and results.tar.gz (both searches' tables).
+# Needs the cp312 wheels of mujoco and mujoco-mjx (.whl) and, for the peers, theirs (.gpu/peers)
+# carried; RESUME=results.tar.gz restores an earlier call's folders on a fresh machine.
 #   bash benchmarks/search_gpu.sh 520
 set -u
 limit=${1:-520}
