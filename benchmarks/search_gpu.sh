@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The search benchmarks on the GPU host (the device tool's machine: one GPU, 16 cores), side by side:
 #   - a 100 000-simulation es search on the GPU (MJX), benchmarks/search_gpu.toml, on 2 cores;
-#   - benchmarks/search_peers.py's searches (every method x SEEDS, default 5..9, SEEDS= none) on the
+#   - benchmarks/search_peers.py's searches (every method x SEEDS, default 7..9, SEEDS= none) on the
 #     other cores, one search a core, the dearest (tpe, tpe-es) first.
 # Each stops at LIMIT seconds and resumes from its generation files (in /tmp/wallbot_search): call
 # again until all are done. $OUT (or ./device_out) gets five files, as the device tool returns them:
@@ -32,7 +32,7 @@ gpu=$!
 
 workers=$(( $(nproc) - 2 ))
 jobs=()
-for m in tpe-es tpe es nsga2 cmaes pymoo-nsga2 sobol; do for s in ${SEEDS-5 6 7 8 9}; do jobs+=("$m $s"); done; done
+for m in tpe-es tpe es nsga2 cmaes pymoo-nsga2 sobol; do for s in ${SEEDS-7 8 9}; do jobs+=("$m $s"); done; done
 for w in $(seq 0 $((workers - 1))); do
     (for ((k = w; k < ${#jobs[@]}; k += workers)); do
         set -- ${jobs[$k]}

@@ -1,12 +1,12 @@
 """Our search against the optimisers designers already use, at equal simulation budgets.
 
-    nice -n 10 python benchmarks/search_peers.py --seeds 0 1 2 3 4   # 35 searches of 1 000 (~2 h, 2-core CPU)
+    nice -n 10 python benchmarks/search_peers.py --seeds 0 1 2 3 4 5 6   # 49 searches of 1 000 (~2-3 h, 2-core CPU)
     python benchmarks/search_peers.py --figures-only                   # the table and plot from the files
 
 Every method of `wallbot search --method` (es: ours; nsga2 and tpe: Optuna's; tpe-es: TPE, then
 es; pymoo-nsga2; cmaes on our scalarisations; sobol: no model) runs on
 benchmarks/search_peers.toml for each seed up to the largest budget, one batch of 20 designs a
-generation, the initial sample (20) counted (benchmarks/search_gpu.sh runs seeds 5-9 on the GPU
+generation, the initial sample (20) counted (benchmarks/search_gpu.sh runs seeds 7-9 on the GPU
 host's cores, one search a core). None of the methods is told the budget, so its first b
 simulations are what a search of budget b would have run: each run's hypervolume is read at every budget from its
 designs.csv. Hypervolume: climb speed (mm/s) up, mean power (W) down, over the feasible
@@ -163,7 +163,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--config", default=str(HERE / "search_peers.toml"))
     parser.add_argument("--methods", nargs="+", default=list(search.METHOD_NAMES), choices=search.METHOD_NAMES)
-    parser.add_argument("--seeds", nargs="+", type=int, default=list(range(10)))
+    parser.add_argument("--seeds", nargs="+", type=int, default=list(range(7)))
     parser.add_argument("--budgets", nargs="+", type=int, default=[60, 140, 260, 500, 1000])
     parser.add_argument("--engine", default="auto")
     parser.add_argument("--out", default=str(HERE / "results" / "search_peers"))

@@ -142,19 +142,13 @@ def test_tpe_es_asks_as_tpe_then_starts_es_on_every_design_told(tmp_path, monkey
 
 
 def test_the_default_is_the_benchmarks_best_method():
-    """No method beats the default by more than the spread between seeds (the larger of the two
-    standard deviations) at any budget benchmarks/search_peers.py measured, and the default has the
-    best mean over them all."""
+    """At every budget benchmarks/search_peers.py measured, the default has the best mean
+    hypervolume over the seeds (a tie allowed: below its handover tpe-es is TPE, the same runs)."""
     figures = json.loads(PEERS_FIGURES.read_text())
-    volumes = {m: {int(b): np.asarray(v) for b, v in by_budget.items()} for m, by_budget in
-               figures["hypervolume_mm_s_w"].items()}
-    default = volumes[search.DEFAULT_METHOD]
-    for m, by_budget in volumes.items():
-        for b, v in by_budget.items():
-            spread = max(v.std(ddof=1), default[b].std(ddof=1))
-            assert v.mean() - default[b].mean() <= spread, (m, b)
-    overall = {m: np.mean([v.mean() for v in by_budget.values()]) for m, by_budget in volumes.items()}
-    assert max(overall, key=overall.get) == search.DEFAULT_METHOD
+    volumes = figures["hypervolume_mm_s_w"]
+    for b in figures["budgets"]:
+        means = {m: np.mean(by_budget[str(b)]) for m, by_budget in volumes.items()}
+        assert means[search.DEFAULT_METHOD] == max(means.values()), (b, means)
 
 
 def test_the_es_elite_never_worsens():

@@ -32,9 +32,9 @@ from wallbot_mjx.study.config import Constraints, SweepConfig
 from wallbot_mjx.study.optimisers import Problem, handover
 
 METHOD_NAMES = ("es", "nsga2", "tpe", "tpe-es", "pymoo-nsga2", "cmaes", "sobol")
-# The method `wallbot search` runs unless told otherwise: at every budget benchmarks/search_peers.py
-# measured, no method beats it by more than the spread between seeds, and its mean over them is the
-# best (README, "Search"; tests/test_search.py checks both against the benchmark's figures.json).
+# The method `wallbot search` runs unless told otherwise: the best mean hypervolume at every budget
+# benchmarks/search_peers.py measured (README, "Search"; tests/test_search.py checks it against the
+# benchmark's figures.json).
 DEFAULT_METHOD = "tpe-es"
 # tpe-es: TPE for the designs where it leads the benchmark (its first 140), then es from the best
 # of them, where es climbs on at a constant cost per ask.
