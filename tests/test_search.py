@@ -141,6 +141,18 @@ def test_tpe_es_asks_as_tpe_then_starts_es_on_every_design_told(tmp_path, monkey
             assert centre[f] == pytest.approx(both[start][f], rel=1e-3), f  # round_sig's 4 digits
 
 
+@pytest.mark.parametrize("method", ["es", "tpe-es"])
+def test_a_design_space_without_numeric_ranges_is_refused_before_any_simulation(method, tmp_path):
+    choices_only = parse({"name": "choices", "samples": 4, "sampler": "sobol", "seed": 0, "inclinations_deg": [90],
+                          "duration_s": 1.0, "chunk_size": 4,
+                          "design": {"material": ["aluminium_6061", "carbon_fibre"]}})
+    calls = []
+    with pytest.raises(ValueError, match="at least one numeric range"):
+        search.run_search(choices_only, tmp_path, search.SearchOptions(method=method, budget=40),
+                          evaluate=lambda d, a, c: (calls.append(len(d)), fake_evaluate(d, a, c))[1])
+    assert calls == []
+
+
 def test_the_default_is_the_benchmarks_best_method():
     """At every budget benchmarks/search_peers.py measured, the default has the best mean
     hypervolume over the seeds (a tie allowed: below its handover tpe-es is TPE, the same runs)."""

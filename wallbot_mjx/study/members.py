@@ -45,6 +45,12 @@ def _start(problem: Problem, members: int) -> tuple[Scalarise, np.ndarray, list[
     return scalarise, weights, distinct_starts(problem.rows, weights, scalarise)
 
 
+def check_numeric_range(config) -> None:
+    """es steps through the numeric ranges: refuses a design space with none, before a search starts."""
+    if not _continuous(config):
+        raise ValueError("design: the es search needs at least one numeric range to optimise")
+
+
 def _continuous(config) -> dict:
     return {f: r for f, r in config.ranges.items() if isinstance(r[0], float)}
 
@@ -64,8 +70,7 @@ def es_method(members: int, pairs: int, sigma: float = ES_SIGMA, learning_rate: 
     optimiser = optax.adam(learning_rate)
 
     def init(problem: Problem) -> MemberState:
-        if not _continuous(problem.config):
-            raise ValueError("design: the es search needs at least one numeric range to optimise")
+        check_numeric_range(problem.config)
         scalarise, weights, starts = _start(problem, members)
         bases = [problem.points[i] for i in starts]
         searchers = [es.init(_es_unit(problem.config, b), scalarise(problem.rows[i], w), optimiser)

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from wallbot_mjx.study import files, pareto, peers, robust, sampling, sweep, tables
-from wallbot_mjx.study.members import ES_LEARNING_RATE, ES_SIGMA, cmaes_method, es_method
+from wallbot_mjx.study.members import ES_LEARNING_RATE, ES_SIGMA, check_numeric_range, cmaes_method, es_method
 from wallbot_mjx.study.config import Constraints, SweepConfig
 from wallbot_mjx.study.optimisers import Problem, handover
 
@@ -146,6 +146,8 @@ def run_search(config: SweepConfig, out_dir, options: SearchOptions = SearchOpti
     (an engine's simulate_batch) into out_dir; returns the Pareto front (rows of pareto.csv)."""
     if options.robust and config.mission:
         raise ValueError("robust: a mission sweep is not searched robustly yet; its legs fix the climb angles")
+    if options.method in ("es", "tpe-es"):
+        check_numeric_range(config)  # tpe-es would otherwise fail at its handover, mid-search
     started = time.perf_counter()
     out = Path(out_dir)
     _claim(out, config, options)
