@@ -39,7 +39,7 @@ for w in $(seq 0 $((workers - 1))); do
         left=$(( limit - ($(date +%s) - start) ))
         [ $left -gt 5 ] || break
         timeout $left taskset -c $((w + 2)) python3 benchmarks/search_peers.py --methods "$1" --seeds "$2" \
-            --budgets 60 140 260 500 1000 --engine mujoco_c --no-robust --out $work/peers >> $work/peers_$w.log 2>&1
+            --engine mujoco_c --no-robust --out $work/peers >> $work/peers_$w.log 2>&1
     done) &
 done
 wait

@@ -8,10 +8,10 @@ es; pymoo-nsga2; cmaes on our scalarisations; sobol: no model) runs on
 benchmarks/search_peers.toml for each seed up to the largest budget, one batch of 20 designs a
 generation, the initial sample (20) counted (benchmarks/search_gpu.sh runs seeds 7-9 on the GPU
 host's cores, one search a core). None of the methods is told the budget, so its first b
-simulations are what a search of budget b would have run: each run's hypervolume is read at every budget from its
-designs.csv. Hypervolume: climb speed (mm/s) up, mean power (W) down, over the feasible
-designs; reference zero speed and the largest feasible power of any run (one reference for
-every figure).
+simulations are what a search of budget b would have run: each run's hypervolume is read at
+every budget from its designs.csv. Hypervolume: climb speed (mm/s) up, mean power (W) down,
+over the feasible designs; reference zero speed and the largest feasible power of any run (one
+reference for every figure).
 
 Then the robust objective on the same problem (seed 0, the default method, the largest
 budget): the nominal search's front and the robust search's front, each re-evaluated
