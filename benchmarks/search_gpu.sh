@@ -1,15 +1,20 @@
 #!/usr/bin/env bash
 # The search benchmarks on the GPU host (the device tool's machine: one GPU, 16 cores), side by side:
-#   - a 100 000-simulation es search on the GPU (MJX), benchmarks/search_gpu.toml, on 2 cores;
-#   - benchmarks/search_peers.py's searches (every method x SEEDS, default 7..9, SEEDS= none) on the
-#     other cores, one search a core, the dearest (tpe, tpe-es) first.
+#   - a 100 000-simulation es search on the GPU (MJX), benchmarks/search_gpu.toml, on core 0;
+#   - benchmarks/search_peers.py's searches (METHODS x SEEDS to the largest of BUDGETS; by default
+#     every method, seeds 7-9 and the script's budgets; SEEDS= for none) on the other cores, one
+#     search a core, in METHODS' order (the default puts the dearest, tpe-es and tpe, first).
 # Each stops at LIMIT seconds and resumes from its generation files (in /tmp/wallbot_search): call
-# again until all are done. $OUT (or ./device_out) gets five files, as the device tool returns them:
+# again until all are done. $OUT (or ./device_out) gets six files, as the device tool returns them:
 # gpu.txt (the machine), gpu.log, gpu_progress.txt (seconds, generations done; every 10 s, so a call
-# killed at its limit still returns it), peers.log and results.tar.gz (both searches' tables).
-# Needs the cp312 wheels of mujoco and mujoco-mjx (.whl) and, for the peers, theirs (.gpu/peers)
-# carried; RESUME=results.tar.gz restores an earlier call's folders on a fresh machine.
+# killed at its limit still returns it), peers.log, peers.tar.gz and gpu.tar.xz or gpu.tar.gz (the
+# searches' folders, to resume from or read). Needs the cp312 wheels of mujoco and mujoco-mjx
+# (.whl) and, for the peers, theirs (.gpu/peers) carried. RESUME=DIR (carried) restores the
+# tarballs in it first, on a fresh machine: an earlier call's, or kept runs' config.json and
+# generations/ (as peers/runs/<method>/seed_<s>/) that a larger budget takes further.
 #   bash benchmarks/search_gpu.sh 520
+#   METHODS="tpe-es es pymoo-nsga2" SEEDS="0 1 2 3 4" BUDGETS="60 140 260 500 1000 5000" \
+#       RESUME=.gpu/resume bash benchmarks/search_gpu.sh 520
 set -u
 limit=${1:-520}
 out=${OUT:-device_out}
@@ -18,31 +23,37 @@ mkdir -p "$out" "$work"
 [ -d /tmp/site/mujoco ] || python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir \
     --target /tmp/site .whl/*.whl $(ls .gpu/peers/*.whl 2>/dev/null) || exit 1
 export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 JAX_COMPILATION_CACHE_DIR=/tmp/jax_cache
-[ -n "${RESUME:-}" ] && [ ! -d $work/peers ] && tar -xzf "$RESUME" -C $work
+[ -n "${RESUME:-}" ] && [ ! -d $work/peers ] && for t in "$RESUME"/*.tar.*; do tar -xaf "$t" -C $work; done
 nvidia-smi --query-gpu=name --format=csv,noheader > "$out/gpu.txt"
 lscpu | grep 'Model name' >> "$out/gpu.txt"
 
 start=$(date +%s)
-timeout "$limit" taskset -c 0,1 python3 -m wallbot_mjx.cli search benchmarks/search_gpu.toml --engine mjx \
-    --method es --budget 100000 --members 32 --pairs 62 --out $work/gpu > "$out/gpu.log" 2>&1 &
+timeout "$limit" taskset -c 0 python3 -m wallbot_mjx.cli search benchmarks/search_gpu.toml --engine mjx \
+    --method es --budget 100000 --members 80 --pairs 62 --out $work/gpu > "$out/gpu.log" 2>&1 &
 gpu=$!
 (while kill -0 $gpu 2>/dev/null; do
     echo "$(( $(date +%s) - start )) $(ls $work/gpu/generations 2>/dev/null | wc -l)" >> "$out/gpu_progress.txt"; sleep 10
  done) &
 
-workers=$(( $(nproc) - 2 ))
+workers=$(( $(nproc) - 1 ))
 jobs=()
-for m in tpe-es tpe es nsga2 cmaes pymoo-nsga2 sobol; do for s in ${SEEDS-7 8 9}; do jobs+=("$m $s"); done; done
+for m in ${METHODS-tpe-es tpe es nsga2 cmaes pymoo-nsga2 sobol}; do for s in ${SEEDS-7 8 9}; do jobs+=("$m $s"); done; done
 for w in $(seq 0 $((workers - 1))); do
     (for ((k = w; k < ${#jobs[@]}; k += workers)); do
         set -- ${jobs[$k]}
+        [ -f $work/peers/runs/$1/seed_$2/manifest.json ] && continue  # finished in an earlier call
         left=$(( limit - ($(date +%s) - start) ))
         [ $left -gt 5 ] || break
-        timeout $left taskset -c $((w + 2)) python3 benchmarks/search_peers.py --methods "$1" --seeds "$2" \
-            --engine mujoco_c --no-robust --out $work/peers >> $work/peers_$w.log 2>&1
+        # JAX on the CPU: 15 processes each taking most of the GPU's memory would not fit.
+        JAX_PLATFORMS=cpu timeout $left taskset -c $((w + 1)) python3 benchmarks/search_peers.py --methods "$1" --seeds "$2" \
+            ${BUDGETS:+--budgets $BUDGETS} --long-budget 0 --engine mujoco_c --no-robust --out $work/peers >> $work/peers_$w.log 2>&1
     done) &
 done
 wait
 cat $work/peers_*.log > "$out/peers.log"
-(cd $work && tar -czf "$out/results.tar.gz" --exclude='*/plots' peers \
-    $(ls gpu/history.csv gpu/pareto.csv gpu/manifest.json 2>/dev/null))
+# Under the device tool's 16 MiB a file: no results.csv (designs.csv has its rows); the GPU search's
+# 100 000 rows (66 MB) go as its generations while it runs, and as its small tables once finished.
+cd $work
+tar -czf "$out/peers.tar.gz" --exclude='*/plots' --exclude='*/results.csv' peers
+if [ -f gpu/manifest.json ]; then tar -czf "$out/gpu.tar.gz" gpu/config.json gpu/history.csv gpu/pareto.csv gpu/manifest.json
+else XZ_OPT='-9 -T0' tar -cJf "$out/gpu.tar.xz" gpu/generations; fi

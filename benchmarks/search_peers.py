@@ -1,20 +1,21 @@
 """Our search against the optimisers designers already use, at equal simulation budgets.
 
-    nice -n 10 python benchmarks/search_peers.py --seeds 0 1 2 3 4 5 6   # 49 searches of 1 000 (~2-3 h, 2-core CPU)
-    python benchmarks/search_peers.py --figures-only                   # the table and plot from the files
+    nice -n 10 python benchmarks/search_peers.py      # 49 searches of 1 000, 15 taken on to 5 000 (~3.5 h, 2-core CPU)
+    python benchmarks/search_peers.py --figures-only  # the table and plot from the files
 
 Every method of `wallbot search --method` (es: ours; nsga2 and tpe: Optuna's; tpe-es: TPE, then
 es; pymoo-nsga2; cmaes on our scalarisations; sobol: no model) runs on
-benchmarks/search_peers.toml for each seed up to the largest budget, one batch of 20 designs a
-generation, the initial sample (20) counted (benchmarks/search_gpu.sh runs seeds 7-9 on the GPU
-host's cores, one search a core). None of the methods is told the budget, so its first b
-simulations are what a search of budget b would have run: each run's hypervolume is read at
-every budget from its designs.csv. Hypervolume: climb speed (mm/s) up, mean power (W) down,
-over the feasible designs; reference zero speed and the largest feasible power of any run (one
-reference for every figure).
+benchmarks/search_peers.toml for each seed (--seeds) up to the largest of --budgets, one batch of
+20 designs a generation, the initial sample (20) counted; then the long runs: --long-methods
+(the three best at 1 000) for --long-seeds, taken on to --long-budget (benchmarks/search_gpu.sh
+runs searches on the GPU host's cores, one a core). None of the methods is told the budget, so
+its first b simulations are what a search of budget b would have run: each run's hypervolume is
+read at every budget it reached from its designs.csv. Hypervolume: climb speed (mm/s) up, mean
+power (W) down, over the feasible designs; reference zero speed and the largest feasible power
+of any run (one reference for every figure).
 
-Then the robust objective on the same problem (seed 0, the default method, the largest
-budget): the nominal search's front and the robust search's front, each re-evaluated
+Then the robust objective on the same problem (seed 0, the default method, the largest of
+--budgets): the nominal search's front and the robust search's front, each re-evaluated
 nominal and perturbed at the search's angle and 30, 60, 75 deg (study/robust.py).
 
 Kept under --out (default benchmarks/results/search_peers/): runs/<method>/seed_<s>/ (each
@@ -42,6 +43,8 @@ from wallbot_mjx.study import files, pareto, robust, search, tables
 
 HERE = Path(__file__).parent
 MM = 1e3
+# The long runs (--long-budget): the three best methods at 1 000 simulations, on to 5 000.
+LONG_METHODS = ("tpe-es", "es", "pymoo-nsga2")
 
 
 def run_folder(out: Path, method: str, seed: int) -> Path:
@@ -52,30 +55,37 @@ def read_table(folder: Path) -> list[dict]:
     return [tables.typed(r) for r in tables.read_csv(folder / "designs.csv")]
 
 
-def figures(out: Path, config, methods, seeds, budgets) -> dict:
-    """Every run's hypervolume at every budget, from the runs' designs.csv; writes the fronts."""
-    runs = {(m, s): read_table(run_folder(out, m, s)) for m in methods for s in seeds}
+def figures(out: Path, config, runs, budgets) -> dict:
+    """Every run's ((method, seed) pairs) hypervolume at every budget it reached, from the runs'
+    designs.csv; writes the fronts."""
+    runs = {(m, s): read_table(run_folder(out, m, s)) for m, s in runs}
     feasible_power = [d["mean_power_w"] for t in runs.values() for d in t if d["feasible"]]
     reference = (0.0, float(max(feasible_power)))
-    volumes = {m: {b: [] for b in budgets} for m in methods}
+    volumes = {m: {b: {} for b in budgets} for m, _ in runs}  # method -> budget -> seed -> hypervolume
     for (m, s), table in runs.items():
-        for b in budgets:
+        for b in (b for b in budgets if b <= len(table)):  # the budgets this run reached
             first = tables.rank([dict(d) for d in table if d["design_id"] < b], config)
-            volumes[m][b].append(MM * pareto.table_hypervolume(first, config.objectives, reference))
+            volumes[m][b][s] = MM * pareto.table_hypervolume(first, config.objectives, reference)
             front = pareto.front(first, config.objectives)
             files.write_atomic(out / "fronts" / f"{m}_seed{s}_budget{b}.csv", tables.to_csv(front, tables.DESIGN_COLUMNS))
     return {"reference_speed_m_s_power_w": reference, "hypervolume_mm_s_w": volumes}
 
 
+def means(volumes: dict, budget: int) -> dict:
+    """Each method's mean hypervolume over the seeds that reached budget (methods with none left out)."""
+    return {m: float(np.mean(list(v[budget].values()))) for m, v in volumes.items() if v[budget]}
+
+
 def table_text(volumes: dict, budgets) -> str:
-    best = {b: max(volumes, key=lambda m: np.mean(volumes[m][b])) for b in budgets}
+    """Mean ± std over the seeds, the best mean in bold, "–" where a method was not run that far."""
+    best = {b: max(means(volumes, b).items(), key=lambda item: item[1])[0] for b in budgets}
     head = "| method | " + " | ".join(f"{b} simulations" for b in budgets) + " |"
     lines = [head, "|---|" + "---|" * len(budgets)]
     for m in volumes:
         cells = []
         for b in budgets:
-            v = np.asarray(volumes[m][b])
-            cell = f"{v.mean():.1f} ± {v.std(ddof=1) if len(v) > 1 else 0.0:.1f}"
+            v = np.asarray(list(volumes[m][b].values()))
+            cell = f"{v.mean():.1f} ± {v.std(ddof=1) if len(v) > 1 else 0.0:.1f}" if len(v) else "–"
             cells.append(f"**{cell}**" if m == best[b] else cell)
         lines.append(f"| {m} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
@@ -86,8 +96,9 @@ def seeds_text(volumes: dict, budgets, seeds) -> str:
     lines = ["| method | seed | " + " | ".join(f"{b} simulations" for b in budgets) + " |",
              "|---|---|" + "---|" * len(budgets)]
     for m in volumes:
-        for k, seed in enumerate(seeds):
-            lines.append(f"| {m} | {seed} | " + " | ".join(f"{volumes[m][b][k]:.1f}" for b in budgets) + " |")
+        for seed in seeds:
+            cells = (f"{volumes[m][b][seed]:.1f}" if seed in volumes[m][b] else "–" for b in budgets)
+            lines.append(f"| {m} | {seed} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -99,11 +110,12 @@ def plot(path: Path, volumes: dict, budgets) -> None:
 
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
     for m, by_budget in volumes.items():
-        mean = np.array([np.mean(by_budget[b]) for b in budgets])
-        std = np.array([np.std(by_budget[b], ddof=1) for b in budgets])
-        (line,) = ax.plot(budgets, mean, marker="o", label=m)
-        ax.fill_between(budgets, mean - std, mean + std, color=line.get_color(), alpha=0.15)
-    ax.set(xlabel="simulations (initial sample included)", ylabel="hypervolume (mm/s · W)",
+        reached = [b for b in budgets if by_budget[b]]
+        mean = np.array([np.mean(list(by_budget[b].values())) for b in reached])
+        std = np.array([np.std(list(by_budget[b].values()), ddof=1) for b in reached])
+        (line,) = ax.plot(reached, mean, marker="o", label=m)
+        ax.fill_between(reached, mean - std, mean + std, color=line.get_color(), alpha=0.15)
+    ax.set(xscale="log", xlabel="simulations (initial sample included)", ylabel="hypervolume (mm/s · W)",
            title="Search methods at equal budgets (mean ± std over seeds)")
     ax.legend(fontsize=8)
     fig.savefig(path, dpi=120, bbox_inches="tight")
@@ -165,6 +177,9 @@ def main() -> None:
     parser.add_argument("--methods", nargs="+", default=list(search.METHOD_NAMES), choices=search.METHOD_NAMES)
     parser.add_argument("--seeds", nargs="+", type=int, default=list(range(7)))
     parser.add_argument("--budgets", nargs="+", type=int, default=[60, 140, 260, 500, 1000])
+    parser.add_argument("--long-budget", type=int, default=5000, help="then the long runs to this budget (0: none)")
+    parser.add_argument("--long-methods", nargs="+", default=list(LONG_METHODS), choices=search.METHOD_NAMES)
+    parser.add_argument("--long-seeds", nargs="+", type=int, default=list(range(5)))
     parser.add_argument("--engine", default="auto")
     parser.add_argument("--out", default=str(HERE / "results" / "search_peers"))
     parser.add_argument("--figures-only", action="store_true", help="recompute the figures from the kept runs")
@@ -174,29 +189,36 @@ def main() -> None:
     args = parser.parse_args()
     config, out, budgets = sweep_config.load(args.config), Path(args.out), sorted(args.budgets)
     evaluate = None if args.figures_only else engines.choose(args.engine)
+    runs = {(m, s): budgets[-1] for s in args.seeds for m in args.methods}  # each run's budget
+    if args.long_budget > budgets[-1]:
+        runs.update({(m, s): args.long_budget for s in args.long_seeds for m in args.long_methods})
+        budgets.append(args.long_budget)
     if not (args.figures_only or args.robust_only):
-        for seed in args.seeds:
-            for m in args.methods:
-                tick = time.perf_counter()
-                options = search.SearchOptions(method=m, budget=budgets[-1], members=4, pairs=2)
-                search.run_search(dataclasses.replace(config, seed=seed), run_folder(out, m, seed), options,
-                                  evaluate=evaluate)
-                print(f"{m} seed {seed}: {time.perf_counter() - tick:.1f} s", flush=True)
-    result = figures(out, config, args.methods, args.seeds, budgets)
+        for (m, seed), budget in runs.items():  # a long run takes a shorter run's folder on (run_search)
+            tick = time.perf_counter()
+            options = search.SearchOptions(method=m, budget=budget, members=4, pairs=2)
+            search.run_search(dataclasses.replace(config, seed=seed), run_folder(out, m, seed), options,
+                              evaluate=evaluate)
+            print(f"{m} seed {seed} to {budget}: {time.perf_counter() - tick:.1f} s", flush=True)
+    result = figures(out, config, runs, budgets)
+    budgets = [b for b in budgets if means(result["hypervolume_mm_s_w"], b)]  # those some run reached
     text = table_text(result["hypervolume_mm_s_w"], budgets)
     plot(out / "hypervolume_vs_budget.png", result["hypervolume_mm_s_w"], budgets)
     before = json.loads((out / "figures.json").read_text()) if (out / "figures.json").exists() else {}
     if not args.no_robust and not args.figures_only:
-        result["robust"] = robust_comparison(out, config, budgets[-1], evaluate)
+        result["robust"] = robust_comparison(out, config, sorted(args.budgets)[-1], evaluate)
     else:
         result["robust"] = before.get("robust")
     if (out / "robust" / "robust" / robust.ROBUSTNESS_CSV).exists():
         plot_robust_fronts(out)
+    # wall_s: the run's last process (a long run's: from its shorter run's end)
     wall = {f"{m}/seed_{s}": json.loads((run_folder(out, m, s) / "manifest.json").read_text())["timings"]["wall_s"]
-            for m in args.methods for s in args.seeds}
-    result.update(budgets=budgets, seeds=args.seeds, config=args.config, wall_s=wall)
+            for m, s in runs}
+    seeds = sorted({s for _, s in runs})
+    result.update(budgets=budgets, seeds=seeds, config=args.config, wall_s=wall,
+                  run_budgets={f"{m}/seed_{s}": b for (m, s), b in runs.items()})
     files.write_atomic(out / "figures.json", json.dumps(result, indent=2) + "\n")
-    per_seed = seeds_text(result["hypervolume_mm_s_w"], budgets, args.seeds)
+    per_seed = seeds_text(result["hypervolume_mm_s_w"], budgets, seeds)
     files.write_atomic(out / "table.md", text)
     files.write_atomic(out / "seeds.md", per_seed)
     print(per_seed)

@@ -7,7 +7,6 @@ Physics: MuJoCo C holds (all four effectors on, no gait), 2 s each, one batch of
 and a plain-MuJoCo replay of an exported magnet gait.
 """
 
-import dataclasses
 import tomllib
 
 import numpy as np

@@ -106,6 +106,21 @@ def test_a_killed_search_resumes_to_the_same_files(method, tmp_path, monkeypatch
     assert final_files(tmp_path / "killed") == final_files(tmp_path / "whole")
 
 
+@pytest.mark.parametrize("method", ["es", "tpe-es"])
+def test_a_larger_budget_goes_on_to_the_files_of_a_search_of_that_budget(method, tmp_path, monkeypatch):
+    monkeypatch.setattr(search, "TPE_ES_HANDOVER", 23)
+    run(tmp_path / "whole", method)
+    run(tmp_path / "longer", method, budget=60)  # ends inside the fourth generation (8 + 3 x 15 + 7)
+    computed = []
+    run_counting = lambda d, a, c: (computed.append(len(d)), fake_evaluate(d, a, c))[1]  # noqa: E731
+    options = search.SearchOptions(**{**OPTIONS.__dict__, "method": method})
+    search.run_search(CONFIG, tmp_path / "longer", options, evaluate=run_counting)
+    assert sum(computed) == OPTIONS.budget - 60  # the cut generation completed, nothing run twice
+    assert final_files(tmp_path / "longer") == final_files(tmp_path / "whole")
+    with pytest.raises(ValueError, match="smaller budget"):
+        run(tmp_path / "longer", method, budget=50)
+
+
 def test_a_folder_of_another_search_is_refused(searched):
     folder, _ = searched
     with pytest.raises(ValueError, match="holds another search"):
@@ -155,11 +170,12 @@ def test_a_design_space_without_numeric_ranges_is_refused_before_any_simulation(
 
 def test_the_default_is_the_benchmarks_best_method():
     """At every budget benchmarks/search_peers.py measured, the default has the best mean
-    hypervolume over the seeds (a tie allowed: below its handover tpe-es is TPE, the same runs)."""
+    hypervolume over the seeds, among the methods run that far (a tie allowed: below its handover
+    tpe-es is TPE, the same runs)."""
     figures = json.loads(PEERS_FIGURES.read_text())
-    volumes = figures["hypervolume_mm_s_w"]
+    volumes = figures["hypervolume_mm_s_w"]  # method -> budget -> seed -> hypervolume
     for b in figures["budgets"]:
-        means = {m: np.mean(by_budget[str(b)]) for m, by_budget in volumes.items()}
+        means = {m: np.mean(list(v[str(b)].values())) for m, v in volumes.items() if v[str(b)]}
         assert means[search.DEFAULT_METHOD] == max(means.values()), (b, means)
 
 

@@ -11,7 +11,8 @@ simulation).
 Each generation's rows are written to DIR/generations/ whole or not at all. Started again
 with the same command, a killed search replays its method from those files (the methods are
 deterministic for the seed, so they ask the same designs again), simulates only what is
-missing and ends with the same files. Output as a sweep's (results.csv, designs.csv,
+missing and ends with the same files. Given a larger budget, it goes on from where it ended to
+the files a search of that budget writes. Output as a sweep's (results.csv, designs.csv,
 pareto.csv, manifest.json) plus history.csv, plots/convergence.png and, with `robust`,
 robust_results.csv (every variant's rows) and robustness.csv (the front off the nominal point).
 """
@@ -111,7 +112,11 @@ class Evaluator:
         path = self.out / "generations" / f"generation_{generation:05d}.csv"
         if path.exists():
             text = tables.read_csv(path)
-            self._check(path, text, points)
+            if (stored := self._check(path, text, points)) < len(points):  # a larger budget goes on
+                text += evaluate_variants(points[stored:], self.signs, self.config, self.evaluate,
+                                          self.designs + stored)
+                files.write_atomic(path, tables.to_csv(text, variant_columns(self.config)))
+                self.simulated += (len(points) - stored) * (1 + len(self.signs))
         else:
             text = evaluate_variants(points, self.signs, self.config, self.evaluate, self.designs)
             files.write_atomic(path, tables.to_csv(text, variant_columns(self.config)))
@@ -120,15 +125,18 @@ class Evaluator:
         self.text_rows += text
         return self.table(text)
 
-    def _check(self, path: Path, text: list[dict], points: list[dict]) -> None:
+    def _check(self, path: Path, text: list[dict], points: list[dict]) -> int:
+        """How many of points the generation's file holds: all, or the first ones where the
+        budget ended inside this generation."""
         first_rows: dict[str, dict] = {}  # each design's first nominal row
         for r in text:
             if r["variant"] == "0":
                 first_rows.setdefault(r["design_id"], r)
         stored = [{f: r[f] for f in tables.FIELD_TYPES} for r in first_rows.values()]
-        if stored != [sweep_fields(p, self.config.mission) for p in points]:
+        if stored != [sweep_fields(p, self.config.mission) for p in points[:len(stored)]]:
             raise ValueError(f"{path}: holds other designs than this search asks (another method, seed or "
                              "code?); remove the folder or choose --out")
+        return len(stored)
 
     def table(self, text: list[dict]) -> list[dict]:
         """designs.csv rows of result rows: the nominal ones, or the worst case over the variants."""
@@ -288,13 +296,26 @@ def reevaluate_folder(folder, evaluate) -> list[dict]:
 
 
 def _claim(out: Path, config: SweepConfig, options: SearchOptions) -> None:
-    """Marks out as this search's folder, or refuses one that holds another search or a sweep."""
+    """Marks out as this search's folder, or refuses one that holds another search or a sweep.
+    The same search with a larger budget goes on from where it ended (the methods are not told
+    the budget, so its first simulations are the same)."""
     stamp = out / "config.json"
-    text = json.dumps({"config": config.to_dict(), "search": asdict(options)}, indent=2) + "\n"
-    if not stamp.exists():
-        files.write_atomic(stamp, text)
-    elif stamp.read_text() != text:
-        raise ValueError(f"{out} holds another search or sweep ({stamp}); remove it or choose --out")
+
+    def text(budget: int) -> str:
+        search = {**asdict(options), "budget": budget}
+        return json.dumps({"config": config.to_dict(), "search": search}, indent=2) + "\n"
+
+    if stamp.exists():
+        try:
+            before = json.loads(stamp.read_text())["search"]["budget"]
+        except (ValueError, KeyError, TypeError):  # not a search's stamp
+            before = None
+        if stamp.read_text() != text(before):
+            raise ValueError(f"{out} holds another search or sweep ({stamp}); remove it or choose --out")
+        if options.budget < before:
+            raise ValueError(f"{out} holds this search to a budget of {before}; a smaller budget would "
+                             "not end on the same files: choose --out")
+    files.write_atomic(stamp, text(options.budget))
 
 
 def _history(table: list[dict], sizes: list[int], variants: int, objectives: dict[str, str]) -> list[dict]:
