@@ -19,8 +19,8 @@ Then the robust objective on the same problem (seed 0, the default method, the l
 nominal and perturbed at the search's angle and 30, 60, 75 deg (study/robust.py).
 
 Kept under --out (default benchmarks/results/search_peers/): runs/<method>/seed_<s>/ (each
-search's folder: every evaluation in designs.csv, its front, history.csv; its generations/,
-results.csv and plots/ stay out of git),
+search's folder: every evaluation in designs.csv (in git as designs.csv.gz), its front,
+history.csv; its generations/, results.csv and plots/ stay out of git),
 fronts/<method>_seed<s>_budget<b>.csv, robust/ (both searches, robustness.csv of each front),
 figures.json (every hypervolume, the robust comparison), table.md (mean ± std), seeds.md (every
 run), hypervolume_vs_budget.png and
@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import gzip
 import json
 import time
 from pathlib import Path
@@ -51,8 +52,15 @@ def run_folder(out: Path, method: str, seed: int) -> Path:
     return out / "runs" / method / f"seed_{seed}"
 
 
+def keep_designs(folder: Path) -> None:
+    """designs.csv as git keeps it, gzipped (a run of 5 000: 3.3 MB, under 1 MB gzipped)."""
+    if (folder / "designs.csv").exists():
+        text = (folder / "designs.csv").read_bytes()
+        files.write_atomic(folder / "designs.csv.gz", gzip.compress(text, mtime=0))
+
+
 def read_table(folder: Path) -> list[dict]:
-    return [tables.typed(r) for r in tables.read_csv(folder / "designs.csv")]
+    return [tables.typed(r) for r in tables.read_csv(folder / "designs.csv.gz")]
 
 
 def figures(out: Path, config, runs, budgets) -> dict:
@@ -200,6 +208,8 @@ def main() -> None:
             search.run_search(dataclasses.replace(config, seed=seed), run_folder(out, m, seed), options,
                               evaluate=evaluate)
             print(f"{m} seed {seed} to {budget}: {time.perf_counter() - tick:.1f} s", flush=True)
+    for m, seed in runs:
+        keep_designs(run_folder(out, m, seed))
     result = figures(out, config, runs, budgets)
     budgets = [b for b in budgets if means(result["hypervolume_mm_s_w"], b)]  # those some run reached
     text = table_text(result["hypervolume_mm_s_w"], budgets)
@@ -211,12 +221,12 @@ def main() -> None:
         result["robust"] = before.get("robust")
     if (out / "robust" / "robust" / robust.ROBUSTNESS_CSV).exists():
         plot_robust_fronts(out)
-    # wall_s: the run's last process (a long run's: from its shorter run's end)
-    wall = {f"{m}/seed_{s}": json.loads((run_folder(out, m, s) / "manifest.json").read_text())["timings"]["wall_s"]
-            for m, s in runs}
+    manifests = {f"{m}/seed_{s}": json.loads((run_folder(out, m, s) / "manifest.json").read_text()) for m, s in runs}
     seeds = sorted({s for _, s in runs})
-    result.update(budgets=budgets, seeds=seeds, config=args.config, wall_s=wall,
-                  run_budgets={f"{m}/seed_{s}": b for (m, s), b in runs.items()})
+    result.update(budgets=budgets, seeds=seeds, config=args.config,
+                  simulations={k: v["timings"]["simulations"] for k, v in manifests.items()},
+                  # the run's last process: a long run's from where its shorter run ended
+                  wall_s={k: v["timings"]["wall_s"] for k, v in manifests.items()})
     files.write_atomic(out / "figures.json", json.dumps(result, indent=2) + "\n")
     per_seed = seeds_text(result["hypervolume_mm_s_w"], budgets, seeds)
     files.write_atomic(out / "table.md", text)

@@ -7,6 +7,7 @@ signature whose numbers follow the design the way the physics does; the tests af
 
 import dataclasses
 import functools
+import gzip
 import json
 import os
 import signal
@@ -118,6 +119,13 @@ def test_pareto_csv_is_the_front_fastest_first(fake_run):
     assert front == pareto.front(table)
     speeds = [d["climb_speed_m_s"] for d in front]
     assert speeds == sorted(speeds, reverse=True)
+
+
+def test_a_gzipped_table_reads_back_as_written(fake_run):
+    out, _, _ = fake_run
+    (out / "designs.csv.gz").write_bytes(gzip.compress((out / "designs.csv").read_bytes()))
+    assert tables.read_csv(out / "designs.csv.gz") == tables.read_csv(out / "designs.csv")
+    (out / "designs.csv.gz").unlink()  # the module's other tests compare the folder's files
 
 
 def test_manifest_and_plots(fake_run):

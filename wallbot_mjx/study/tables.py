@@ -14,6 +14,7 @@ is what makes a resumed sweep end with the files of an uninterrupted one.
 from __future__ import annotations
 
 import csv
+import gzip
 import io
 import json
 import subprocess
@@ -197,7 +198,8 @@ def to_csv(rows: list[dict], columns) -> str:
 
 
 def read_csv(path) -> list[dict]:
-    with open(path, newline="") as f:
+    """The rows of a CSV file, or of a gzipped one (name ending .gz)."""
+    with (gzip.open if str(path).endswith(".gz") else open)(path, "rt", newline="") as f:
         return list(csv.DictReader(f))
 
 
