@@ -46,7 +46,7 @@ for w in $(seq 0 $((workers - 1))); do
         [ $left -gt 5 ] || break
         # JAX on the CPU: 15 processes each taking most of the GPU's memory would not fit.
         JAX_PLATFORMS=cpu timeout $left taskset -c $((w + 1)) python3 benchmarks/search_peers.py --methods "$1" --seeds "$2" \
-            ${BUDGETS:+--budgets $BUDGETS} --long-budget 0 --engine mujoco_c --no-robust --out $work/peers >> $work/peers_$w.log 2>&1
+            ${BUDGETS:+--budgets $BUDGETS} --long-budgets --engine mujoco_c --no-robust --out $work/peers >> $work/peers_$w.log 2>&1
     done) &
 done
 wait

@@ -7,10 +7,11 @@ Every method of `wallbot search --method` (es: ours; nsga2 and tpe: Optuna's; tp
 es; pymoo-nsga2; cmaes on our scalarisations; sobol: no model) runs on
 benchmarks/search_peers.toml for each seed (--seeds) up to the largest of --budgets, one batch of
 20 designs a generation, the initial sample (20) counted; then the long runs: --long-methods
-(the three best at 1 000) for --long-seeds, taken on to --long-budget (benchmarks/search_gpu.sh
-runs searches on the GPU host's cores, one a core). None of the methods is told the budget, so
-its first b simulations are what a search of budget b would have run: each run's hypervolume is
-read at every budget it reached from its designs.csv. Hypervolume: climb speed (mm/s) up, mean
+(the three best at 1 000) for --long-seeds, taken on to the largest of --long-budgets and read
+at each of them (benchmarks/search_gpu.sh runs searches on the GPU host's cores, one a core).
+None of the methods is told the budget, so its first b simulations are what a search of budget
+b would have run: each run's hypervolume is read at every budget it reached from its
+designs.csv. Hypervolume: climb speed (mm/s) up, mean
 power (W) down, over the feasible designs; reference zero speed and the largest feasible power
 of any run (one reference for every figure).
 
@@ -44,7 +45,7 @@ from wallbot_mjx.study import files, pareto, robust, search, tables
 
 HERE = Path(__file__).parent
 MM = 1e3
-# The long runs (--long-budget): the three best methods at 1 000 simulations, on to 5 000.
+# The long runs (--long-budgets): the three best methods at 1 000 simulations, on to 5 000.
 LONG_METHODS = ("tpe-es", "es", "pymoo-nsga2")
 
 
@@ -185,7 +186,8 @@ def main() -> None:
     parser.add_argument("--methods", nargs="+", default=list(search.METHOD_NAMES), choices=search.METHOD_NAMES)
     parser.add_argument("--seeds", nargs="+", type=int, default=list(range(7)))
     parser.add_argument("--budgets", nargs="+", type=int, default=[60, 140, 260, 500, 1000])
-    parser.add_argument("--long-budget", type=int, default=5000, help="then the long runs to this budget (0: none)")
+    parser.add_argument("--long-budgets", nargs="*", type=int, default=[2000, 5000],
+                        help="then the long runs, to the largest of these, read at each (none: no long runs)")
     parser.add_argument("--long-methods", nargs="+", default=list(LONG_METHODS), choices=search.METHOD_NAMES)
     parser.add_argument("--long-seeds", nargs="+", type=int, default=list(range(5)))
     parser.add_argument("--engine", default="auto")
@@ -198,9 +200,10 @@ def main() -> None:
     config, out, budgets = sweep_config.load(args.config), Path(args.out), sorted(args.budgets)
     evaluate = None if args.figures_only else engines.choose(args.engine)
     runs = {(m, s): budgets[-1] for s in args.seeds for m in args.methods}  # each run's budget
-    if args.long_budget > budgets[-1]:
-        runs.update({(m, s): args.long_budget for s in args.long_seeds for m in args.long_methods})
-        budgets.append(args.long_budget)
+    long_budgets = sorted(b for b in args.long_budgets if b > budgets[-1])
+    if long_budgets:
+        runs.update({(m, s): long_budgets[-1] for s in args.long_seeds for m in args.long_methods})
+        budgets += long_budgets
     if not (args.figures_only or args.robust_only):
         for (m, seed), budget in runs.items():  # a long run takes a shorter run's folder on (run_search)
             tick = time.perf_counter()

@@ -176,7 +176,8 @@ def test_the_default_is_the_benchmarks_best_method():
     volumes = figures["hypervolume_mm_s_w"]  # method -> budget -> seed -> hypervolume
     for b in figures["budgets"]:
         means = {m: np.mean(list(v[str(b)].values())) for m, v in volumes.items() if v[str(b)]}
-        assert means[search.DEFAULT_METHOD] == max(means.values()), (b, means)
+        assert search.SearchOptions(budget=b).method == search.default_method(b)
+        assert means[search.default_method(b)] == max(means.values()), (b, means)
 
 
 def test_the_es_elite_never_worsens():

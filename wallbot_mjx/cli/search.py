@@ -1,4 +1,4 @@
-"""`wallbot search sweeps/quick.toml [--method tpe-es] [--budget 264] [--robust]`: a search over a sweep's design space."""
+"""`wallbot search sweeps/quick.toml [--method M] [--budget 264] [--robust]`: a search over a sweep's design space."""
 
 from __future__ import annotations
 
@@ -7,15 +7,17 @@ from pathlib import Path
 from wallbot_mjx import engines
 from wallbot_mjx.cli import add_engine_argument
 from wallbot_mjx.study import config as sweep_config
-from wallbot_mjx.study.search import METHOD_NAMES, SearchOptions, run_search
+from wallbot_mjx.study.search import DEFAULT_METHODS, METHOD_NAMES, SearchOptions, run_search
 
 
 def add_arguments(parser) -> None:
     parser.add_argument("config", help="sweep file whose design space, climbs and constraints to search")
     parser.add_argument("--out", help="results folder (default: results/<name>-search/)")
     defaults = SearchOptions()
-    parser.add_argument("--method", choices=METHOD_NAMES, default=defaults.method,
-                        help=f"search method (default {defaults.method}: the best at the budgets measured, README)")
+    by_budget = ", ".join(f"{name} from {start}" for start, name in DEFAULT_METHODS[1:])
+    parser.add_argument("--method", choices=METHOD_NAMES,
+                        help=f"search method (default {DEFAULT_METHODS[0][1]}, {by_budget} simulations: "
+                             "the best at the budgets measured, README)")
     parser.add_argument("--budget", type=int, default=defaults.budget,
                         help="simulations in all, the initial sample's included")
     for key in ("members", "pairs"):

@@ -2,33 +2,22 @@
 
 A design dominates another when it is at least as good in every objective and better in
 one. Rank 0 is the front (dominated by none); rank k is the front once ranks < k are
-taken away. Equal designs share a rank. Deb's fast sort: one domination matrix, O(n^2).
+taken away. Equal designs share a rank. The ranks are moocore's (C; a 100 000-design search's
+table in milliseconds, where a domination matrix would take tens of GB).
 """
 
 from __future__ import annotations
 
+import moocore
 import numpy as np
-
-
-def dominates(values: np.ndarray, maximize) -> np.ndarray:
-    """(n, n) bool: [i, j] when design i dominates design j; values (n, k)."""
-    better = np.where(np.asarray(maximize, bool), 1.0, -1.0) * np.asarray(values, float)
-    a, b = better[:, None, :], better[None, :, :]
-    return (a >= b).all(axis=2) & (a > b).any(axis=2)
 
 
 def ranks(values: np.ndarray, maximize) -> np.ndarray:
     """Pareto rank of each row of `values` (n, k), int (n,); every value must be comparable (no NaN)."""
-    beats = dominates(values, maximize)
-    beaten_by = beats.sum(axis=0)
-    rank = np.full(len(beats), -1)
-    current, level = beaten_by == 0, 0
-    while current.any():
-        rank[current] = level
-        beaten_by -= beats[current].sum(axis=0)
-        current = (beaten_by == 0) & (rank < 0)
-        level += 1
-    return rank
+    values = np.asarray(values, float)
+    if len(values) == 0:
+        return np.zeros(0, int)
+    return np.asarray(moocore.pareto_rank(values, maximise=[bool(m) for m in maximize]), int)
 
 
 def hypervolume_2d(values: np.ndarray, maximize, reference) -> float:

@@ -33,10 +33,10 @@ from wallbot_mjx.study.config import Constraints, SweepConfig
 from wallbot_mjx.study.optimisers import Problem, handover
 
 METHOD_NAMES = ("es", "nsga2", "tpe", "tpe-es", "pymoo-nsga2", "cmaes", "sobol")
-# The method `wallbot search` runs unless told otherwise: the best mean hypervolume at every budget
-# benchmarks/search_peers.py measured (README, "Search"; tests/test_search.py checks it against the
-# benchmark's figures.json).
-DEFAULT_METHOD = "tpe-es"
+# The method `wallbot search` runs unless told otherwise, by budget: (from this budget on, method),
+# the best mean hypervolume at every budget benchmarks/search_peers.py measured (README, "Search";
+# tests/test_search.py checks it against the benchmark's figures.json).
+DEFAULT_METHODS = ((0, "tpe-es"), (2000, "pymoo-nsga2"))
 # tpe-es: TPE for the designs where it leads the benchmark (its first 140), then es from the best
 # of them, where es climbs on at a constant cost per ask.
 TPE_ES_HANDOVER = 140
@@ -44,9 +44,14 @@ HISTORY_COLUMNS = ("generation", "simulations", "designs", "feasible", "best_fea
 ROBUST_RESULTS_CSV = "robust_results.csv"
 
 
+def default_method(budget: int) -> str:
+    """The method of DEFAULT_METHODS for a search of `budget` simulations."""
+    return [name for start, name in DEFAULT_METHODS if budget >= start][-1]
+
+
 @dataclass(frozen=True)
 class SearchOptions:
-    method: str = DEFAULT_METHOD
+    method: str | None = None  # None: default_method(budget)
     budget: int = 264  # simulations in all, the initial sample's included
     members: int = 4  # es and cmaes: scalarisations, weights evenly spread over (0, 1)
     pairs: int = 4  # es: antithetic perturbation pairs per member and generation
@@ -55,6 +60,8 @@ class SearchOptions:
     robust: bool = False  # judge each design by its worst case over robust.py's perturbations
 
     def __post_init__(self):
+        if self.method is None:
+            object.__setattr__(self, "method", default_method(self.budget))  # frozen: set once, here
         if self.method not in METHOD_NAMES:
             raise ValueError(f"method: expected one of {', '.join(METHOD_NAMES)}, got {self.method!r}")
         for key in ("budget", "members", "pairs"):
