@@ -56,4 +56,4 @@ cat $work/peers_*.log > "$out/peers.log"
 cd $work
 tar -czf "$out/peers.tar.gz" --exclude='*/plots' --exclude='*/results.csv' peers
 if [ -f gpu/manifest.json ]; then tar -czf "$out/gpu.tar.gz" gpu/config.json gpu/history.csv gpu/pareto.csv gpu/manifest.json
-else XZ_OPT='-9 -T0' tar -cJf "$out/gpu.tar.xz" gpu/generations; fi
+elif [ -d gpu/generations ]; then XZ_OPT='-9 -T0' tar -cJf "$out/gpu.tar.xz" gpu/generations; fi
