@@ -11,9 +11,9 @@ benchmarks/search_peers.toml for each seed (--seeds) up to the largest of --budg
 at each of them (benchmarks/search_gpu.sh runs searches on the GPU host's cores, one a core).
 None of the methods is told the budget, so its first b simulations are what a search of budget
 b would have run: each run's hypervolume is read at every budget it reached from its
-designs.csv. Hypervolume: climb speed (mm/s) up, mean
-power (W) down, over the feasible designs; reference zero speed and the largest feasible power
-of any run (one reference for every figure).
+designs.csv. Hypervolume: climb speed (mm/s) up, mean power (W) down, over the feasible
+designs; reference zero speed and the largest feasible power of any run (one reference for
+every figure).
 
 Then the robust objective on the same problem (seed 0, the default method, the largest of
 --budgets): the nominal search's front and the robust search's front, each re-evaluated
