@@ -102,10 +102,7 @@ class PymooState(NamedTuple):
 
 
 def pymoo_nsga2_method() -> Method:
-    try:
-        from pymoo.algorithms.moo.nsga2 import NSGA2
-    except ImportError:
-        raise ValueError("method pymoo-nsga2 needs pymoo: pip install -e '.[peers]'") from None
+    from pymoo.algorithms.moo.nsga2 import NSGA2  # here, not at the top: pymoo takes a while to import
     from pymoo.core.evaluator import Evaluator
     from pymoo.core.problem import Problem as PymooProblem
     from pymoo.core.termination import NoTermination
