@@ -177,6 +177,8 @@ def test_the_default_is_the_benchmarks_best_method():
     for b in figures["budgets"]:
         means = {m: np.mean(list(v[str(b)].values())) for m, v in volumes.items() if v[str(b)]}
         assert search.SearchOptions(budget=b).method == search.default_method(b)
+        robust_budget = b * (1 + robust.PERTURBED_VARIANTS)  # the same designs, each with its variants
+        assert search.SearchOptions(budget=robust_budget, robust=True).method == search.default_method(b)
         assert means[search.default_method(b)] == max(means.values()), (b, means)
 
 

@@ -16,8 +16,8 @@ def add_arguments(parser) -> None:
     defaults = SearchOptions()
     by_budget = ", ".join(f"{name} from {start}" for start, name in DEFAULT_METHODS[1:])
     parser.add_argument("--method", choices=METHOD_NAMES,
-                        help=f"search method (default {DEFAULT_METHODS[0][1]}, {by_budget} simulations: "
-                             "the best at the budgets measured, README)")
+                        help=f"search method (default {DEFAULT_METHODS[0][1]}, {by_budget} designs, each one "
+                             "simulation or, with --robust, its variants' too: the best at the budgets measured, README)")
     parser.add_argument("--budget", type=int, default=defaults.budget,
                         help="simulations in all, the initial sample's included")
     for key in ("members", "pairs"):

@@ -44,14 +44,15 @@ HISTORY_COLUMNS = ("generation", "simulations", "designs", "feasible", "best_fea
 ROBUST_RESULTS_CSV = "robust_results.csv"
 
 
-def default_method(budget: int) -> str:
-    """The method of DEFAULT_METHODS for a search of `budget` simulations."""
-    return [name for start, name in DEFAULT_METHODS if budget >= start][-1]
+def default_method(designs: int) -> str:
+    """The method of DEFAULT_METHODS for a search of `designs` designs (the benchmark's budgets:
+    one simulation a design)."""
+    return [name for start, name in DEFAULT_METHODS if designs >= start][-1]
 
 
 @dataclass(frozen=True)
 class SearchOptions:
-    method: str | None = None  # None: default_method(budget)
+    method: str | None = None  # None: default_method of the designs the budget buys
     budget: int = 264  # simulations in all, the initial sample's included
     members: int = 4  # es and cmaes: scalarisations, weights evenly spread over (0, 1)
     pairs: int = 4  # es: antithetic perturbation pairs per member and generation
@@ -61,7 +62,8 @@ class SearchOptions:
 
     def __post_init__(self):
         if self.method is None:
-            object.__setattr__(self, "method", default_method(self.budget))  # frozen: set once, here
+            # frozen: set once, here; robust, each design costs its variants too
+            object.__setattr__(self, "method", default_method(self.budget // self.variants))
         if self.method not in METHOD_NAMES:
             raise ValueError(f"method: expected one of {', '.join(METHOD_NAMES)}, got {self.method!r}")
         for key in ("budget", "members", "pairs"):
