@@ -51,12 +51,22 @@ for stage in "$@"; do
     engines) timeout 150 $bench --engine mjx --batch 8192 --steps 200 --c-batch 2048 --out "$OUT/engines_mjx.json"
       timeout 330 $with_warp $bench --engine warp --batch 8192 32768 131072 --steps 200 --c-batch 2048 \
         --out "$OUT/engines_warp.json" ;;
+    warp_big) timeout 330 $with_warp $bench --engine warp --batch 32768 131072 --steps 200 --c-batch 2048 \
+        --out "$OUT/warp_big.json" ;;
     dense) timeout 150 $with_warp $bench --engine warp --batch 32768 --steps 200 --c-batch 0 --jacobian dense \
       --out "$OUT/dense.json" ;;
     agreement) timeout 300 $with_warp python3 benchmarks/engine_agreement.py --engines mujoco_c mjx warp \
       --out "$OUT/agreement.json" ;;
-    full) timeout 400 $with_warp python3 -m wallbot_mjx.cli sweep sweeps/full.toml --engine warp --out /tmp/full \
-      && cp /tmp/full/manifest.json "$OUT/full_manifest.json" ;;
+    # full: a cold Warp kernel cache; full_warm: a second process on the same caches;
+    # full_big: the whole sweep as one chunk of 4096 designs (28 672 worlds)
+    # clear: empty the kernel caches (the next full run is cold); full: the sweep as committed;
+    # full_big: as one chunk of 4096 designs (28 672 worlds). Each run's manifest and wall time.
+    clear) rm -rf /tmp/warpcache /tmp/jaxcache ;;
+    full|full_big) toml=sweeps/full.toml; runs=$((${runs:-0} + 1)); name=${stage}_$runs
+      [ $stage = full_big ] && sed 's/^chunk_size = .*/chunk_size = 4096/' sweeps/full.toml > /tmp/full_big.toml && toml=/tmp/full_big.toml
+      t0=$(date +%s%N); timeout 400 $with_warp python3 -m wallbot_mjx.cli sweep $toml --engine warp --out /tmp/$name
+      echo "$name wall_ms $(( ($(date +%s%N) - t0) / 1000000 ))" | tee -a "$OUT/full_wall.txt"
+      cp /tmp/$name/manifest.json "$OUT/${name}_manifest.json"; gzip -c /tmp/$name/designs.csv > "$OUT/${name}_designs.csv.gz" ;;
     suite_cpu) JAX_PLATFORMS=cpu timeout 560 python3 -m pytest -q -p no:cacheprovider 2>&1 | tee "$OUT/suite_cpu.log" | tail -15 ;;
     # the same suite over 8 processes (pytest-xdist, on the image): a third of the time on 16 cores
     suite_fast) JAX_PLATFORMS=cpu timeout 300 python3 -m pytest -q -p no:cacheprovider -n 8 2>&1 \

@@ -28,7 +28,10 @@ nvidia-smi --query-gpu=name --format=csv,noheader > "$out/gpu.txt"
 lscpu | grep 'Model name' >> "$out/gpu.txt"
 
 start=$(date +%s)
-timeout "$limit" taskset -c 0 python3 -m wallbot_mjx.cli search benchmarks/search_gpu.toml --engine mjx \
+# ENGINE=mjx (MJX-JAX) or warp (the default; needs /tmp/warpsite, as .gpu/b/install.sh leaves it)
+engine=${ENGINE:-warp}
+gpu_path=$PYTHONPATH; [ "$engine" = warp ] && gpu_path=/tmp/warpsite:$PYTHONPATH
+PYTHONPATH=$gpu_path timeout "$limit" taskset -c 0 python3 -m wallbot_mjx.cli search benchmarks/search_gpu.toml --engine "$engine" \
     --method es --budget 100000 --members 80 --pairs 62 --out $work/gpu > "$out/gpu.log" 2>&1 &
 gpu=$!
 (while kill -0 $gpu 2>/dev/null; do
