@@ -41,9 +41,9 @@ for stage in "$@"; do
     pyramidal) timeout 150 $bench --batch "$KNOB_BATCH" --steps "$KNOB_STEPS" --c-batch 0 --cone pyramidal --out "$OUT/pyramidal.json" ;;
     unroll2) timeout 110 $bench --batch "$KNOB_BATCH" --steps "$KNOB_STEPS" --c-batch 0 --unroll 2 --out "$OUT/unroll2.json" ;;
     cg) timeout 150 $bench --batch "$KNOB_BATCH" --steps "$KNOB_STEPS" --c-batch 0 --solver cg --out "$OUT/cg.json" ;;
-    profile) timeout 300 python3 benchmarks/profile.py --batch "$KNOB_BATCH" 65536 --steps 20 --out "$OUT/profile.json" ;;
+    profile) timeout 300 python3 benchmarks/mjx_profile.py --batch "$KNOB_BATCH" 65536 --steps 20 --out "$OUT/profile.json" ;;
     # CUDA graphs hide their kernels' names from the trace: off, every kernel is attributed
-    profile_graphs_off) XLA_FLAGS="--xla_gpu_enable_command_buffer=" timeout 200 python3 benchmarks/profile.py \
+    profile_graphs_off) XLA_FLAGS="--xla_gpu_enable_command_buffer=" timeout 200 python3 benchmarks/mjx_profile.py \
       --batch "$KNOB_BATCH" --steps 20 --out "$OUT/profile_graphs_off.json" --raw "$OUT" ;;
     triton) XLA_FLAGS="--xla_gpu_triton_gemm_any=true" timeout 150 $bench --batch "$KNOB_BATCH" --steps "$KNOB_STEPS" --c-batch 0 --out "$OUT/triton.json" ;;
     cpu) JAX_PLATFORMS=cpu timeout 150 $bench --batch 256 --steps 200 --c-batch 2048 --out "$OUT/cpu.json" ;;
@@ -53,6 +53,8 @@ for stage in "$@"; do
         --out "$OUT/engines_warp.json" ;;
     warp_big) timeout 330 $with_warp $bench --engine warp --batch 32768 131072 --steps 200 --c-batch 2048 \
         --out "$OUT/warp_big.json" ;;
+    glue) timeout 300 $with_warp python3 benchmarks/warp_glue.py --batch 32768 131072 --steps 200 \
+        --out "$OUT/warp_glue.json" ;;
     dense) timeout 150 $with_warp $bench --engine warp --batch 32768 --steps 200 --c-batch 0 --jacobian dense \
       --out "$OUT/dense.json" ;;
     agreement) timeout 300 $with_warp python3 benchmarks/engine_agreement.py --engines mujoco_c mjx warp \
@@ -64,7 +66,7 @@ for stage in "$@"; do
     clear) rm -rf /tmp/warpcache /tmp/jaxcache ;;
     full|full_big) toml=sweeps/full.toml; runs=$((${runs:-0} + 1)); name=${stage}_$runs
       [ $stage = full_big ] && sed 's/^chunk_size = .*/chunk_size = 4096/' sweeps/full.toml > /tmp/full_big.toml && toml=/tmp/full_big.toml
-      t0=$(date +%s%N); timeout 400 $with_warp python3 -m wallbot_mjx.cli sweep $toml --engine warp --out /tmp/$name
+      t0=$(date +%s%N); timeout ${FULL_LIMIT:-400} $with_warp python3 -m wallbot_mjx.cli sweep $toml --engine warp --out /tmp/$name
       echo "$name wall_ms $(( ($(date +%s%N) - t0) / 1000000 ))" | tee -a "$OUT/full_wall.txt"
       cp /tmp/$name/manifest.json "$OUT/${name}_manifest.json"; gzip -c /tmp/$name/designs.csv > "$OUT/${name}_designs.csv.gz" ;;
     suite_cpu) JAX_PLATFORMS=cpu timeout 560 python3 -m pytest -q -p no:cacheprovider 2>&1 | tee "$OUT/suite_cpu.log" | tail -15 ;;

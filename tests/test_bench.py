@@ -14,7 +14,7 @@ import numpy as np
 from wallbot_mjx.cli import bench as bench_cli
 from wallbot_mjx.engines import benchmark
 
-_spec = importlib.util.spec_from_file_location("profile_script", Path(__file__).parents[1] / "benchmarks" / "profile.py")
+_spec = importlib.util.spec_from_file_location("profile_script", Path(__file__).parents[1] / "benchmarks" / "mjx_profile.py")
 profile_script = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(profile_script)
 

@@ -48,7 +48,7 @@ def with_geom_rbound_hfield(m: mjx.Model, value) -> mjx.Model:
 @contextlib.contextmanager
 def line_search_loop(loop) -> Iterator[None]:
     """MJX's line search with `loop(cond_fun, body_fun, init_val, max_iter)` in place of its own
-    scan-shaped while loop, for programs traced inside the block (benchmarks/profile.py counts
+    scan-shaped while loop, for programs traced inside the block (benchmarks/mjx_profile.py counts
     the steps each robot's line search takes)."""
     original, _solver._while_loop_scan = _solver._while_loop_scan, loop
     try:

@@ -1,8 +1,8 @@
 """Where a batched rollout's time goes: a `jax.profiler` trace of the compiled sweep, each
 kernel's time attributed to the MJX phase it belongs to.
 
-    python benchmarks/profile.py --batch 8192 65536 --steps 20 [--solver cg ...] [--out profile.json]
-    python benchmarks/profile.py --niter --batch 32 --steps 1500   # Newton and line-search counts
+    python benchmarks/mjx_profile.py --batch 8192 65536 --steps 20 [--solver cg ...] [--out profile.json]
+    python benchmarks/mjx_profile.py --niter --batch 32 --steps 1500   # Newton and line-search counts
 
 The trace is read back with `jax.profiler.ProfileData`; a kernel is attributed through the
 `op_name` metadata of its HLO instruction in the optimised program, whose name stack holds
