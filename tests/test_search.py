@@ -182,6 +182,20 @@ def test_the_default_is_the_benchmarks_best_method():
         assert means[search.default_method(b)] == max(means.values()), (b, means)
 
 
+@pytest.mark.parametrize("name", ["nsga2", "pymoo-nsga2"])
+def test_a_library_backed_method_refuses_an_older_state(name):
+    """Optuna and pymoo mutate their own state: going on from an older state must raise, not ask
+    from the library's newer one."""
+    points = sampling.points(CONFIG)
+    row = lambda k: {"climb_speed_m_s": 0.01 * k, "mean_power_w": 20.0 + k, "feasible": True, "finite": True}  # noqa: E731
+    chosen = search.method(search.SearchOptions(method=name, budget=70))
+    first = chosen.init(optimisers.Problem(CONFIG, points, [row(k) for k in range(len(points))], 4, CONFIG.seed))
+    second, asked = chosen.ask(first)
+    chosen.tell(second, [row(k) for k in range(len(asked))])
+    with pytest.raises(optimisers.StaleState):
+        chosen.ask(first)
+
+
 def test_the_es_elite_never_worsens():
     rng = np.random.default_rng(0)
     optimiser = optax.adam(0.1)

@@ -10,6 +10,12 @@ A method is three functions around a state tuple:
 
 Each method is deterministic for the problem's seed, and its asks depend only on the rows it
 was told: a search replayed from its generation files asks the same points (search.py's resume).
+
+Our own methods' states (es, the scalarised members, sobol, handover) are immutable tuples: any
+state can be asked again. Optuna and pymoo keep their state inside the library object, which ask
+and tell mutate; their states hold it through a `Live` handle, so that only the newest state of
+such a method can be used and an older one raises `StaleState` instead of silently asking from
+the library's newer state.
 """
 
 from __future__ import annotations
@@ -34,6 +40,32 @@ class Method(NamedTuple):
     init: Callable
     ask: Callable
     tell: Callable
+
+
+class StaleState(RuntimeError):
+    """An older state of a method whose library keeps its own, mutable state."""
+
+
+class Live:
+    """A library object that ask and tell mutate, and the step it has reached; a state records
+    the step it was made at (`stamp`), and `check` refuses a state of an earlier step."""
+
+    def __init__(self, library):
+        self.library = library
+        self.step = 0
+
+    def check(self, stamp: int):
+        """The library object, if `stamp` is the newest step."""
+        if stamp != self.step:
+            raise StaleState(f"this state is of step {stamp}, the library's is at {self.step}: a method backed "
+                             "by Optuna or pymoo can go on only from its newest state")
+        return self.library
+
+    def advance(self, stamp: int) -> int:
+        """The next step's stamp, after `check(stamp)`."""
+        self.check(stamp)
+        self.step += 1
+        return self.step
 
 
 # A design that failed validation was never simulated: it breaks this many constraints, more

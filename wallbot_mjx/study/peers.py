@@ -18,14 +18,15 @@ from typing import NamedTuple
 import numpy as np
 
 from wallbot_mjx.study import sampling
-from wallbot_mjx.study.optimisers import Method, Problem, objective_values, violations
+from wallbot_mjx.study.optimisers import Live, Method, Problem, objective_values, violations
 
 
 class OptunaState(NamedTuple):
     problem: Problem
-    study: object  # optuna.Study: the library keeps the trials
+    study: Live  # of an optuna.Study: the library keeps the trials
     distributions: dict
     asked: list  # the trials of the generation asked last
+    stamp: int = 0  # the step of `study` this state was made at
 
 
 def _distributions(config) -> dict:
@@ -48,15 +49,17 @@ def optuna_method(kind: str) -> Method:
     optuna.logging.set_verbosity(optuna.logging.WARNING)
 
     def ask_trials(state: OptunaState, count: int, enqueue: list[dict] = ()) -> list:
+        study = state.study.check(state.stamp)
         for point in enqueue:  # the initial sample: asked, so that NSGA-II counts it as its first generation
-            state.study.enqueue_trial({f: _inside(state.distributions[f], point[f]) for f in state.distributions})
-        return [state.study.ask(state.distributions) for _ in range(count)]
+            study.enqueue_trial({f: _inside(state.distributions[f], point[f]) for f in state.distributions})
+        return [study.ask(state.distributions) for _ in range(count)]
 
-    def tell_trials(state: OptunaState, trials: list, rows: list[dict]) -> None:
-        objectives = state.problem.config.objectives
+    def tell_trials(state: OptunaState, trials: list, rows: list[dict]) -> OptunaState:
+        study, objectives = state.study.check(state.stamp), state.problem.config.objectives
         for trial, row in zip(trials, rows):
             trial.set_constraint("violations", violations(row))
-            state.study.tell(trial, objective_values(row, objectives))
+            study.tell(trial, objective_values(row, objectives))
+        return state._replace(asked=[], stamp=state.study.advance(state.stamp))
 
     def init(problem: Problem) -> OptunaState:
         directions = ["maximize" if s == "max" else "minimize" for s in problem.config.objectives.values()]
@@ -65,20 +68,18 @@ def optuna_method(kind: str) -> Method:
         else:
             sampler = optuna.samplers.TPESampler(seed=problem.seed, multivariate=True, constant_liar=True,
                                                  n_startup_trials=len(problem.points))
-        state = OptunaState(problem, optuna.create_study(directions=directions, sampler=sampler),
+        state = OptunaState(problem, Live(optuna.create_study(directions=directions, sampler=sampler)),
                             _distributions(problem.config), [])
-        tell_trials(state, ask_trials(state, len(problem.points), problem.points), problem.rows)
-        return state
+        return tell_trials(state, ask_trials(state, len(problem.points), problem.points), problem.rows)
 
     def ask(state: OptunaState):
         trials = ask_trials(state, state.problem.batch)
         base = sampling.base_point(state.problem.config)
         points = [{**base, **{f: _rounded(v) for f, v in t.params.items()}} for t in trials]
-        return state._replace(asked=trials), points
+        return state._replace(asked=trials, stamp=state.study.advance(state.stamp)), points
 
     def tell(state: OptunaState, rows: list[dict]) -> OptunaState:
-        tell_trials(state, state.asked, rows)
-        return state
+        return tell_trials(state, state.asked, rows)
 
     return Method(init, ask, tell)
 
@@ -96,9 +97,10 @@ def _rounded(value):
 
 class PymooState(NamedTuple):
     problem: Problem
-    algorithm: object  # pymoo's NSGA2: the library keeps the population
+    algorithm: Live  # of pymoo's NSGA2: the library keeps the population
     pymoo_problem: object
     asked: object  # the pymoo Population asked last
+    stamp: int = 0  # the step of `algorithm` this state was made at
 
 
 def pymoo_nsga2_method() -> Method:
@@ -108,13 +110,14 @@ def pymoo_nsga2_method() -> Method:
     from pymoo.core.termination import NoTermination
     from pymoo.problems.static import StaticProblem
 
-    def tell_population(state: PymooState, population, rows: list[dict]) -> None:
-        objectives = state.problem.config.objectives
+    def tell_population(state: PymooState, population, rows: list[dict]) -> PymooState:
+        algorithm, objectives = state.algorithm.check(state.stamp), state.problem.config.objectives
         sign = np.array([-1.0 if s == "max" else 1.0 for s in objectives.values()])  # pymoo minimises
         values = np.array([objective_values(r, objectives) for r in rows]) * sign
         broken = np.array([[violations(r)] for r in rows], float)
         Evaluator().eval(StaticProblem(state.pymoo_problem, F=values, G=broken), population)
-        state.algorithm.tell(infills=population)
+        algorithm.tell(infills=population)
+        return state._replace(asked=None, stamp=state.algorithm.advance(state.stamp))
 
     def init(problem: Problem) -> PymooState:
         cube = np.array([sampling.to_cube(problem.config, p) for p in problem.points])
@@ -122,17 +125,16 @@ def pymoo_nsga2_method() -> Method:
         pymoo_problem = PymooProblem(n_var=dims, n_obj=2, n_ieq_constr=1, xl=np.zeros(dims), xu=np.ones(dims))
         algorithm = NSGA2(pop_size=problem.batch, sampling=cube)
         algorithm.setup(pymoo_problem, termination=NoTermination(), seed=problem.seed, verbose=False)
-        state = PymooState(problem, algorithm, pymoo_problem, None)
-        tell_population(state, algorithm.ask(), problem.rows)  # the first ask is the sampling: the initial sample
-        return state
+        state = PymooState(problem, Live(algorithm), pymoo_problem, None)
+        return tell_population(state, algorithm.ask(), problem.rows)  # the first ask is the sampling: the initial sample
 
     def ask(state: PymooState):
-        population = state.algorithm.ask()
-        return state._replace(asked=population), sampling.from_cube(state.problem.config, population.get("X"))
+        population = state.algorithm.check(state.stamp).ask()
+        state = state._replace(asked=population, stamp=state.algorithm.advance(state.stamp))
+        return state, sampling.from_cube(state.problem.config, population.get("X"))
 
     def tell(state: PymooState, rows: list[dict]) -> PymooState:
-        tell_population(state, state.asked, rows)
-        return state
+        return tell_population(state, state.asked, rows)
 
     return Method(init, ask, tell)
 
