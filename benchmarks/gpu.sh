@@ -63,6 +63,8 @@ for stage in "$@"; do
     # full_big: the whole sweep as one chunk of 4096 designs (28 672 worlds)
     # clear: empty the kernel caches (the next full run is cold); full: the sweep as committed;
     # full_big: as one chunk of 4096 designs (28 672 worlds). Each run's manifest and wall time.
+    agreement_cw) timeout 240 $with_warp python3 benchmarks/engine_agreement.py --engines mujoco_c warp \
+      --out "$OUT/agreement_warp.json" ;;
     clear) rm -rf /tmp/warpcache /tmp/jaxcache ;;
     full|full_big) toml=sweeps/full.toml; runs=$((${runs:-0} + 1)); name=${stage}_$runs
       [ $stage = full_big ] && sed 's/^chunk_size = .*/chunk_size = 4096/' sweeps/full.toml > /tmp/full_big.toml && toml=/tmp/full_big.toml
