@@ -18,6 +18,7 @@ COMMANDS = {
     "replay": ("wallbot_mjx.cli.replay", "run an exported model and its gait.csv in MuJoCo C"),
     "render": ("wallbot_mjx.cli.render", "render an exported model climbing to a GIF, MP4 or PNG"),
     "report": ("wallbot_mjx.cli.report", "write a Markdown design report for a results folder"),
+    "explore": ("wallbot_mjx.cli.explore", "write a results folder's interactive explorer (HTML), --serve it live"),
     "bench": ("wallbot_mjx.cli.bench", "benchmark the engines against each other"),
 }
 

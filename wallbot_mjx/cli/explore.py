@@ -1,0 +1,29 @@
+"""`wallbot explore results/<name> [--serve]`: the folder's explorer, one self-contained HTML page."""
+
+from __future__ import annotations
+
+from wallbot_mjx.export import explorer
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("folder", help="a results folder of wallbot sweep or search (results/<name>/)")
+    parser.add_argument("--out", help=f"HTML file (default: <folder>/{explorer.EXPLORER_HTML})")
+    parser.add_argument("--serve", action="store_true",
+                        help="also serve the folder on 127.0.0.1 and rewrite the page while a sweep or search "
+                             "writes more (the page reloads); Ctrl-C stops it")
+    parser.add_argument("--port", type=int, default=8765, help="port for --serve (0: any free one)")
+
+
+def main(args) -> int:
+    if args.serve:
+        if args.out:
+            raise ValueError("--serve writes <folder>/explorer.html: leave out --out")
+        server = explorer.serve(args.folder, args.port)
+        print(f"serving {server.url} (Ctrl-C stops)")
+        try:
+            server.thread.join()
+        except KeyboardInterrupt:
+            server.stop.set()
+        return 0
+    print(f"wrote {explorer.write(args.folder, args.out)}")
+    return 0
