@@ -50,8 +50,9 @@ def synthetic_evaluate(designs, inclinations_deg, cfg):
     weight = mass * 9.81
     cup_force = col("vacuum_kpa") * 1e3 * np.pi * (col("cup_diameter_m") / 2) ** 2 * col("cup_area_factor")
     torque = weight * links / 4 * (0.45 + 0.55 * np.sin(angle))
-    shear = 3 * 0.6 * cup_force / (weight * np.sin(angle) + 1e-3)
-    pull_off = 3 * cup_force / (0.35 * weight * np.sin(angle) * links / col("body_length_m") + 1e-3)
+    load = weight * np.maximum(np.sin(angle), 0.15)  # on the floor the cups still carry the gait's pull
+    shear = 3 * 0.6 * cup_force / load
+    pull_off = 3 * cup_force / (0.35 * load * links / col("body_length_m"))
     fell = shear < 1.0
     speed = col("stride_m") / col("period_s") * (1 - 0.35 * np.sin(angle)) * (1 - 0.3 * np.clip(torque / stall - 0.6, 0, 1))
     speed = np.where(fell, -0.2, speed)
@@ -106,7 +107,7 @@ def open_page(browser, where, errors: list):
     page = browser.new_page(viewport=VIEWPORT)
     page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
     page.on("pageerror", lambda e: errors.append(str(e)))
-    page.goto(where if isinstance(where, str) else Path(where).resolve().as_uri())
+    page.goto(str(where) if str(where).startswith("http") else Path(where).resolve().as_uri(), timeout=300_000)
     page.wait_for_function("document.getElementById('count').dataset.count !== undefined", timeout=300_000)
     return page
 
@@ -122,7 +123,8 @@ def brush(page, axis: int, low: float = 0.25, high: float = 0.6) -> list:
     page.mouse.down()
     page.mouse.move(x, box["y"] + high * box["height"], steps=10)
     page.mouse.up()
-    page.wait_for_function(f"document.getElementById('parcoords').data[0].dimensions[{axis}].constraintrange")
+    page.wait_for_function(f"document.getElementById('parcoords').data[0].dimensions[{axis}].constraintrange",
+                           timeout=300_000)
     return page.evaluate(f"document.getElementById('parcoords').data[0].dimensions[{axis}].constraintrange")
 
 
@@ -135,7 +137,7 @@ def click_design(page, design_id: int) -> None:
     }""", design_id)
     box = page.locator("#front .main-svg").first.bounding_box()
     page.mouse.click(box["x"] + point[0], box["y"] + point[1])
-    page.wait_for_function(f"document.getElementById('card-title')?.dataset.design === '{design_id}'", timeout=60_000)
+    page.wait_for_function(f"document.getElementById('card-title')?.dataset.design === '{design_id}'", timeout=300_000)
 
 
 def measure(folder: Path) -> dict:
@@ -160,7 +162,7 @@ def measure(folder: Path) -> dict:
         tick = time.perf_counter()
         brush(page, 0)
         page.wait_for_function("Number(document.getElementById('count').dataset.count) < "
-                               f"{len(designs)}", timeout=120_000)
+                               f"{len(designs)}", timeout=300_000)
         brushed = time.perf_counter() - tick
         count = int(page.locator("#count").get_attribute("data-count"))
         page.screenshot(path=str(folder / "explorer.png"), full_page=True)

@@ -19,7 +19,7 @@ from typing import NamedTuple
 import numpy as np
 import pytest
 
-from wallbot_mjx.export import explorer, mjcf
+from wallbot_mjx.export import explorer, mjcf, report
 from wallbot_mjx.study import config, search, sweep, tables
 
 _spec = importlib.util.spec_from_file_location("explorer_load", Path(__file__).parents[1] / "benchmarks" / "explorer_load.py")
@@ -203,6 +203,12 @@ def test_serve_rewrites_the_page_as_the_run_writes(small, tmp_path):
     finally:
         server.stop.set()
         server.thread.join(timeout=10)
+
+
+def test_the_report_links_to_the_explorer(small):
+    assert "[explorer.html](explorer.html)" in report.render(small)
+    beside = small.parent / "elsewhere" / "r.md"
+    assert "](../small/explorer.html)" in report.render(small, out=beside)
 
 
 def test_a_folder_that_is_none_is_one_line(tmp_path):

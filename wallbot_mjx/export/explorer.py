@@ -12,10 +12,10 @@ The folder is read as `wallbot sweep` and `wallbot search` leave it: the tables 
 results.csv, pareto.csv, history.csv) once the run is done; while it runs, its chunk or
 generation files, turned into the same tables by the study's own functions. Numbers go to the
 page in display units (mm, mm/s, kg, W) as base64 float32 columns. Per-angle rows (the card, the
-curves, the constraint bars) are embedded for at most DETAIL_LIMIT designs, and the parallel
-coordinates draw at most PARCOORDS_LINES lines, both taken in one order: the feasible designs by
-Pareto rank, the baseline, then a seeded random draw of the rest. The front shows every design,
-and the brushes filter every design, drawn or not.
+curves, the constraint bars) are embedded for at most DETAIL_LIMIT designs, the parallel
+coordinates draw at most PARCOORDS_LINES lines and the front FRONT_POINTS points, all taken in one
+order: the feasible designs by Pareto rank, the baseline, then a seeded random draw of the rest.
+The brushes and the counts cover every design, drawn or not.
 """
 
 from __future__ import annotations
@@ -48,9 +48,12 @@ RENDERS = "renders"  # <folder>/renders/<design_id>.gif|png|mp4|webm: `wallbot r
 RENDER_TYPES = {".gif": "image/gif", ".png": "image/png", ".mp4": "video/mp4", ".webm": "video/webm"}
 EMBED_RENDER_BYTES = 3_000_000  # a larger render is linked beside the page, not embedded
 DETAIL_LIMIT = 20_000  # designs whose per-angle rows the page embeds
-# Lines the parallel coordinates draw: their WebGL lines take headless Chromium's software renderer
-# ~9 s at 500 lines and 32 s at 4 096 (benchmarks/explorer_load.py); the brushes filter every design.
-PARCOORDS_LINES = 2_000
+# Lines the parallel coordinates draw. Without a GPU (headless Chromium's software WebGL) their first
+# drawing took 9 s at 500 lines and 32 s at 4 096, and a brush over 2 000 lines of 23 axes 41 s
+# (benchmarks/explorer_load.py, 2 loaded cores); the brushes filter every design, drawn or not.
+PARCOORDS_LINES = 1_000
+# Points the front draws: each redraw of 100 000 took seconds there (the same benchmark).
+FRONT_POINTS = 20_000
 GENERATION_FRONTS = 8  # fronts drawn in the by-generation view, spread over the search
 SAMPLE_SEED = 0
 
@@ -215,8 +218,8 @@ def _signature(folder: Path) -> str:
 
 
 class _Columns(Mapping):
-    """A CSV table's columns by name, each made an array of its cells' text when first read: a
-    100 000-design folder's results.csv has 80 columns, of which the page needs 30."""
+    """A CSV table's columns by name, each made an array of its cells' text (str objects) when first
+    read: a 100 000-design folder's results.csv has 80 columns, of which the page needs 30."""
 
     def __init__(self, header: list[str], rows: list[list[str]]):
         self._at = {name: j for j, name in enumerate(header)}
@@ -226,7 +229,7 @@ class _Columns(Mapping):
     def __getitem__(self, name: str) -> np.ndarray:
         if name not in self._made:
             j = self._at[name]
-            self._made[name] = np.array([row[j] for row in self._rows], dtype=str)
+            self._made[name] = np.array([row[j] for row in self._rows], dtype=object)
         return self._made[name]
 
     def __iter__(self):
@@ -246,12 +249,15 @@ def _columns(source) -> _Columns:
         return _Columns(header, list(reader))
 
 
-_CELLS = {"": np.nan, "True": 1.0, "False": 0.0}  # not simulated; flags
+_CELLS = {"": "nan", "True": "1", "False": "0"}  # not simulated; flags
 
 
 def _floats(text) -> np.ndarray:
     """Cells as float64: '' (not simulated) as NaN, 'True'/'False' as 1/0."""
-    return np.array([_CELLS[c] if c in _CELLS else float(c) for c in np.asarray(text).tolist()], float)
+    cells = np.array(text, dtype=object)
+    for word, number in _CELLS.items():
+        cells[cells == word] = number
+    return cells.astype(float)
 
 
 def _encode(values: np.ndarray, dtype: str = "f4") -> dict:
@@ -410,7 +416,10 @@ def page_data(folder_path, folder: Folder) -> dict:
             # a run in progress has no table to name a row of: the card's export command sets the fields
             "fields_text": None if folder.complete else [[designs[f][k] for f in varied] for k in more.chosen],
         },
-        "lines": _encode(np.sort(_detail_order(folder)[:PARCOORDS_LINES]), "i4"),
+        # the order in which designs are drawn: the parallel coordinates its first PARCOORDS_LINES,
+        # the front its first FRONT_POINTS
+        "order": _encode(_detail_order(folder), "i4"),
+        "limits": {"lines": PARCOORDS_LINES, "points": FRONT_POINTS},
         "export": _export(folder_path, folder),
         "renders": _renders(Path(folder_path)),
         "search": _search_figures(folder) if folder.kind == "search" else None,

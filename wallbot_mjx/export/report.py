@@ -12,6 +12,7 @@ import os
 from pathlib import Path
 
 from wallbot_mjx.engines import fold
+from wallbot_mjx.export.explorer import EXPLORER_HTML
 from wallbot_mjx.robot import mass
 from wallbot_mjx.robot.design import FIELD_TYPES, Design, Params
 from wallbot_mjx.study import robust, tables
@@ -117,6 +118,9 @@ def render(folder, design_id: int | None = None, out: Path | None = None) -> str
     lines = [f"# Design {design_id} of `{folder.name}`", "",
              f"Results folder `{folder}`; git commit {manifest.get('git_commit', 'unknown')}, "
              f"device {manifest.get('device', 'unknown')}.", ""]
+    explorer_link = Path(os.path.relpath(folder / EXPLORER_HTML, out.parent)).as_posix()
+    lines += [f"Every design of the folder, interactively: [{EXPLORER_HTML}]({explorer_link}) "
+              f"(`wallbot explore {folder}` writes it).", ""]
     lines += _front_section(row, front, table, folder / "pareto.csv")
     lines += _robustness(folder)
     lines += _parameters(design) + _mass_budget(design) + _per_inclination(row, per_angle) + _plots(folder, out)
