@@ -25,10 +25,11 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-import wallbot_mjx  # noqa: E402,F401  (sets the XLA flag before JAX starts)
-from wallbot_mjx.engines.fold import METRICS  # noqa: E402
-from wallbot_mjx.export import explorer  # noqa: E402
-from wallbot_mjx.study import config as sweep_config, search, sweep, tables  # noqa: E402
+import wallbot_mjx  # noqa: F401  (sets the XLA flag before JAX starts)
+from wallbot_mjx.engines.fold import METRICS
+from wallbot_mjx.export import explorer
+from wallbot_mjx.study import config as sweep_config
+from wallbot_mjx.study import search, sweep, tables
 
 CHROMIUM = "/usr/bin/chromium"
 # Flags that run Chromium headless on a closed network (no sandbox as root, no GPU: SwiftShader WebGL).
@@ -42,7 +43,7 @@ BATTERY_WH = {"lipo_3s_1300": 14.4, "lipo_3s_2200": 24.4, "lipo_3s_5000": 55.5, 
 def synthetic_evaluate(designs, inclinations_deg, cfg):
     """simulate_batch's signature and output, from closed forms of the design: no simulation."""
     angle = np.radians(np.asarray(inclinations_deg, float))[None, :]
-    col = lambda f: np.array([getattr(d, f) for d in designs], float)[:, None]  # noqa: E731
+    col = lambda f: np.array([getattr(d, f) for d in designs], float)[:, None]
     links = col("a1_m") + col("a2_m") + col("a3_m") + col("a4_m")
     carbon = np.array([d.material == "carbon_fibre" for d in designs], float)[:, None]
     stall = np.array([STALL_NM.get(d.servo, 1.5) for d in designs], float)[:, None]
@@ -54,29 +55,32 @@ def synthetic_evaluate(designs, inclinations_deg, cfg):
     shear = 3 * 0.6 * cup_force / load
     pull_off = 3 * cup_force / (0.35 * load * links / col("body_length_m"))
     fell = shear < 1.0
-    speed = col("stride_m") / col("period_s") * (1 - 0.35 * np.sin(angle)) * (1 - 0.3 * np.clip(torque / stall - 0.6, 0, 1))
-    speed = np.where(fell, -0.2, speed)
-    power = 14 + 9 * mass * np.sin(angle) + 6 * torque / stall * 16 / 4 + 4 * col("n_pumps")
     ratio = torque / stall
-    endurance = np.array([BATTERY_WH.get(d.battery, 24.4) for d in designs], float)[:, None] * 3600 * 0.8 / power
-    n = len(designs)
-    full = lambda v: np.broadcast_to(v, (n, angle.size)).astype(np.float32)  # noqa: E731
-    out = {m: full(0.0) for m in METRICS}
-    out.update(
-        climb_speed_m_s=full(speed), speed_m_s=full(speed), mean_power_w=full(power), servo_power_w=full(power - 14),
-        pump_power_w=full(4 * col("n_pumps")), electronics_power_w=full(1.5), energy_per_m_j=full(power / np.maximum(speed, 1e-4)),
-        cost_of_transport=full(power / (weight * np.maximum(speed, 1e-4))), slip_m=full(0.001 / np.maximum(shear, 0.1)),
-        peak_torque_ratio=full(ratio), min_adhesion_margin=full(np.minimum(shear, pull_off) * 0.8),
-        min_shear_margin=full(shear), min_pull_off_margin=full(pull_off), rms_torque_ratio=full(ratio * 1.3),
-        time_above_continuous_s=full(np.where(ratio * 1.3 > 1.0, 60.0, 0.0)), servo_current_peak_a=full(ratio * 20),
-        servo_current_rms_a=full(ratio * 9), regulator_peak_ratio=full(ratio * 20 / 30), regulator_continuous_ratio=full(ratio * 9 / 15),
-        battery_current_peak_a=full(ratio * 6 + 2), battery_current_ratio=full((ratio * 6 + 2) / 40),
-        endurance_s=full(endurance), climb_height_per_charge_m=full(endurance * np.maximum(speed, 0)), mass_kg=full(mass),
-        cup_force_n=full(cup_force), max_payload_kg=full(np.maximum(np.minimum(shear, pull_off) / 2 - 1, 0) * mass),
-        cycle_period_s=full(col("period_s")), measured_s=full(8.0), crossing_time_s=full(np.nan), crossing_delay_s=full(np.nan))
-    out.update(fell=np.broadcast_to(fell, (n, angle.size)).copy(), peeled=np.broadcast_to(pull_off < 1.2, (n, angle.size)).copy(),
-               reachable=np.broadcast_to(links < 0.33, (n, angle.size)).copy(), finite=np.ones((n, angle.size), bool),
-               crossed=np.ones((n, angle.size), bool), min_attached_cups=np.full((n, angle.size), 3, np.int32))
+    speed = col("stride_m") / col("period_s") * (1 - 0.35 * np.sin(angle)) * (1 - 0.3 * np.clip(ratio - 0.6, 0, 1))
+    speed = np.where(fell, -0.2, speed)
+    advance = np.maximum(speed, 1e-4)
+    power = 14 + 9 * mass * np.sin(angle) + 24 * ratio + 4 * col("n_pumps")
+    battery_wh = np.array([BATTERY_WH.get(d.battery, 24.4) for d in designs], float)[:, None]
+    endurance = battery_wh * 3600 * 0.8 / power
+    n, m = len(designs), angle.size
+    out = {key: np.zeros((n, m), np.float32) for key in METRICS}
+    out.update({key: np.broadcast_to(value, (n, m)).astype(np.float32) for key, value in {
+        "climb_speed_m_s": speed, "speed_m_s": speed, "mean_power_w": power, "servo_power_w": power - 14,
+        "pump_power_w": 4 * col("n_pumps"), "electronics_power_w": 1.5, "energy_per_m_j": power / advance,
+        "cost_of_transport": power / (weight * advance), "slip_m": 0.001 / np.maximum(shear, 0.1),
+        "peak_torque_ratio": ratio, "min_adhesion_margin": np.minimum(shear, pull_off) * 0.8,
+        "min_shear_margin": shear, "min_pull_off_margin": pull_off, "rms_torque_ratio": ratio * 1.3,
+        "time_above_continuous_s": np.where(ratio * 1.3 > 1.0, 60.0, 0.0), "servo_current_peak_a": ratio * 20,
+        "servo_current_rms_a": ratio * 9, "regulator_peak_ratio": ratio * 20 / 30,
+        "regulator_continuous_ratio": ratio * 9 / 15, "battery_current_peak_a": ratio * 6 + 2,
+        "battery_current_ratio": (ratio * 6 + 2) / 40, "endurance_s": endurance,
+        "climb_height_per_charge_m": endurance * np.maximum(speed, 0), "mass_kg": mass, "cup_force_n": cup_force,
+        "max_payload_kg": np.maximum(np.minimum(shear, pull_off) / 2 - 1, 0) * mass,
+        "cycle_period_s": col("period_s"), "measured_s": 8.0, "crossing_time_s": np.nan, "crossing_delay_s": np.nan,
+    }.items()})
+    out.update({key: np.broadcast_to(value, (n, m)).copy() for key, value in {
+        "fell": fell, "peeled": pull_off < 1.2, "reachable": links < 0.33, "finite": True, "crossed": True}.items()})
+    out["min_attached_cups"] = np.full((n, m), 3, np.int32)
     return out, None
 
 
@@ -160,16 +164,20 @@ def measure(folder: Path) -> dict:
         click_design(page, int(thrifty["design_id"]))
         clicked = time.perf_counter() - tick
         tick = time.perf_counter()
-        brush(page, 0)
+        low, high = brush(page, 0)
         page.wait_for_function("Number(document.getElementById('count').dataset.count) < "
                                f"{len(designs)}", timeout=300_000)
         brushed = time.perf_counter() - tick
         count = int(page.locator("#count").get_attribute("data-count"))
+        first = search.config_of(folder).varied[0]  # the first axis
+        in_csv = sum(low <= float(d[first]) * explorer.unit(first).factor <= high for d in designs)
         page.screenshot(path=str(folder / "explorer.png"), full_page=True)
         browser.close()
     return {"folder": str(folder), "designs": len(designs), "build_s": round(built, 2),
-            "html_mb": round(html.stat().st_size / 1e6, 2), "load_s": round(loaded, 2), "click_to_card_s": round(clicked, 2),
-            "brush_to_count_s": round(brushed, 2), "highlighted": count, "console_errors": errors}
+            "html_mb": round(html.stat().st_size / 1e6, 2), "load_s": round(loaded, 2),
+            "click_to_card_s": round(clicked, 2),
+            "brush_to_count_s": round(brushed, 2), "highlighted": count, "highlighted_in_csv": in_csv,
+            "console_errors": errors}
 
 
 def main() -> None:
@@ -179,9 +187,11 @@ def main() -> None:
     args = parser.parse_args()
     out = Path(args.out)
     rows = []
-    for name, make in (("full-synthetic", lambda p: make_full(p)), (f"search-{args.designs}", lambda p: make_search(p, args.designs))):
+    for folder, make in ((out / "full-synthetic", make_full),
+                         (out / f"search-{args.designs}", lambda p: make_search(p, args.designs))):
         tick = time.perf_counter()
-        folder = make(out / name)
+        folder = make(folder)
+        name = folder.name
         print(f"{name}: folder ready in {time.perf_counter() - tick:.0f} s", flush=True)
         rows.append(measure(folder))
         print(json.dumps(rows[-1]), flush=True)

@@ -7,7 +7,6 @@ so every constraint binds somewhere and the tables, ranks and history are the st
 """
 
 import base64
-import dataclasses
 import importlib.util
 import json
 import shutil
@@ -22,7 +21,8 @@ import pytest
 from wallbot_mjx.export import explorer, mjcf, report
 from wallbot_mjx.study import config, search, sweep, tables
 
-_spec = importlib.util.spec_from_file_location("explorer_load", Path(__file__).parents[1] / "benchmarks" / "explorer_load.py")
+_BENCHMARK = Path(__file__).parents[1] / "benchmarks" / "explorer_load.py"
+_spec = importlib.util.spec_from_file_location("explorer_load", _BENCHMARK)
 load = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(load)
 
@@ -72,7 +72,7 @@ def running(finished: Path, into: Path) -> Running:
     shutil.copytree(finished, folder)
     for name in ("designs.csv", "results.csv", "pareto.csv", "history.csv"):
         (folder / name).unlink(missing_ok=True)
-    last = sorted([*folder.glob("chunks/*.csv"), *folder.glob("generations/*.csv")])[-1]
+    last = max([*folder.glob("chunks/*.csv"), *folder.glob("generations/*.csv")])
     held = last.read_bytes()
     last.unlink()
     return Running(folder, last, held)
@@ -164,6 +164,18 @@ def test_export_rows_name_the_design_the_card_shows(small):
         assert design == tables.design_from_row(row)
 
 
+def test_the_card_shows_a_render_where_one_exists(small, tmp_path):
+    folder = tmp_path / "rendered"
+    shutil.copytree(small, folder)
+    (folder / explorer.RENDERS).mkdir()
+    picture = b"\x89PNG\r\n\x1a\n not a real picture, but the card only embeds the bytes"
+    (folder / explorer.RENDERS / "7.png").write_bytes(picture)
+    (folder / explorer.RENDERS / "notes.png").write_bytes(picture)  # not a design's: left out
+    renders = explorer.page_data(folder, explorer.read(folder))["renders"]
+    assert list(renders) == ["7"] and renders["7"]["type"] == "image"
+    assert base64.b64decode(renders["7"]["src"].split(",", 1)[1]) == picture
+
+
 def test_a_run_in_progress_reads_as_the_finished_one(small, small_search, tmp_path):
     """Without its tables, a folder's chunks (generations) give the same designs, ranks and history."""
     for finished in (small, small_search):
@@ -249,7 +261,7 @@ def test_the_page_in_a_real_browser(small, small_search, tmp_path):
             else:
                 assert float(shown) == pytest.approx(float(clicked[field]) * explorer.unit(field).factor, rel=SHOWN)
         a1 = load.brush(page, SMALL.varied.index("a1_m"))
-        count = lambda: int(page.locator("#count").get_attribute("data-count"))  # noqa: E731
+        count = lambda: int(page.locator("#count").get_attribute("data-count"))
         inside = [r for r in rows if a1[0] <= float(r["a1_m"]) * 1e3 <= a1[1]]
         page.wait_for_function(f"document.getElementById('count').dataset.count === '{len(inside)}'", timeout=10_000)
         speed = load.brush(page, len(SMALL.varied), 0.05, 0.5)  # the first objective's axis, its upper half

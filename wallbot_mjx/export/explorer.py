@@ -149,7 +149,7 @@ def broken(constraint: Constraint, values: np.ndarray) -> np.ndarray:
 
 
 class Folder(NamedTuple):
-    """A results folder read as columns of CSV text (np.str_ arrays), whole or in progress."""
+    """A results folder read as columns of CSV text (object arrays of str), whole or in progress."""
 
     config: object  # SweepConfig
     kind: str  # "sweep", "search" or "mission"
@@ -169,7 +169,7 @@ def read(folder) -> Folder:
     config = dataclasses.replace(config, mission=tuple(
         mission.Leg(**leg) if isinstance(leg, dict) else leg for leg in config.mission))
     stamp = json.loads((folder / "config.json").read_text())
-    options = stamp.get("search") if "search" in stamp else None
+    options = stamp.get("search")  # a search's stamp holds its options
     partial = sorted((folder / ("generations" if options is not None else "chunks")).glob("*.csv"))
     final = folder / "designs.csv"
     signature = _signature(folder)
@@ -196,8 +196,8 @@ def read(folder) -> Folder:
         text_rows = [r for r in text_rows if r["variant"] == "0"]
     else:
         table = tables.designs(typed, config)
-    designs = _columns(io.StringIO(tables.to_csv(table, design_columns)))
-    results = _columns(io.StringIO(tables.to_csv(text_rows, result_columns)))
+    designs = _columns(tables.to_csv(table, design_columns))
+    results = _columns(tables.to_csv(text_rows, result_columns))
     history = _history(table, ends, config.objectives) if options is not None else None
     return Folder(config, kind, designs, results, ends, history, False, signature)
 
@@ -240,11 +240,9 @@ class _Columns(Mapping):
 
 
 def _columns(source) -> _Columns:
-    """A CSV file's (or text stream's) columns."""
-    if isinstance(source, Path):
-        source = open(source, newline="")
-    with source:
-        reader = csv.reader(source)
+    """A CSV file's (or CSV text's) columns."""
+    with open(source, newline="") if isinstance(source, Path) else io.StringIO(source) as f:
+        reader = csv.reader(f)
         header = next(reader, [])
         return _Columns(header, list(reader))
 
@@ -474,7 +472,8 @@ def _search_figures(folder: Folder) -> dict | None:
     volume = go.Figure(go.Scatter(x=hist["simulations"], y=hist["hypervolume"], mode="lines+markers",
                                   hovertemplate="%{x} simulations<br>hypervolume %{y:.4g}<extra></extra>"))
     volume.update_layout(title="Hypervolume of the feasible designs so far", xaxis_title="simulations",
-                         yaxis_title="hypervolume", template="plotly_white", margin=dict(l=60, r=20, t=40, b=50))
+                         yaxis_title="hypervolume", template="plotly_white",
+                         margin={"l": 60, "r": 20, "t": 40, "b": 50})
     (x_name, x_sense), (y_name, y_sense) = folder.config.objectives.items()
     x_unit, y_unit = unit(x_name), unit(y_name)
     x = _floats(folder.designs[x_name]) * x_unit.factor
@@ -494,11 +493,11 @@ def _search_figures(folder: Folder) -> dict | None:
         fronts.add_trace(go.Scatter(
             x=x[on], y=y[on], mode="lines+markers", line_shape="hv" if x_sense == y_sense else "vh",
             name=f"generation {g} ({end} designs)", customdata=ids[on],
-            marker=dict(color=colour), line=dict(color=colour),
+            marker={"color": colour}, line={"color": colour},
             hovertemplate=f"design %{{customdata}}<br>{x_unit.label} %{{x:.4g}}<br>{y_unit.label} %{{y:.4g}}"
                           f"<extra>generation {g}</extra>"))
     fronts.update_layout(title="The front by generation", xaxis_title=x_unit.label, yaxis_title=y_unit.label,
-                         template="plotly_white", margin=dict(l=60, r=20, t=40, b=50))
+                         template="plotly_white", margin={"l": 60, "r": 20, "t": 40, "b": 50})
     return {"history": volume.to_plotly_json(), "generations": fronts.to_plotly_json()}
 
 

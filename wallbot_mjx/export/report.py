@@ -119,8 +119,8 @@ def render(folder, design_id: int | None = None, out: Path | None = None) -> str
              f"Results folder `{folder}`; git commit {manifest.get('git_commit', 'unknown')}, "
              f"device {manifest.get('device', 'unknown')}.", ""]
     explorer_link = Path(os.path.relpath(folder / EXPLORER_HTML, out.parent)).as_posix()
-    lines += [f"Every design of the folder, interactively: [{EXPLORER_HTML}]({explorer_link}) "
-              f"(`wallbot explore {folder}` writes it).", ""]
+    lines += [(f"Every design of the folder, interactively: [{EXPLORER_HTML}]({explorer_link}) "
+               f"(`wallbot explore {folder}` writes it)."), ""]
     lines += _front_section(row, front, table, folder / "pareto.csv")
     lines += _robustness(folder)
     lines += _parameters(design) + _mass_budget(design) + _per_inclination(row, per_angle) + _plots(folder, out)
