@@ -26,6 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import wallbot_mjx  # noqa: F401  (sets the XLA flag before JAX starts)
+from wallbot_mjx.cli.explore import STUDY
 from wallbot_mjx.engines.fold import METRICS
 from wallbot_mjx.export import explorer
 from wallbot_mjx.study import config as sweep_config
@@ -149,7 +150,7 @@ def measure(folder: Path) -> dict:
     from playwright.sync_api import sync_playwright
 
     tick = time.perf_counter()
-    html = explorer.write(folder)
+    html = explorer.write(folder, STUDY)
     built = time.perf_counter() - tick
     designs = tables.read_csv(folder / "designs.csv")
     # the page opens on the front's fastest design: click the other end of the front

@@ -18,6 +18,7 @@ from typing import NamedTuple
 import numpy as np
 import pytest
 
+from wallbot_mjx.cli.explore import STUDY
 from wallbot_mjx.export import explorer, mjcf, report
 from wallbot_mjx.study import config, search, sweep, tables
 
@@ -99,7 +100,7 @@ def test_units_are_the_designers():
 
 def test_constraints_judge_every_row_as_the_sweep_did(small):
     """Each results.csv row breaks exactly the constraints its reason names (Constraints.violations)."""
-    folder = explorer.read(small)
+    folder = explorer.read(small, STUDY)
     checks = explorer.constraints_of(folder.config)
     reasons = folder.results["reason"]
     simulated = ~np.char.startswith(reasons.astype(str), tables.INVALID)
@@ -114,7 +115,7 @@ def test_constraints_judge_every_row_as_the_sweep_did(small):
 
 
 def test_binding_is_a_broken_constraint_or_the_nearest_limit(small):
-    folder = explorer.read(small)
+    folder = explorer.read(small, STUDY)
     checks, worst, _ = explorer.constraint_margins(folder)
     names = explorer.binding(folder, checks, worst)
     feasible = folder.designs["feasible"] == "True"
@@ -132,7 +133,7 @@ def test_binding_is_a_broken_constraint_or_the_nearest_limit(small):
 
 
 def test_page_data_is_the_folder_in_display_units(small):
-    folder = explorer.read(small)
+    folder = explorer.read(small, STUDY)
     data = explorer.page_data(small, folder)
     rows = tables.read_csv(small / "designs.csv")
     for name in ("a1_m", "stride_m", "climb_speed_m_s", "mean_power_w"):
@@ -152,7 +153,7 @@ def test_page_data_is_the_folder_in_display_units(small):
 
 def test_export_rows_name_the_design_the_card_shows(small):
     """The card's `wallbot export --pareto CSV --row K` reads back (as the export command does) the design clicked."""
-    data = explorer.page_data(small, explorer.read(small))
+    data = explorer.page_data(small, explorer.read(small, STUDY))
     rows = tables.read_csv(small / "designs.csv")
     on_front = decoded(data["export"]["pareto_rows"])
     assert (on_front >= 0).sum() == len(tables.read_csv(small / "pareto.csv")) > 0
@@ -171,7 +172,7 @@ def test_the_card_shows_a_render_where_one_exists(small, tmp_path):
     picture = b"\x89PNG\r\n\x1a\n not a real picture, but the card only embeds the bytes"
     (folder / explorer.RENDERS / "7.png").write_bytes(picture)
     (folder / explorer.RENDERS / "notes.png").write_bytes(picture)  # not a design's: left out
-    renders = explorer.page_data(folder, explorer.read(folder))["renders"]
+    renders = explorer.page_data(folder, explorer.read(folder, STUDY))["renders"]
     assert list(renders) == ["7"] and renders["7"]["type"] == "image"
     assert base64.b64decode(renders["7"]["src"].split(",", 1)[1]) == picture
 
@@ -181,7 +182,7 @@ def test_a_run_in_progress_reads_as_the_finished_one(small, small_search, tmp_pa
     for finished in (small, small_search):
         run = running(finished, tmp_path)
         run.land()
-        whole, partial = explorer.read(finished), explorer.read(run.folder)
+        whole, partial = explorer.read(finished, STUDY), explorer.read(run.folder, STUDY)
         assert whole.complete and not partial.complete
         for name in ("design_id", "a1_m", "feasible", "pareto_rank", "reason", "climb_speed_m_s"):
             assert list(partial.designs[name]) == list(whole.designs[name]), name
@@ -191,7 +192,7 @@ def test_a_run_in_progress_reads_as_the_finished_one(small, small_search, tmp_pa
 
 
 def test_search_page_has_its_figures(small_search):
-    data = explorer.page_data(small_search, explorer.read(small_search))
+    data = explorer.page_data(small_search, explorer.read(small_search, STUDY))
     figures = data["search"]
     assert decoded(figures["history"]["data"][0]["x"]).tolist() == [40, 62, 84, 88]
     assert len(figures["generations"]["data"]) == 4  # one front a generation (fewer than GENERATION_FRONTS)
@@ -200,7 +201,7 @@ def test_search_page_has_its_figures(small_search):
 def test_serve_rewrites_the_page_as_the_run_writes(small, tmp_path):
     """--serve: /version changes when another chunk lands, and explorer.html is rewritten to match."""
     run = running(small, tmp_path)
-    server = explorer.serve(run.folder, port=0, interval_s=0.2)
+    server = explorer.serve(run.folder, STUDY, port=0, interval_s=0.2)
     try:
         base = server.url.rsplit("/", 1)[0]
         before = json.loads(urllib.request.urlopen(f"{base}/version").read())["version"]
@@ -252,7 +253,7 @@ def test_the_page_in_a_real_browser(small, small_search, tmp_path):
     errors: list = []
     with sync_playwright() as p:
         browser = load.launch(p)
-        page = load.open_page(browser, explorer.write(small), errors)
+        page = load.open_page(browser, explorer.write(small, STUDY), errors)
         load.click_design(page, int(clicked["design_id"]))
         for field in SMALL.varied:
             shown = page.locator(f'#card-fields td[data-field="{field}"]').inner_text()
@@ -278,7 +279,7 @@ def test_the_page_in_a_real_browser(small, small_search, tmp_path):
         # a search still running, served: its figures link to the card, and the page reloads when a
         # generation lands
         run = running(small_search, tmp_path)
-        server = explorer.serve(run.folder, port=0, interval_s=0.2)
+        server = explorer.serve(run.folder, STUDY, port=0, interval_s=0.2)
         try:
             live = load.open_page(browser, server.url, errors)
             assert "Run in progress" in live.locator("#status").inner_text()

@@ -3,6 +3,12 @@
 from __future__ import annotations
 
 from wallbot_mjx.export import explorer
+from wallbot_mjx.study import search
+
+# The study's readers of a folder: its config, and a robust search's worst case over its variants.
+STUDY = explorer.Study(
+    config_of=search.config_of,
+    worst_case=lambda rows, variants, config: search.worst_case(search.variant_tables(rows, variants, config), config))
 
 
 def add_arguments(parser) -> None:
@@ -18,12 +24,12 @@ def main(args) -> int:
     if args.serve:
         if args.out:
             raise ValueError("--serve writes <folder>/explorer.html: leave out --out")
-        server = explorer.serve(args.folder, args.port)
+        server = explorer.serve(args.folder, STUDY, args.port)
         print(f"serving {server.url} (Ctrl-C stops)")
         try:
             server.thread.join()
         except KeyboardInterrupt:
             server.stop.set()
         return 0
-    print(f"wrote {explorer.write(args.folder, args.out)}")
+    print(f"wrote {explorer.write(args.folder, STUDY, args.out)}")
     return 0

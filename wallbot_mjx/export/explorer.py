@@ -30,7 +30,7 @@ import io
 import json
 import threading
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from http.server import SimpleHTTPRequestHandler, ThreadingHTTPServer
 from importlib import resources
@@ -41,7 +41,7 @@ import numpy as np
 
 from wallbot_mjx.engines.fold import METRICS
 from wallbot_mjx.robot.design import CATEGORICAL_FIELDS, Design
-from wallbot_mjx.study import files, mission, pareto, robust, search, tables
+from wallbot_mjx.study import files, mission, pareto, robust, tables
 
 EXPLORER_HTML = "explorer.html"
 RENDERS = "renders"  # <folder>/renders/<design_id>.gif|png|mp4|webm: `wallbot render` output the card shows
@@ -148,6 +148,15 @@ def broken(constraint: Constraint, values: np.ndarray) -> np.ndarray:
     return ~(m > 1) if constraint.sense == "below" else ~(m >= 1)
 
 
+class Study(NamedTuple):
+    """What reading a folder takes from study/search.py, handed in by the command (cli/explore.py):
+    importing it here would put the explorer's commands past the longest import chain allowed
+    (tests/test_layout.py)."""
+
+    config_of: Callable  # (folder) -> the SweepConfig its config.json holds
+    worst_case: Callable  # (typed result rows with their variants, variants, config) -> designs.csv rows
+
+
 class Folder(NamedTuple):
     """A results folder read as columns of CSV text (object arrays of str), whole or in progress."""
 
@@ -161,10 +170,10 @@ class Folder(NamedTuple):
     signature: str  # of the files read: changes when the run writes more
 
 
-def read(folder) -> Folder:
+def read(folder, study: Study) -> Folder:
     """The folder's tables, from the finished run's CSV files or, while it runs, its partial files."""
     folder = Path(folder)
-    config = search.config_of(folder)
+    config = study.config_of(folder)
     # config.json holds a mission's legs as plain tables
     config = dataclasses.replace(config, mission=tuple(
         mission.Leg(**leg) if isinstance(leg, dict) else leg for leg in config.mission))
@@ -192,7 +201,7 @@ def read(folder) -> Folder:
     result_columns, design_columns = tables.columns(config)
     if options is not None:
         variants = 1 + (robust.PERTURBED_VARIANTS if options.get("robust") else 0)
-        table = search.worst_case(search.variant_tables(typed, variants, config), config)
+        table = study.worst_case(typed, variants, config)
         text_rows = [r for r in text_rows if r["variant"] == "0"]
     else:
         table = tables.designs(typed, config)
@@ -514,11 +523,11 @@ def render_page(folder_path, folder: Folder) -> str:
             .replace("__DATA_JSON__", data.replace("</", "<\\/")))
 
 
-def write(folder, out=None) -> Path:
+def write(folder, study: Study, out=None) -> Path:
     """Writes the folder's explorer (default <folder>/explorer.html); returns its path."""
     folder = Path(folder)
     out = Path(out) if out else folder / EXPLORER_HTML
-    files.write_atomic(out, render_page(folder, read(folder)))
+    files.write_atomic(out, render_page(folder, read(folder, study)))
     return out
 
 
@@ -551,7 +560,7 @@ class Server(NamedTuple):
     thread: threading.Thread
 
 
-def serve(folder, port: int = 8765, interval_s: float = 2.0) -> Server:
+def serve(folder, study: Study, port: int = 8765, interval_s: float = 2.0) -> Server:
     """Serves the folder on 127.0.0.1 (port 0: any free one) in a background thread, rewriting
     explorer.html whenever the run writes more; the page polls /version and reloads."""
     folder = Path(folder)
@@ -563,12 +572,12 @@ def serve(folder, port: int = 8765, interval_s: float = 2.0) -> Server:
         while not stop.wait(interval_s):
             now = _signature(folder)
             if now != handler.version:
-                write(folder)
+                write(folder, study)
                 handler.version = now
         httpd.shutdown()
 
     handler.version = _signature(folder)
-    write(folder)
+    write(folder, study)
     threading.Thread(target=httpd.serve_forever, daemon=True).start()
     watcher = threading.Thread(target=watch, daemon=True)
     watcher.start()
