@@ -512,8 +512,11 @@ def _search_figures(folder: Folder) -> dict | None:
 
 def render_page(folder_path, folder: Folder) -> str:
     """The explorer's HTML: the page template with plotly.js and the folder's data inlined."""
-    from plotly.io import json as plotly_json
-    from plotly.offline import get_plotlyjs
+    try:  # an optional extra: say how to get it
+        from plotly.io import json as plotly_json
+        from plotly.offline import get_plotlyjs
+    except ImportError:
+        raise ValueError("the explorer embeds plotly.js: pip install -e '.[explore]'") from None
 
     data = plotly_json.to_json_plotly(page_data(folder_path, folder))
     page = resources.files("wallbot_mjx.export").joinpath("explorer_page.html").read_text()
