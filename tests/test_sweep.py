@@ -8,12 +8,15 @@ signature whose numbers follow the design the way the physics does; the tests af
 import dataclasses
 import functools
 import gzip
+import hashlib
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -71,9 +74,10 @@ def fake_evaluate(designs, inclinations_deg, cfg, calls=None, delay_s=0.0):
 
 
 def final_files(folder: Path) -> dict:
-    """Every file of a results folder but the manifest (its timings differ), by relative path."""
+    """Every file of a results folder but the run's records (the manifest, chunks/*.json: their
+    timings and nodes differ), by relative path."""
     return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*"))
-            if p.is_file() and p.name != "manifest.json"}
+            if p.is_file() and p.name != "manifest.json" and not (p.parent.name == "chunks" and p.suffix == ".json")}
 
 
 @pytest.fixture(scope="module")
@@ -90,7 +94,7 @@ def test_one_shape_padding_dropped(fake_run):
     rows = tables.read_csv(out / "results.csv")
     assert len(rows) == 40 * 3 and list(rows[0]) == list(tables.RESULT_COLUMNS)
     assert [int(r["design_id"]) for r in rows] == [i for i in range(40) for _ in range(3)]
-    assert sorted(p.name for p in (out / "chunks").iterdir()) == [f"chunk_0000{k}.csv" for k in range(3)]
+    assert sorted(p.name for p in (out / "chunks").glob("*.csv")) == [f"chunk_0000{k}.csv" for k in range(3)]
 
 
 def test_rows_flagged_and_baseline_first(fake_run):
@@ -137,6 +141,13 @@ def test_manifest_and_plots(fake_run):
     assert {"jax", "mujoco", "mujoco-mjx", "numpy", "scipy"} <= set(manifest["packages"])
     assert manifest["device"].startswith("cpu") and "git_commit" in manifest
     assert manifest["timings"]["designs_computed"] == 40 and manifest["timings"]["designs_per_s"] > 0
+    # every chunk's record: its rows and the SHA-256 of its file (hashlib's, of the bytes on disk)
+    for k, n_designs in enumerate((16, 16, 8)):
+        record = manifest["chunks"][f"chunk_0000{k}.csv"]
+        data = (out / "chunks" / f"chunk_0000{k}.csv").read_bytes()
+        assert record["rows"] == n_designs * 3 == data.count(b"\n") - 1
+        assert record["sha256"] == hashlib.sha256(data).hexdigest() and record["attempts"] == [record["node"]]
+    assert manifest["timings"]["retries"] == 0 and manifest["timings"]["chunks_damaged"] == []
     pngs = sorted(p.name for p in (out / "plots").iterdir())
     assert pngs == ["pareto.png", "power_by_parameter.png", "power_vs_angle.png", "speed_by_parameter.png",
                     "speed_vs_angle.png"]
@@ -173,6 +184,71 @@ def test_resume_after_kill_gives_identical_files(fake_run, tmp_path):
     assert calls == reference_calls[len(finished):]  # finished chunks are not computed again
     assert not list((out / "chunks").glob("*.tmp"))
     assert final_files(out) == final_files(reference)
+
+
+def _cut_short(path: Path) -> None:
+    data = path.read_bytes()
+    path.write_bytes(data[:len(data) // 2])  # mid-row, as a disk filled up or a copy stopped
+
+
+def _edited(path: Path) -> None:
+    rows = tables.read_csv(path)
+    rows[4]["climb_speed_m_s"] = str(float(rows[4]["climb_speed_m_s"]) * 1.01)  # a plausible number
+    path.write_text(tables.to_csv(rows, tables.RESULT_COLUMNS))
+
+
+def _other_columns(path: Path) -> None:
+    path.write_text(tables.to_csv(tables.read_csv(path), [c for c in tables.RESULT_COLUMNS if c != "mean_power_w"]))
+
+
+def _cut_short_without_record(path: Path) -> None:
+    sweep.record_path(path).unlink()
+    _cut_short(path)
+
+
+def _not_a_number_without_record(path: Path) -> None:
+    sweep.record_path(path).unlink()
+    path.write_text(path.read_text().replace(",True,", ",yes,", 1).replace(",0.0,", ",zero,", 1))
+
+
+@pytest.mark.parametrize("damage, why", [
+    (_cut_short, "whole rows of 48"), (_edited, "SHA-256"), (_other_columns, "columns are not this sweep's"),
+    (_cut_short_without_record, "whole rows of 48"), (_not_a_number_without_record, "not a number"),
+    (lambda path: path.write_bytes(b""), "not a CSV file"),
+])
+def test_a_damaged_chunk_is_simulated_again(fake_run, tmp_path, damage, why):
+    """A chunk file damaged on disk is found on resume against its record (or, without one, the
+    sweep's shape), named in a warning and simulated again: the folder ends as the undisturbed run's."""
+    reference, _, reference_calls = fake_run
+    out = tmp_path / "damaged"
+    shutil.copytree(reference, out)
+    damage(out / "chunks" / "chunk_00001.csv")
+    calls = []
+    with pytest.warns(sweep.DamagedChunkWarning, match=rf"chunk_00001\.csv: .*{why}.*simulating it again"):
+        sweep.run_sweep(FAKE, out, evaluate=functools.partial(fake_evaluate, calls=calls))
+    assert calls == reference_calls[1:2]  # that chunk only
+    assert final_files(out) == final_files(reference)
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["timings"]["chunks_damaged"] == ["chunk_00001.csv"]
+    assert manifest["chunks"] == json.loads((reference / "manifest.json").read_text())["chunks"] | {
+        "chunk_00001.csv": manifest["chunks"]["chunk_00001.csv"]}
+
+
+def test_a_sound_chunk_without_a_record_is_kept(fake_run, tmp_path):
+    """A chunk file whose record is gone (a run killed between the two, or a folder of an older
+    version) is checked by shape, kept and given a record with its hash; nothing is simulated."""
+    reference, _, _ = fake_run
+    out = tmp_path / "unrecorded"
+    shutil.copytree(reference, out)
+    sweep.record_path(out / "chunks" / "chunk_00001.csv").unlink()
+    calls = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sweep.run_sweep(FAKE, out, evaluate=functools.partial(fake_evaluate, calls=calls))
+    assert calls == [] and final_files(out) == final_files(reference)
+    record = json.loads((out / "manifest.json").read_text())["chunks"]["chunk_00001.csv"]
+    assert record["node"] is None and record["rows"] == 48
+    assert record["sha256"] == hashlib.sha256((out / "chunks" / "chunk_00001.csv").read_bytes()).hexdigest()
 
 
 def test_a_folder_of_another_config_is_refused(fake_run):

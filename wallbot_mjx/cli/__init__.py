@@ -51,6 +51,13 @@ def add_engine_argument(parser) -> None:
                              "MuJoCo C where JAX runs on the CPU (the fastest there)")
 
 
+def add_cluster_argument(parser) -> None:
+    """--cluster, shared by sweep and search: their chunks as tasks on a Ray cluster."""
+    parser.add_argument("--cluster", metavar="ADDRESS", default=os.environ.get("RAY_ADDRESS") or None,
+                        help="run the chunks on a Ray cluster: auto (the one `ray start` runs here) or HEAD:6379 "
+                             "(default: $RAY_ADDRESS, else on this machine); needs pip install -e '.[cluster]'")
+
+
 def _persistent_compile_cache() -> None:
     """A second run with the same shapes reuses the first one's XLA programs (compiles of
     30-60 s on a CPU). WALLBOT_JAX_CACHE names the folder; an empty value turns it off."""

@@ -5,7 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from wallbot_mjx import engines
-from wallbot_mjx.cli import add_engine_argument
+from wallbot_mjx.cli import add_cluster_argument, add_engine_argument
+from wallbot_mjx.study import cluster
 from wallbot_mjx.study import config as sweep_config
 from wallbot_mjx.study.search import DEFAULT_METHODS, METHOD_NAMES, SearchOptions, run_search
 
@@ -30,6 +31,7 @@ def add_arguments(parser) -> None:
                         help="judge each design by its worst case over manufacturing and payload tolerances "
                              "(run in the same batch), and re-evaluate the front at unseen angles (robustness.csv)")
     add_engine_argument(parser)
+    add_cluster_argument(parser)
 
 
 def main(args) -> int:
@@ -37,7 +39,7 @@ def main(args) -> int:
     options = SearchOptions(args.method, args.budget, args.members, args.pairs, args.sigma, args.learning_rate,
                             args.robust)
     out = Path(args.out or Path("results") / f"{config.name}-search")
-    front = run_search(config, out, options, evaluate=engines.choose(args.engine))
+    front = run_search(config, out, options, evaluate=engines.choose(args.engine), runner=cluster.runner(args.cluster))
     best = ", ".join(f"{key} {front[0][key]:.4g}" for key in config.objectives) if front else "none feasible"
     print(f"{len(front)} designs on the front; best in {next(iter(config.objectives))}: {best}")
     print(f"results in {out}/")

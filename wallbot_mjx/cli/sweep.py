@@ -5,8 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from wallbot_mjx import engines
-from wallbot_mjx.cli import add_engine_argument
+from wallbot_mjx.cli import add_cluster_argument, add_engine_argument
 from wallbot_mjx.engines import distributed
+from wallbot_mjx.study import cluster
 from wallbot_mjx.study import config as sweep_config
 from wallbot_mjx.study.sweep import run_sweep, summary
 
@@ -18,13 +19,16 @@ def add_arguments(parser) -> None:
     parser.add_argument("--process-id", type=int, default=0, help="this host's index in [0, processes)")
     parser.add_argument("--coordinator", help="HOST:PORT of process 0, reachable from every host")
     add_engine_argument(parser)
+    add_cluster_argument(parser)
 
 
 def main(args) -> int:
     config = sweep_config.load(args.config)
+    if args.cluster and args.processes > 1:
+        raise ValueError("--cluster: a Ray cluster spreads the chunks itself; leave out --processes")
     distributed.initialize(args.coordinator, args.processes, args.process_id)
     out = Path(args.out or Path("results") / config.name)
-    table = run_sweep(config, out, engines.choose(args.engine))
+    table = run_sweep(config, out, engines.choose(args.engine), cluster.runner(args.cluster))
     if table is None:
         print(f"this host's chunks are in {out}/chunks/; the tables are written by the run that finishes "
               "the last chunk (or run the command again once every host is done)")

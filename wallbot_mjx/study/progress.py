@@ -14,10 +14,13 @@ class Progress:
     def __init__(self, label: str, total: int, resumed: int = 0, stream=None):
         self.label, self.total, self.done, self.resumed = label, total, resumed, resumed
         self.stream, self.start = stream or sys.stderr, time.perf_counter()
+        self.note = ""
         self._show()
 
-    def advance(self, designs: int) -> None:
+    def advance(self, designs: int, note: str = "") -> None:
+        """Counts `designs` more as done; `note` (e.g. the chunks finished so far) follows the rate."""
         self.done += designs
+        self.note = note
         self._show()
 
     def close(self) -> None:
@@ -34,6 +37,7 @@ class Progress:
         else:
             speed = "compiling" if self.done < self.total else "nothing to compute"
         line = f"{self.label} [{'#' * filled}{'-' * (self.WIDTH - filled)}] {self.done}/{self.total} designs, {speed}"
+        line += f", {self.note}" if self.note else ""
         self.stream.write(("\r" + line) if self.stream.isatty() else line + "\n")
         self.stream.flush()
 

@@ -105,8 +105,9 @@ class Evaluator:
     """Simulates one generation's points (and their perturbed variants), or reads them back from
     the generation's file; keeps every result row (CSV text, variant_columns(config))."""
 
-    def __init__(self, config: SweepConfig, evaluate, out: Path, options: SearchOptions):
-        self.config, self.evaluate, self.out = config, evaluate, out
+    def __init__(self, config: SweepConfig, evaluate, out: Path, options: SearchOptions,
+                 runner: sweep.Runner = sweep.run_local):
+        self.config, self.evaluate, self.out, self.runner = config, evaluate, out, runner
         self.signs = robust.corner_signs() if options.robust else np.zeros((0, 6))
         self.text_rows: list[dict] = []
         self.designs = 0
@@ -123,11 +124,11 @@ class Evaluator:
             text = tables.read_csv(path)
             if (stored := self._check(path, text, points)) < len(points):  # a larger budget goes on
                 text += evaluate_variants(points[stored:], self.signs, self.config, self.evaluate,
-                                          self.designs + stored)
+                                          self.designs + stored, self.runner)
                 files.write_atomic(path, tables.to_csv(text, variant_columns(self.config)))
                 self.simulated += (len(points) - stored) * (1 + len(self.signs))
         else:
-            text = evaluate_variants(points, self.signs, self.config, self.evaluate, self.designs)
+            text = evaluate_variants(points, self.signs, self.config, self.evaluate, self.designs, self.runner)
             files.write_atomic(path, tables.to_csv(text, variant_columns(self.config)))
             self.simulated += len(points) * (1 + len(self.signs))
         self.designs += len(points)
@@ -158,9 +159,11 @@ def sweep_fields(point: dict, legs=()) -> dict:
     return {f: tables.csv_cell(v) for f, v in sweep.candidate(point, legs).fields.items()}
 
 
-def run_search(config: SweepConfig, out_dir, options: SearchOptions = SearchOptions(), *, evaluate) -> list[dict]:
+def run_search(config: SweepConfig, out_dir, options: SearchOptions = SearchOptions(), *, evaluate,
+               runner: sweep.Runner = sweep.run_local) -> list[dict]:
     """Searches (or resumes a search of) the design space of `config` with the engine `evaluate`
-    (an engine's simulate_batch) into out_dir; returns the Pareto front (rows of pareto.csv)."""
+    (an engine's simulate_batch) into out_dir, each generation's chunks run by `runner`
+    (sweep.run_local, or a cluster.Cluster); returns the Pareto front (rows of pareto.csv)."""
     if options.robust and config.mission:
         raise ValueError("robust: a mission sweep is not searched robustly yet; its legs fix the climb angles")
     if options.method in ("es", "tpe-es"):
@@ -168,7 +171,7 @@ def run_search(config: SweepConfig, out_dir, options: SearchOptions = SearchOpti
     started = time.perf_counter()
     out = Path(out_dir)
     _claim(out, config, options)
-    evaluator = Evaluator(config, evaluate, out, options)
+    evaluator = Evaluator(config, evaluate, out, options, runner)
     initial = sampling.points(config)[:max(1, options.budget // options.variants)]
     problem = Problem(config, initial, evaluator(0, initial), options.batch, config.seed)
     chosen = method(options)
@@ -189,7 +192,7 @@ def run_search(config: SweepConfig, out_dir, options: SearchOptions = SearchOpti
     tables.write_tables(out, nominal, table, config)
     if options.robust:
         files.write_atomic(out / ROBUST_RESULTS_CSV, tables.to_csv(evaluator.text_rows, variant_columns(config)))
-        reevaluate(pareto.front(table, config.objectives), config, evaluate, out)
+        reevaluate(pareto.front(table, config.objectives), config, evaluate, out, runner)
     history = _history(table, sizes, options.variants, config.objectives)
     files.write_atomic(out / "history.csv", tables.to_csv(history, HISTORY_COLUMNS))
     _plot_history(out / "plots" / "convergence.png", history, options.method)
@@ -246,21 +249,22 @@ def config_of(folder) -> SweepConfig:
 
 
 def evaluate_variants(points: list[dict], signs: np.ndarray, config: SweepConfig, evaluate,
-                      first_id: int = 0) -> list[dict]:
+                      first_id: int = 0, runner: sweep.Runner = sweep.run_local) -> list[dict]:
     """variant_columns(config) rows (as CSV text) of every point and its variants at config's angles,
-    the points numbered from first_id; in batches of at most config.chunk_size designs."""
+    the points numbered from first_id; in batches of at most config.chunk_size designs, run by
+    `runner` (all at once on a cluster)."""
     count = 1 + len(signs)
     candidates = [sweep.candidate(v, config.mission) for p in points for v in robust.variants(p, signs)]
     shape = min(config.chunk_size, len(candidates))
-    rows = []
-    for start in range(0, len(candidates), shape):
-        ids = range(start, min(start + shape, len(candidates)))
-        rows += sweep.chunk_rows(ids, candidates, config, evaluate, shape)
+    jobs = [sweep.ChunkJob(ids, {i: candidates[i] for i in ids}, config, shape)
+            for ids in (range(start, min(start + shape, len(candidates))) for start in range(0, len(candidates), shape))]
+    rows = [r for done in sorted(runner(jobs, evaluate), key=lambda d: d.index) for r in done.rows]
     return [{**{k: tables.csv_cell(v) for k, v in r.items()}, "design_id": str(first_id + r["design_id"] // count),
              "variant": str(r["design_id"] % count)} for r in rows]
 
 
-def reevaluate(front: list[dict], config: SweepConfig, evaluate, out_dir) -> list[dict]:
+def reevaluate(front: list[dict], config: SweepConfig, evaluate, out_dir,
+               runner: sweep.Runner = sweep.run_local) -> list[dict]:
     """Runs every front design (designs.csv rows) nominal and perturbed at the config's angles and
     the unseen ones; writes robustness_results.csv (every run) and robustness.csv (per design);
     returns the rows of robustness.csv."""
@@ -268,7 +272,7 @@ def reevaluate(front: list[dict], config: SweepConfig, evaluate, out_dir) -> lis
     unseen = tuple(a for a in robust.UNSEEN_INCLINATIONS_DEG if a not in config.inclinations_deg)
     wide = dataclasses.replace(config, inclinations_deg=config.inclinations_deg + unseen)
     points = [{f: d[f] for f in tables.FIELD_TYPES} for d in front]
-    text = evaluate_variants(points, signs, wide, evaluate) if points else []
+    text = evaluate_variants(points, signs, wide, evaluate, runner=runner) if points else []
     out = Path(out_dir)
     files.write_atomic(out / robust.ROBUSTNESS_RESULTS_CSV, tables.to_csv(text, variant_columns(config)))
     rows = [tables.typed(r) for r in text]

@@ -2,18 +2,33 @@
 
 The designs are cut into chunks of one shape (the last one padded by repeating a design,
 the padding dropped), so one compiled function serves the whole sweep. Each finished
-chunk is written to DIR/chunks/ whole or not at all; started again with the same
-command, a killed sweep skips the chunks it finished and ends with the same files.
-Designs that fail validation are not simulated: their rows carry the reason, as do rows
-that went NaN or broke a constraint; the sweep goes on.
+chunk is written to DIR/chunks/ whole or not at all, after its record (chunk_NNNNN.json: its
+rows, its SHA-256, the node that ran it and every node that started it); started again with
+the same command, a killed sweep checks the chunks it finished against their records, skips
+them and ends with the same files. A chunk file damaged on disk (cut short, edited, other
+columns) is simulated again, with a DamagedChunkWarning naming it. Designs that fail
+validation are not simulated: their rows carry the reason, as do rows that went NaN or broke
+a constraint; the sweep goes on.
+
+The chunks run through a runner (run_local: one after the other in this process; cluster.py's
+Cluster: as tasks on a Ray cluster), which hands them back as they finish; this process
+writes every file either way, so a folder, its resume and its tables do not depend on where
+the chunks ran.
 """
 
 from __future__ import annotations
 
+import collections
+import csv
+import hashlib
+import io
+import itertools
 import json
+import socket
 import time
+import warnings
 from pathlib import Path
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING, Callable, Iterator, NamedTuple
 
 import numpy as np
 
@@ -50,12 +65,54 @@ def candidate(point: dict, legs: tuple[mission.Leg, ...] = ()) -> Candidate:
     return Candidate(design.to_dict(), design, None)
 
 
-def run_sweep(config: SweepConfig, out_dir, evaluate) -> list[dict] | None:
+class ChunkJob(NamedTuple):
+    """One batch of a sweep or a search, everything a node needs to simulate it: the candidates
+    `ids` (only theirs, by id) in a batch of `shape` designs."""
+
+    ids: range
+    candidates: dict[int, Candidate]
+    config: SweepConfig
+    shape: int
+
+    def rows(self, evaluate) -> list[dict]:
+        """The job's results.csv rows (chunk_rows) with the engine `evaluate`."""
+        return chunk_rows(self.ids, self.candidates, self.config, evaluate, self.shape)
+
+
+class ChunkDone(NamedTuple):
+    """A finished job as a runner hands it back: its index among the jobs, its rows, the node that
+    ran it to the end, every node that started it (more than one: it was retried) and its seconds."""
+
+    index: int
+    rows: list[dict]
+    node: str
+    attempts: tuple[str, ...]
+    seconds: float
+
+
+Runner = Callable[[list[ChunkJob], Callable], Iterator[ChunkDone]]
+
+
+def run_local(jobs: list[ChunkJob], evaluate) -> Iterator[ChunkDone]:
+    """Runs the jobs one after the other in this process, in order."""
+    host = socket.gethostname()
+    for k, job in enumerate(jobs):
+        tick = time.perf_counter()
+        rows = job.rows(evaluate)
+        yield ChunkDone(k, rows, host, (host,), time.perf_counter() - tick)
+
+
+class DamagedChunkWarning(UserWarning):
+    """A chunk file that does not match its record or the sweep's shape; it is simulated again."""
+
+
+def run_sweep(config: SweepConfig, out_dir, evaluate, runner: Runner = run_local) -> list[dict] | None:
     """Runs (or resumes) this process's chunks of the sweep into out_dir; returns the rows of
     designs.csv, or None while chunks of other hosts (distributed.my_chunks) are missing.
 
     evaluate is an engine's simulate_batch: (designs, inclinations_deg, RunConfig) ->
-    (dict of metric -> (n_designs, n_inclinations) arrays, trace)."""
+    (dict of metric -> (n_designs, n_inclinations) arrays, trace); runner runs the chunks
+    (run_local, or a cluster.Cluster)."""
     started = time.perf_counter()
     candidates = [candidate(p, config.mission) for p in sampling.points(config)]
     out = Path(out_dir)
@@ -64,17 +121,20 @@ def run_sweep(config: SweepConfig, out_dir, evaluate) -> list[dict] | None:
     chunks = [range(i, min(i + config.chunk_size, n)) for i in range(0, n, config.chunk_size)]
     paths = [out / "chunks" / f"chunk_{k:05d}.csv" for k in range(len(chunks))]
     shape = min(config.chunk_size, n)
+    damaged = [path.name for ids, path in zip(chunks, paths) if path.exists() and not _trusted(path, ids, config)]
     resumed = sum(len(ids) for ids, path in zip(chunks, paths) if path.exists())
+    todo = [k for k in distributed.my_chunks(len(chunks)) if not paths[k].exists()]
     bar = Progress(config.name, n, resumed)
-    seconds = 0.0
-    for k in distributed.my_chunks(len(chunks)):
-        if paths[k].exists():
-            continue
-        tick = time.perf_counter()
-        rows = chunk_rows(chunks[k], candidates, config, evaluate, shape)
-        seconds += time.perf_counter() - tick
-        files.write_atomic(paths[k], tables.to_csv(rows, tables.columns(config)[0]))
-        bar.advance(len(chunks[k]))
+    jobs = [ChunkJob(chunks[k], {i: candidates[i] for i in chunks[k]}, config, shape) for k in todo]
+    tick = time.perf_counter()
+    for finished, done in enumerate(runner(jobs, evaluate), 1):
+        k = todo[done.index]
+        text = tables.to_csv(done.rows, tables.columns(config)[0])
+        record = ChunkRecord(len(done.rows), _sha256(text.encode()), done.node, done.attempts, round(done.seconds, 3))
+        files.write_atomic(record_path(paths[k]), json.dumps(record._asdict()) + "\n")
+        files.write_atomic(paths[k], text)
+        bar.advance(len(chunks[k]), f"{finished}/{len(jobs)} chunks")
+    seconds = time.perf_counter() - tick if jobs else 0.0
     bar.close()
     if not all(path.exists() for path in paths):
         return None
@@ -87,6 +147,7 @@ def run_sweep(config: SweepConfig, out_dir, evaluate) -> list[dict] | None:
     tables.write_tables(out, text_rows, table, config)
     plots.write_all(out / "plots", rows, table, config)
     computed = n - resumed
+    records = [_record(path) for path in paths]
     tables.write_manifest(out, config, {
         "wall_s": round(time.perf_counter() - started, 3),
         "simulate_s": round(seconds, 3),
@@ -96,10 +157,94 @@ def run_sweep(config: SweepConfig, out_dir, evaluate) -> list[dict] | None:
         "designs_resumed": resumed,
         "chunks": len(chunks),
         "chunk_shape": shape,
+        "chunks_damaged": damaged,
+        "retries": sum(len(r.attempts) - 1 for r in records if r and r.attempts),
+        "chunks_by_node": dict(collections.Counter(r.node for r in records if r and r.node)),
         "designs_per_s": _per_s(computed, seconds),
         "design_inclinations_per_s": _per_s(computed * len(config.inclinations_deg), seconds),
-    })
+    }, chunks={path.name: r._asdict() if r else None for path, r in zip(paths, records)})
     return table
+
+
+class ChunkRecord(NamedTuple):
+    """What chunks/chunk_NNNNN.json holds of its chunk file (and manifest.json of every chunk):
+    its rows and SHA-256 (what a resume checks), the node that ran it, every node that started
+    it and its seconds there (None where unknown: a chunk file found without a record, checked by
+    shape and adopted)."""
+
+    rows: int
+    sha256: str
+    node: str | None = None
+    attempts: tuple[str, ...] | None = None
+    seconds: float | None = None
+
+
+def record_path(path: Path) -> Path:
+    """The record of chunk file `path`: chunk_NNNNN.json beside chunk_NNNNN.csv."""
+    return path.with_suffix(".json")
+
+
+def _record(path: Path) -> ChunkRecord | None:
+    """The record of chunk file `path`, or None where it is missing or unreadable."""
+    try:
+        data = json.loads(record_path(path).read_text())
+        return ChunkRecord(**{**data, "attempts": data["attempts"] and tuple(data["attempts"])})
+    except (OSError, ValueError, TypeError, KeyError):
+        return None
+
+
+def _sha256(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def _trusted(path: Path, ids: range, config: SweepConfig) -> bool:
+    """Whether chunk file `path` of candidates `ids` holds what was written; one that does not is
+    removed (it is simulated again) with a DamagedChunkWarning saying why. A chunk without a
+    record is checked by shape and given one."""
+    why = chunk_damage(path, ids, config)
+    if why:
+        warnings.warn(f"{path}: {why}; simulating it again", DamagedChunkWarning, stacklevel=2)
+        path.unlink(missing_ok=True)
+        record_path(path).unlink(missing_ok=True)
+        return False
+    if _record(path) is None:
+        rows = sum(1 for _ in tables.read_csv(path))
+        files.write_atomic(record_path(path), json.dumps(ChunkRecord(rows, _sha256(path.read_bytes()))._asdict()) + "\n")
+    return True
+
+
+def chunk_damage(path: Path, ids: range, config: SweepConfig) -> str | None:
+    """Why chunk file `path` of candidates `ids` is not what the sweep wrote (its columns, its rows,
+    its design ids, a cell that is no number, or bytes that differ from its record's SHA-256), or
+    None where it is sound."""
+    data = path.read_bytes()
+    record = _record(path)
+    if record is not None and record.sha256 == _sha256(data):
+        return None
+    columns = tables.columns(config)[0]
+    try:
+        header, *rows = list(csv.reader(io.StringIO(data.decode(), newline="")))
+    except (UnicodeDecodeError, ValueError, csv.Error):
+        return "not a CSV file"
+    if tuple(header) != columns:
+        k = next(k for k, (got, due) in enumerate(itertools.zip_longest(header, columns)) if got != due)
+        return (f"its columns are not this sweep's (column {k + 1} is {(header + [None])[k]!r}, "
+                f"where {(columns + (None,))[k]!r} is due)")
+    due = len(ids) * len(config.inclinations_deg)
+    if len(rows) != due or any(len(r) != len(columns) for r in rows):
+        whole = sum(len(r) == len(columns) for r in rows)
+        return f"{whole} whole rows of {due} (cut short?)"
+    at = columns.index("design_id")
+    if [r[at] for r in rows] != [str(i) for i in ids for _ in config.inclinations_deg]:
+        return "its design ids are not the chunk's"
+    if record is not None:
+        return "its bytes differ from its record's SHA-256 (edited?)"
+    try:
+        for r in rows:
+            tables.typed(dict(zip(columns, r)))
+    except ValueError as err:
+        return f"a cell is not a number ({err})"
+    return None
 
 
 def _per_s(count: int, seconds: float) -> float | None:

@@ -250,7 +250,9 @@ def write_tables(out: Path, result_text_rows: list[dict], table: list[dict], con
 PACKAGES = ("wallbot_mjx", "jax", "jaxlib", "mujoco", "mujoco-mjx", "numpy", "scipy", "matplotlib")
 
 
-def write_manifest(out: Path, config: SweepConfig, timings: dict) -> None:
+def write_manifest(out: Path, config: SweepConfig, timings: dict, **sections) -> None:
+    """manifest.json: what made the folder (config, versions, commit, device), its timings and any
+    further `sections` (a sweep's: every chunk's record)."""
     import jax
 
     device = jax.devices()[0]
@@ -261,6 +263,7 @@ def write_manifest(out: Path, config: SweepConfig, timings: dict) -> None:
         "git_commit": _git_commit(),
         "device": f"{device.platform}: {device.device_kind} (x{jax.device_count()})",
         "timings": timings,
+        **sections,
     }
     files.write_atomic(out / "manifest.json", json.dumps(manifest, indent=2) + "\n")
 
