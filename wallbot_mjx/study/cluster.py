@@ -62,6 +62,9 @@ class Cluster:
         """Runs the jobs as tasks with the engine `evaluate`; hands each back as it finishes."""
         ray = self.ray
         self._connect(gpu := getattr(evaluate, "__module__", None) in GPU_ENGINES)
+        if gpu and not any(n["Resources"].get("GPU") for n in alive_nodes()):
+            raise ValueError(f"the engine runs on a GPU and the Ray cluster at {self.address!r} has none "
+                             "(see `ray status`); choose --engine mujoco_c")
         task = self._task(gpu)
         keys = range(self.submitted, self.submitted + len(jobs))  # the ledger's names: unique per driver
         self.submitted += len(jobs)
@@ -89,7 +92,8 @@ class Cluster:
                              "are kept, run the command again to resume")
 
     def _connect(self, gpu: bool) -> None:
-        """Joins the cluster (once) and starts the ledger; says on stderr what the cluster holds."""
+        """Joins the cluster (once; the engine's kind sets the workers' JAX platform) and starts the
+        ledger; says on stderr what the cluster holds and where its dashboard is."""
         ray = self.ray
         if self.ledger is not None:
             return
@@ -106,9 +110,6 @@ class Cluster:
             url = None
         nodes = alive_nodes()
         total = {r: sum(n["Resources"].get(r, 0) for n in nodes) for r in ("CPU", "GPU")}
-        if gpu and not total["GPU"]:
-            raise ValueError(f"the engine runs on a GPU and the Ray cluster at {self.address!r} has none "
-                             "(see `ray status`); choose --engine mujoco_c")
         print(f"Ray cluster: {len(nodes)} nodes, {total['CPU']:g} CPUs, {total['GPU']:g} GPUs"
               + (f"; dashboard http://{url}" if url else ""), file=sys.stderr)
         head = next(n["NodeID"] for n in nodes if "node:__internal_head__" in n["Resources"])
