@@ -80,7 +80,6 @@ def on_nodes(n_nodes: int, cores: int, args, evaluate) -> dict:
     every chunk size of the real sweep."""
     import ray
     from ray.cluster_utils import Cluster
-
     from test_sweep import fake_evaluate
 
     ray.cloudpickle.register_pickle_by_value(sys.modules["test_sweep"])  # the workers cannot import tests/
@@ -117,7 +116,7 @@ def paper_estimate(per_core: float, task_s: float, startup_s: float, nodes: int 
     full = config.load(HERE.parent / "sweeps" / "full.toml")
     steps = full.duration_s / spec.TIMESTEP_S
     angles = len(full.inclinations_deg)
-    sizes = [2**k for k in range(0, 11)]
+    sizes = [2**k for k in range(11)]
     walls = {c: chunk_wall(full.samples, c, angles, steps, nodes, cores, per_core, task_s) for c in sizes}
     best = min(walls, key=walls.get)
     total_steps = full.samples * angles * steps

@@ -20,11 +20,10 @@ import time
 from pathlib import Path
 
 import pytest
+from test_sweep import FAKE, fake_evaluate, final_files
 
 from wallbot_mjx import cli, engines
 from wallbot_mjx.study import cluster, config, search, sweep
-
-from test_sweep import FAKE, fake_evaluate, final_files
 
 TESTS = Path(__file__).parent
 # Real climbs, short: 6 designs in chunks of 2 (3 tasks), 1 s at two angles (~2 k physics steps a design)
@@ -123,14 +122,19 @@ def test_a_sweep_on_two_nodes_writes_the_local_run_s_files(runner, faulty_refere
 SEARCH = search.SearchOptions(method="es", budget=16, members=1, pairs=2)  # 6 initial + 2 generations of 5
 
 
+def assert_search_as_local(folder: Path, evaluate, runner) -> None:
+    """SEARCH on TINY locally and with `runner`: the same front, the same files."""
+    local = search.run_search(TINY, folder / "local_search", SEARCH, evaluate=evaluate)
+    spread = search.run_search(TINY, folder / "cluster_search", SEARCH, evaluate=evaluate, runner=runner)
+    assert spread == local
+    assert final_files(folder / "cluster_search") == final_files(folder / "local_search")
+
+
 @pytest.mark.slow
 @pytest.mark.cluster
 def test_a_search_on_two_nodes_writes_the_local_run_s_files(runner, tmp_path):
     """Each generation's chunks (2 designs each) are tasks spread over the nodes."""
-    local = search.run_search(TINY, tmp_path / "local", SEARCH, evaluate=fake_evaluate)
-    spread = search.run_search(TINY, tmp_path / "cluster", SEARCH, evaluate=fake_evaluate, runner=runner)
-    assert spread == local
-    assert final_files(tmp_path / "cluster") == final_files(tmp_path / "local")
+    assert_search_as_local(tmp_path, fake_evaluate, runner)
 
 
 @pytest.mark.slow
@@ -143,10 +147,7 @@ def test_real_climbs_on_two_nodes_equal_the_local_run(runner, tmp_path):
     sweep.run_sweep(TINY, tmp_path / "cluster", evaluate, runner)
     assert final_files(tmp_path / "cluster") == final_files(tmp_path / "local")
     assert len(records(tmp_path / "cluster")) == 3
-    local = search.run_search(TINY, tmp_path / "local_search", SEARCH, evaluate=evaluate)
-    spread = search.run_search(TINY, tmp_path / "cluster_search", SEARCH, evaluate=evaluate, runner=runner)
-    assert spread == local
-    assert final_files(tmp_path / "cluster_search") == final_files(tmp_path / "local_search")
+    assert_search_as_local(tmp_path, evaluate, runner)
 
 
 @pytest.mark.slow

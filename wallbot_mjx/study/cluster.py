@@ -24,7 +24,7 @@ import inspect
 import socket
 import sys
 import time
-from typing import Iterator
+from collections.abc import Iterator
 
 import wallbot_mjx
 from wallbot_mjx.engines import ENGINES
@@ -122,7 +122,7 @@ class Cluster:
         ray = self.ray
         if gpu not in self.tasks:
             # max_calls=0: Ray would otherwise start a new worker (a new MJX compile) for every GPU task
-            options = dict(num_gpus=1, max_calls=0) if gpu else {}
+            options = {"num_gpus": 1, "max_calls": 0} if gpu else {}
             self.tasks[gpu] = ray.remote(max_retries=RETRIES, **options)(run_chunk)
         if gpu:
             return self.tasks[gpu]
