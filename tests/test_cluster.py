@@ -5,7 +5,7 @@ The reference is always the same sweep or search run locally, in this process, o
 after the other. The tests that need Ray carry the `cluster` marker and skip without the
 extra; they are `slow` too (`pytest -m cluster` runs them all): the cluster takes 10-30 s to
 start on this 2-core CPU and each node's worker 10 s to import the package, and the fault tests
-wait for kills and retries (all eight: 7 min here, under the load of other jobs).
+wait for kills and retries (all seven: 7 min here, under the load of other jobs).
 """
 
 import dataclasses
@@ -148,6 +148,22 @@ def test_real_climbs_on_two_nodes_equal_the_local_run(runner, tmp_path):
     assert final_files(tmp_path / "cluster") == final_files(tmp_path / "local")
     assert len(records(tmp_path / "cluster")) == 3
     assert_search_as_local(tmp_path, evaluate, runner)
+
+
+@pytest.mark.slow
+@pytest.mark.cluster
+def test_the_commands_take_the_cluster_from_the_option_or_ray_address(ray_cluster, tmp_path, monkeypatch, capsys):
+    """`wallbot sweep --cluster HEAD:PORT` and `RAY_ADDRESS=HEAD:PORT wallbot search`, as a user runs them."""
+    path = tmp_path / "s.toml"
+    path.write_text('name = "c"\nsamples = 6\nsampler = "sobol"\ninclinations_deg = [0, 90]\nduration_s = 1.0\n'
+                    'chunk_size = 2\n[design]\ncup_diameter_m = [0.03, 0.05]\nstride_m = [0.02, 0.06]\n')
+    monkeypatch.setattr(engines, "choose", lambda name: fake_evaluate)
+    assert cli.main(["sweep", str(path), "--out", str(tmp_path / "sweep"), "--cluster", ray_cluster.address]) == 0
+    assert "Ray cluster: 3 nodes, 2 CPUs, 0 GPUs" in capsys.readouterr().err
+    assert sum(json.loads((tmp_path / "sweep" / "manifest.json").read_text())["timings"]["chunks_by_node"].values()) == 3
+    monkeypatch.setenv("RAY_ADDRESS", ray_cluster.address)
+    assert cli.main(["search", str(path), "--out", str(tmp_path / "search"), "--budget", "12", "--method", "sobol"]) == 0
+    assert "Ray cluster: 3 nodes" in capsys.readouterr().err
 
 
 @pytest.mark.slow

@@ -6,7 +6,6 @@ from pathlib import Path
 
 from wallbot_mjx import engines
 from wallbot_mjx.cli import add_cluster_argument, add_engine_argument
-from wallbot_mjx.study import cluster
 from wallbot_mjx.study import config as sweep_config
 from wallbot_mjx.study.search import DEFAULT_METHODS, METHOD_NAMES, SearchOptions, run_search
 
@@ -35,6 +34,8 @@ def add_arguments(parser) -> None:
 
 
 def main(args) -> int:
+    from wallbot_mjx.study import cluster
+
     config = sweep_config.load(args.config)
     options = SearchOptions(args.method, args.budget, args.members, args.pairs, args.sigma, args.learning_rate,
                             args.robust)

@@ -7,7 +7,6 @@ from pathlib import Path
 from wallbot_mjx import engines
 from wallbot_mjx.cli import add_cluster_argument, add_engine_argument
 from wallbot_mjx.engines import distributed
-from wallbot_mjx.study import cluster
 from wallbot_mjx.study import config as sweep_config
 from wallbot_mjx.study.sweep import run_sweep, summary
 
@@ -23,6 +22,8 @@ def add_arguments(parser) -> None:
 
 
 def main(args) -> int:
+    from wallbot_mjx.study import cluster
+
     config = sweep_config.load(args.config)
     if args.cluster and args.processes > 1:
         raise ValueError("--cluster: a Ray cluster spreads the chunks itself; leave out --processes")
