@@ -5,7 +5,7 @@ The reference is always the same sweep or search run locally, in this process, o
 after the other. The tests that need Ray carry the `cluster` marker and skip without the
 extra; they are `slow` too (`pytest -m cluster` runs them all): the cluster takes 10-30 s to
 start on this 2-core CPU and each node's worker 10 s to import the package, and the fault tests
-wait for kills and retries (all seven: 7 min here, under the load of other jobs).
+wait for kills and retries (all eight: 5.5-7 min here, under the load of other jobs).
 """
 
 import dataclasses
