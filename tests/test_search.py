@@ -11,7 +11,7 @@ import pytest
 
 from wallbot_mjx import cli
 from wallbot_mjx.export.report import render
-from wallbot_mjx.study import es, optimisers, pareto, robust, sampling, search, tables
+from wallbot_mjx.study import es, optimisers, pareto, robust, sampling, search, sweep, tables
 from wallbot_mjx.study.config import parse
 
 from test_sweep import fake_evaluate, final_files
@@ -104,6 +104,33 @@ def test_a_killed_search_resumes_to_the_same_files(method, tmp_path, monkeypatch
                       evaluate=lambda d, a, c: (resumed.append(len(d)), fake_evaluate(d, a, c))[1])
     assert sum(resumed) == OPTIONS.budget - 8 - 2 * options.batch  # only the missing generations ran
     assert final_files(tmp_path / "killed") == final_files(tmp_path / "whole")
+
+
+def _with_cell(text: str, column: str, value: str) -> str:
+    """CSV text with the first row's cell of `column` set to `value`."""
+    header, first, *rest = text.splitlines(keepends=True)
+    cells = first.rstrip("\r\n").split(",")
+    cells[header.rstrip("\r\n").split(",").index(column)] = value
+    return header + ",".join(cells) + first[len(first.rstrip("\r\n")):] + "".join(rest)
+
+
+@pytest.mark.parametrize("damage", ["cut mid-row", "cut at a row", "not a number", "other columns"])
+def test_a_damaged_generation_file_is_simulated_again(damage, searched, tmp_path):
+    """A generation file changed on disk is warned about by name and simulated again; the search
+    ends on the undisturbed search's files."""
+    copy = tmp_path / "copy"
+    shutil.copytree(searched[0], copy)
+    path = copy / "generations" / "generation_00002.csv"
+    text = path.read_text()
+    lines = text.splitlines(keepends=True)
+    damaged = {"cut mid-row": text[: len(text) - len(lines[-1]) // 2],
+               "cut at a row": "".join(lines[:-1]),
+               "not a number": _with_cell(text, "climb_speed_m_s", "oops"),
+               "other columns": text.replace("variant", "variety", 1)}[damage]
+    path.write_text(damaged)
+    with pytest.warns(sweep.DamagedChunkWarning, match="generation_00002.csv"):
+        run(copy)
+    assert final_files(copy) == final_files(searched[0])
 
 
 @pytest.mark.parametrize("method", ["es", "tpe-es"])

@@ -19,9 +19,13 @@ robust_results.csv (every variant's rows) and robustness.csv (the front off the 
 
 from __future__ import annotations
 
+import collections
+import csv
 import dataclasses
+import io
 import json
 import time
+import warnings
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -120,6 +124,9 @@ class Evaluator:
     def __call__(self, generation: int, points: list[dict]) -> list[dict]:
         """designs.csv-style rows of `points`, in order."""
         path = self.out / "generations" / f"generation_{generation:05d}.csv"
+        if path.exists() and (why := self._damage(path)):
+            warnings.warn(f"{path}: {why}; simulating the generation again", sweep.DamagedChunkWarning, stacklevel=2)
+            path.unlink()
         if path.exists():
             text = tables.read_csv(path)
             if (stored := self._check(path, text, points)) < len(points):  # a larger budget goes on
@@ -134,6 +141,27 @@ class Evaluator:
         self.designs += len(points)
         self.text_rows += text
         return self.table(text)
+
+    def _damage(self, path: Path) -> str | None:
+        """Why generation file `path` is not what a search wrote (not a CSV, other columns, a row
+        cut short, a cell that is no number, a design without all its variants), or None."""
+        columns = variant_columns(self.config)
+        try:
+            header, *rows = list(csv.reader(io.StringIO(path.read_text(), newline="")))
+        except (UnicodeDecodeError, ValueError, csv.Error):
+            return "not a CSV file"
+        if tuple(header) != columns:
+            return "its columns are not this search's"
+        if any(len(r) != len(columns) for r in rows):
+            return "a row is cut short"
+        try:
+            typed = [tables.typed(dict(zip(columns, r))) for r in rows]
+        except ValueError as err:
+            return f"a cell is not a number ({err})"
+        variants = collections.Counter(r["design_id"] for r in typed)
+        if any(n != len(self.config.inclinations_deg) * (1 + len(self.signs)) for n in variants.values()):
+            return "a design lacks some of its rows (cut short?)"
+        return None
 
     def _check(self, path: Path, text: list[dict], points: list[dict]) -> int:
         """How many of points the generation's file holds: all, or the first ones where the
