@@ -33,16 +33,16 @@ def _make_cpu_safe() -> None:
 _make_cpu_safe()
 
 
-def _import_mjx_quietly() -> None:
-    """mujoco.mjx prints 'Failed to import warp' to stdout when its optional Warp backend is
-    absent; that is expected here (the JAX backend is used) and would pollute our output."""
+def import_mjx_quietly() -> None:
+    """Imports mujoco.mjx, which prints 'Failed to import warp' to stdout when its optional Warp
+    backend is absent; that is expected here (the JAX backend is used) and would pollute our
+    output. Called where an MJX engine is first imported (engines.get, the bench command), not
+    on importing the package: MJX takes seconds to import, and `wallbot --help` none."""
     import contextlib
     import io
 
     with contextlib.redirect_stdout(io.StringIO()):
         import mujoco.mjx  # noqa: F401
 
-
-_import_mjx_quietly()
 
 __version__ = "0.1.0"

@@ -1,16 +1,32 @@
 """`wallbot COMMAND ...`: each command lives in its own module of this package, which provides
 `add_arguments(parser)` and `main(args) -> int` (arguments, a call into the library, printing);
-bad input ends as a one-line error. Only this package imports the command modules."""
+bad input ends as a one-line error. Only this package imports the command modules.
+
+A command module imports the library (JAX, MuJoCo, matplotlib: seconds) inside `main`, after its
+arguments are checked, so that `--help` and a one-line input error answer at once. The argument
+types and helpers every command shares are below the command table.
+"""
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
+import io
+import math
 import os
 import sys
+import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-COMMANDS = {
+if TYPE_CHECKING:
+    from wallbot_mjx.robot.design import Design
+
+DESCRIPTION = ("Design search for a four-legged suction-cup wall-climbing robot in MuJoCo: simulate a design, "
+               "sweep or search a design space, export the chosen design as MJCF. "
+               "`wallbot COMMAND --help` tells more.")
+COMMANDS = {  # name: (module, one line of help); one line per command
     "simulate": ("wallbot_mjx.cli.simulate", "run one design at one or more inclinations"),
     "sweep": ("wallbot_mjx.cli.sweep", "run a design sweep from a sweeps/*.toml config"),
     "search": ("wallbot_mjx.cli.search", "search a sweep's design space at a budget of simulations (TPE, NSGA-II, ...)"),
@@ -23,14 +39,18 @@ COMMANDS = {
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="wallbot", description=__doc__.splitlines()[0])
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser = argparse.ArgumentParser(prog="wallbot", description=DESCRIPTION)
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     argv = sys.argv[1:] if argv is None else argv
     chosen = next((a for a in argv if not a.startswith("-")), None)
     for name, (module, help_text) in COMMANDS.items():
-        command = sub.add_parser(name, help=help_text)
+        command = sub.add_parser(name, help=help_text, description=help_text,
+                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
         if name == chosen:
-            mod = importlib.import_module(module)
+            # quietly: a module that imports MJX at the top (bench) would print mujoco.mjx's
+            # 'Failed to import warp' where warp is absent (wallbot_mjx.import_mjx_quietly)
+            with contextlib.redirect_stdout(io.StringIO()):
+                mod = importlib.import_module(module)
             mod.add_arguments(command)
             command.set_defaults(func=mod.main)
     args = parser.parse_args(argv)
@@ -42,22 +62,103 @@ def main(argv=None) -> int:
         return 2
 
 
-def add_engine_argument(parser) -> None:
-    """--engine, shared by the commands that simulate many designs."""
+def _persistent_compile_cache() -> None:
+    """A second run with the same shapes reuses the first one's XLA programs (compiles of
+    30-60 s on a CPU). WALLBOT_JAX_CACHE names the folder; an empty value turns it off. Set
+    through JAX's environment variables, read when JAX is first imported: a command that never
+    needs JAX never imports it."""
+    folder = os.environ.get("WALLBOT_JAX_CACHE", str(Path.home() / ".cache" / "wallbot_mjx" / "jax"))
+    if not folder:
+        return
+    settings = {"jax_compilation_cache_dir": folder, "jax_persistent_cache_min_compile_time_secs": 1.0}
+    if "jax" in sys.modules:  # started already (a test calling main): its config is live
+        import jax
+
+        for key, value in settings.items():
+            jax.config.update(key, value)
+    else:
+        for key, value in settings.items():
+            os.environ.setdefault(key.upper(), str(value))
+
+
+# Arguments the commands share: argparse types (a bad value is argparse's one-line error,
+# before anything is imported) and the options of more than one command.
+
+
+def inclination(text: str) -> float:
+    """An argparse type: a climb angle in [0, 180] degrees (0 floor, 90 wall, 180 ceiling)."""
+    angle = _number(text)
+    if not 0.0 <= angle <= 180.0:
+        raise argparse.ArgumentTypeError(f"{text} deg is outside [0, 180] (0 floor, 90 vertical wall, 180 ceiling)")
+    return angle
+
+
+def positive(text: str) -> float:
+    """An argparse type: a finite number > 0."""
+    value = _number(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+    return value
+
+
+def _number(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text}")
+    return value
+
+
+def add_set_argument(parser) -> None:
+    """--set KEY=VALUE ...: repeated and space-separated pairs add up (design.parse_overrides
+    refuses a key given twice)."""
+    parser.add_argument("--set", action="extend", nargs="+", default=[], metavar="KEY=VALUE",
+                        help="override design fields: --set a1_m=0.08 material=carbon_fibre, or --set repeated; "
+                             "each field once")
+
+
+def add_engine_argument(parser, what: str = "") -> None:
+    """--engine, shared by the commands that simulate; `what` says what the engine computes there."""
     from wallbot_mjx.engines import ENGINES
 
     parser.add_argument("--engine", default="auto", choices=("auto", *ENGINES),
-                        help="auto: Warp on a CUDA GPU where warp is installed, MJX on another accelerator, "
-                             "MuJoCo C where JAX runs on the CPU (the fastest there)")
+                        help=f"{what}auto: MuJoCo C where JAX runs on the CPU (seconds; the fastest there), "
+                             "Warp on a CUDA GPU where warp is installed, MJX on another accelerator")
 
 
-def _persistent_compile_cache() -> None:
-    """A second run with the same shapes reuses the first one's XLA programs (compiles of
-    30-60 s on a CPU). WALLBOT_JAX_CACHE names the folder; an empty value turns it off."""
-    folder = os.environ.get("WALLBOT_JAX_CACHE", str(Path.home() / ".cache" / "wallbot_mjx" / "jax"))
-    if folder:
-        import jax
+# MJX-JAX lets a foot held by fewer newtons than this float off the wall where MuJoCo C holds it
+# (README, "Surfaces, end effectors and payload": claws on rough concrete or bark, 4-8 N; 20 N holds in both).
+MJX_WEAK_HOLD_N = 20.0
 
-        jax.config.update("jax_compilation_cache_dir", folder)
-        jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
 
+def engine_name(name: str) -> str:
+    """The engine `name` stands for ('auto' resolved: engines.auto_name)."""
+    from wallbot_mjx import engines
+
+    return engines.auto_name() if name == "auto" else name
+
+
+def starting(engine: str, runs: str) -> float:
+    """A progress line on stderr before an engine runs: what runs, and what its first run costs (the
+    MJX engines compile for minutes on a CPU, cached on disk for the next run of the same shapes;
+    MuJoCo C's metrics fold for seconds). Returns the time it started."""
+    cost = {"mujoco_c": "seconds", "mjx": "1-3 min to compile on a CPU the first time, then cached",
+            "warp": "a minute or more of kernel builds the first time"}[engine]
+    print(f"simulating {runs} on {engine} ({cost}) ...", file=sys.stderr, flush=True)
+    return time.perf_counter()
+
+
+def warn_weak_hold(design: Design, engine: str) -> None:
+    """A warning on stderr where the MJX-JAX engine runs a claw or magnet whose hold on this surface
+    is too weak for it (MJX_WEAK_HOLD_N)."""
+    if engine != "mjx" or design.effector == "suction_cup":
+        return
+    from wallbot_mjx.robot.design import Params
+
+    hold = float(Params.from_designs(design).effector_hold_n)
+    if hold < MJX_WEAK_HOLD_N:
+        print(f"warning: a {design.effector} on {design.surface} holds {hold:.3g} N; MJX-JAX lets a foot held by "
+              f"under {MJX_WEAK_HOLD_N:g} N float off the wall where MuJoCo C holds it: judge it with "
+              "--engine mujoco_c", file=sys.stderr)

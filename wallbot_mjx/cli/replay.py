@@ -1,28 +1,34 @@
-"""`wallbot replay models/<name> [--inclination DEG]`: the export in MuJoCo C beside its MJX prediction."""
+"""`wallbot replay models/<name> [--inclination DEG]`: the export in MuJoCo C beside its prediction."""
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
 
-from wallbot_mjx.engines.fold import METRICS
-from wallbot_mjx.export import layout
-from wallbot_mjx.export.replay import replay_folder
-from wallbot_mjx.study.tables import text_table
+from wallbot_mjx.cli import inclination
 
 
 def add_arguments(parser) -> None:
     parser.add_argument("folder", help="an export folder (models/<name>/)")
-    parser.add_argument("--inclination", type=float, help="climb angle, deg (default: the scene's gravity)")
+    parser.add_argument("--inclination", type=inclination, help="climb angle, deg (default: the scene's gravity)")
     parser.add_argument("--out", help="also write the records here as JSON (metrics.json's format)")
 
 
 def main(args) -> int:
+    from wallbot_mjx.engines.fold import METRICS
+    from wallbot_mjx.export import layout
+    from wallbot_mjx.export.replay import replay_folder
+    from wallbot_mjx.study.tables import text_table
+
     (row,) = replay_folder(args.folder, args.inclination)
     predicted = json.loads((Path(args.folder) / layout.METRICS_JSON).read_text())
-    mjx_row = next((r for r in predicted if abs(r["inclination_deg"] - row["inclination_deg"]) < 1e-6), None)
-    header = ["metric", "MuJoCo C"] + (["MJX (metrics.json)"] if mjx_row else [])
-    print(text_table(header, [[key, row[key]] + ([mjx_row[key]] if mjx_row else []) for key in METRICS]))
+    other = next((r for r in predicted if abs(r["inclination_deg"] - row["inclination_deg"]) < 1e-6), None)
+    header = ["metric", "replay (MuJoCo C)"]
+    if other:
+        header.append(f"prediction ({other.get('engine', 'mjx')}, metrics.json)")
+    else:
+        print(f"metrics.json has no prediction at {row['inclination_deg']:g} deg: the replay alone")
+    print(text_table(header, [[key, row[key]] + ([other.get(key)] if other else []) for key in METRICS]))
     if args.out:
         Path(args.out).write_text(json.dumps([row], indent=2) + "\n")
     return 0

@@ -4,25 +4,30 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from wallbot_mjx import engines
-from wallbot_mjx.cli import add_engine_argument
-from wallbot_mjx.export.report import REPORT_MD, render
-from wallbot_mjx.study import robust, search
+from wallbot_mjx.cli import add_engine_argument, engine_name, starting
 
 
 def add_arguments(parser) -> None:
+    from wallbot_mjx.study.robust import ROBUSTNESS_CSV
+
     parser.add_argument("folder", help="a results folder (results/<name>/)")
     parser.add_argument("--design", type=int, help="design_id to report (default: the fastest on the front)")
-    parser.add_argument("--out", help=f"Markdown file (default: <folder>/{REPORT_MD})")
+    parser.add_argument("--out", help="Markdown file (default: <folder>/report.md)")
     parser.add_argument("--robust", action="store_true",
                         help="first re-run the front at 30, 60, 75 deg and under manufacturing and payload "
-                             f"tolerances ({robust.ROBUSTNESS_CSV}); the report says which designs stay feasible")
-    add_engine_argument(parser)
+                             f"tolerances ({ROBUSTNESS_CSV}); the report says which designs stay feasible")
+    add_engine_argument(parser, "with --robust, the re-runs; ")
 
 
 def main(args) -> int:
+    from wallbot_mjx import engines
+    from wallbot_mjx.export.report import REPORT_MD, render
+    from wallbot_mjx.study import search
+
     if args.robust:
-        search.reevaluate_folder(args.folder, engines.choose(args.engine))
+        engine = engine_name(args.engine)
+        starting(engine, "the front's designs off the nominal point")
+        search.reevaluate_folder(args.folder, engines.get(engine))
     out = Path(args.out) if args.out else Path(args.folder) / REPORT_MD
     text = render(args.folder, args.design, out)
     out.write_text(text)

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from wallbot_mjx import engines
 from wallbot_mjx.cli import add_engine_argument
 from wallbot_mjx.study import config as sweep_config
 from wallbot_mjx.study.search import DEFAULT_METHODS, METHOD_NAMES, SearchOptions, run_search
@@ -12,7 +11,7 @@ from wallbot_mjx.study.search import DEFAULT_METHODS, METHOD_NAMES, SearchOption
 
 def add_arguments(parser) -> None:
     parser.add_argument("config", help="sweep file whose design space, climbs and constraints to search")
-    parser.add_argument("--out", help="results folder (default: results/<name>-search/)")
+    parser.add_argument("--out", help="results folder (default: results/<name>-search/); resumes the search there")
     defaults = SearchOptions()
     by_budget = ", ".join(f"{name} from {start}" for start, name in DEFAULT_METHODS[1:])
     parser.add_argument("--method", choices=METHOD_NAMES,
@@ -20,12 +19,15 @@ def add_arguments(parser) -> None:
                              "simulation or, with --robust, its variants' too: the best at the budgets measured, README)")
     parser.add_argument("--budget", type=int, default=defaults.budget,
                         help="simulations in all, the initial sample's included")
-    for key in ("members", "pairs"):
-        parser.add_argument(f"--{key}", type=int, default=getattr(defaults, key),
-                            help="es and cmaes members; es pairs; a generation is members x (2 pairs + 1) designs")
-    for key in ("sigma", "learning_rate"):
-        parser.add_argument(f"--{key.replace('_', '-')}", dest=key, type=float, default=getattr(defaults, key),
-                            help="es only")
+    parser.add_argument("--members", type=int, default=defaults.members,
+                        help="es and cmaes: scalarisations of the two objectives searched side by side, their "
+                             "weights evenly spread; a generation is members x (2 pairs + 1) designs")
+    parser.add_argument("--pairs", type=int, default=defaults.pairs,
+                        help="es: antithetic perturbation pairs per member and generation")
+    parser.add_argument("--sigma", type=float, default=defaults.sigma,
+                        help="es: perturbation size in the unit cube of the design space")
+    parser.add_argument("--learning-rate", dest="learning_rate", type=float, default=defaults.learning_rate,
+                        help="es: step size of the update")
     parser.add_argument("--robust", action="store_true",
                         help="judge each design by its worst case over manufacturing and payload tolerances "
                              "(run in the same batch), and re-evaluate the front at unseen angles (robustness.csv)")
@@ -34,6 +36,8 @@ def add_arguments(parser) -> None:
 
 def main(args) -> int:
     config = sweep_config.load(args.config)
+    from wallbot_mjx import engines
+
     options = SearchOptions(args.method, args.budget, args.members, args.pairs, args.sigma, args.learning_rate,
                             args.robust)
     out = Path(args.out or Path("results") / f"{config.name}-search")

@@ -3,36 +3,38 @@
 from __future__ import annotations
 
 import json
+import sys
+import time
 from pathlib import Path
 
-from wallbot_mjx import engines
-from wallbot_mjx.engines import fold
-from wallbot_mjx.engines.fold import RunConfig
-from wallbot_mjx.engines.mjx import simulate
+from wallbot_mjx.cli import (add_engine_argument, add_set_argument, engine_name, inclination, positive, starting,
+                             warn_weak_hold)
 from wallbot_mjx.robot.design import Design, parse_overrides
-from wallbot_mjx.robot.spec import check_inclinations
-from wallbot_mjx.study.plots import write_traces
-from wallbot_mjx.study.tables import text_table
 
 TRACE_EVERY = 10  # one plot point per 20 ms
-CROSSING = ("crossed", "crossing_time_s", "crossing_delay_s")  # shown with an obstacle
+CROSSING = ("crossed", "obstacle_reached_s", "crossing_time_s", "crossing_delay_s")  # shown with an obstacle
 MOTION = ("speed_m_s", "lateral_drift_m_s", "heading_error_deg", "yaw_rate_deg_s")  # shown off the straight climb
 TABLE = ("climb_speed_m_s", "mean_power_w", "servo_power_w", "energy_per_m_j", "slip_m", "fell", "peeled",
          "peak_torque_ratio", "min_adhesion_margin", "endurance_s")
+# The margins against the data file's safety factors ([safety_factors]), as the sweep's constraints hold them.
+MARGINS = {"min_adhesion_margin": "combined", "min_shear_margin": "shear", "min_pull_off_margin": "pull_off"}
 
 
 def add_arguments(parser):
     parser.add_argument("--design", type=Path, help="design TOML ([design] table); default: the baseline")
-    parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="override design fields")
-    parser.add_argument("--inclination", nargs="+", type=float, default=[90.0],
+    add_set_argument(parser)
+    parser.add_argument("--inclination", nargs="+", type=inclination, default=[90.0],
                         help="climb angles in degrees: 0 floor, 90 vertical wall, 180 ceiling")
     parser.add_argument("--heading", type=float, metavar="DEG",
                         help="direction of travel in the wall plane: 0 up-slope, 90 right, 180 down-slope")
     parser.add_argument("--turn", type=float, metavar="DEG_PER_S",
                         help="turn in place about the wall normal at this yaw rate (counter-clockwise > 0)")
-    parser.add_argument("--duration", type=float, default=12.0, help="simulated seconds")
+    parser.add_argument("--duration", type=positive, default=12.0,
+                        help="simulated seconds: the first gait cycle is warm-up, then whole cycles are measured")
     parser.add_argument("--hold", action="store_true", help="all cups attached, no gait: report the drift")
-    parser.add_argument("--out", type=Path, default=Path("results/simulate"))
+    add_engine_argument(parser)
+    parser.add_argument("--out", type=Path, default=Path("results/simulate"),
+                        help="folder for metrics.json, trace.npz and the plots")
 
 
 def main(args) -> int:
@@ -42,24 +44,62 @@ def main(args) -> int:
         design = design.replace(heading_deg=args.heading)
     if args.turn is not None:
         design = design.replace(turn_deg_s=args.turn, stride_m=0.0)
-    angles = check_inclinations(args.inclination)
-    if not args.duration > 0:
-        raise ValueError(f"duration: must be > 0, got {args.duration}")
+    angles = list(dict.fromkeys(args.inclination))
+
+    from wallbot_mjx import engines
+    from wallbot_mjx.engines import fold
+    from wallbot_mjx.engines.fold import RunConfig
+
     cfg = RunConfig(duration_s=args.duration, hold=args.hold, trace_every=TRACE_EVERY)
-    if design.obstacle == "none":
-        out, trace = simulate(design, angles, cfg)
-    else:  # MJX runs a flat wall only: MuJoCo C runs the obstacle's scene, without trace rows (no plots)
-        batch, trace = engines.get("mujoco_c")([design], angles, cfg)
-        out = {k: v[0] for k, v in batch.items()}
-    rows = fold.records(out, angles, design)
+    fold.check_duration(design, cfg)
+    engine = engine_name(args.engine)
+    if engine != "mujoco_c":
+        engines.refuse_obstacles([design], engine)
+    warn_weak_hold(design, engine)
+    start = starting(engine, f"1 design x {len(angles)} inclination{'s' * (len(angles) > 1)} x {args.duration:g} s")
+    batch, trace = engines.get(engine)([design], angles, cfg)
+    print(f"done in {time.perf_counter() - start:.1f} s", file=sys.stderr)
+    out = {k: v[0] for k, v in batch.items()}
+    rows = fold.records(out, angles, design, engine)
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "metrics.json").write_text(json.dumps(rows, indent=2) + "\n")
-    shown = TABLE[:1] + MOTION + TABLE[1:] if design.heading_deg or design.turn_deg_s else TABLE
-    shown += CROSSING if design.obstacle != "none" else ()
-    print(text_table(["incl_deg", *shown], [[row["inclination_deg"]] + [row[k] for k in shown] for row in rows]))
+    print_table(rows, design)
     if trace is None:
-        print(f"wrote {args.out / 'metrics.json'}")
+        print(f"wrote {args.out / 'metrics.json'} (the {engine} engine records no trace: no plots)")
         return 0
-    write_traces(trace, angles, args.out)
+    from wallbot_mjx.study.plots import write_traces
+
+    write_traces({k: v[0] for k, v in trace._asdict().items()}, rows, design, args.out, args.hold)
     print(f"wrote {args.out / 'metrics.json'} and plots in {args.out}")
     return 0
+
+
+def print_table(rows: list[dict], design: Design) -> None:
+    """The run's table, then a line per angle for a fall and for each margin below its safety factor."""
+    from wallbot_mjx.robot import components
+    from wallbot_mjx.study.tables import display, text_table
+
+    shown = TABLE[:1] + MOTION + TABLE[1:] if design.heading_deg or design.turn_deg_s else TABLE
+    shown += CROSSING if design.obstacle != "none" else ()
+    factors = components.catalogue()["safety_factors"]
+    notes = []
+    cells = []
+    for row in rows:
+        low = {k for k, name in MARGINS.items() if row[k] is not None and row[k] < factors[name]}
+        cells.append([row["inclination_deg"]] + [_cell(row, k) + (" !" if k in low else "") for k in shown])
+        angle = f"{row['inclination_deg']:g}°"
+        if row["fell"]:
+            notes.append(f"{angle}: fell at {display(row['fell_at_s'])} s: no rates or margins (–)")
+        notes += [f"{angle}: {k} {row[k]:.3g} is below its safety factor {factors[name]:g}" + (" (!)" if k in shown else "")
+                  for k, name in MARGINS.items() if k in low]
+    print(text_table(["incl_deg", *shown], cells))
+    for note in notes:
+        print(note)
+
+
+def _cell(row: dict, key: str) -> str:
+    from wallbot_mjx.study.tables import display
+
+    if key == "crossed" and row[key] is None:
+        return "not reached"
+    return display(row[key])

@@ -4,11 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from wallbot_mjx import engines
 from wallbot_mjx.cli import add_engine_argument
-from wallbot_mjx.engines import distributed
 from wallbot_mjx.study import config as sweep_config
-from wallbot_mjx.study.sweep import run_sweep, summary
 
 
 def add_arguments(parser) -> None:
@@ -22,6 +19,10 @@ def add_arguments(parser) -> None:
 
 def main(args) -> int:
     config = sweep_config.load(args.config)
+    from wallbot_mjx import engines
+    from wallbot_mjx.engines import distributed
+    from wallbot_mjx.study.sweep import run_sweep, summary
+
     distributed.initialize(args.coordinator, args.processes, args.process_id)
     out = Path(args.out or Path("results") / config.name)
     table = run_sweep(config, out, engines.choose(args.engine))

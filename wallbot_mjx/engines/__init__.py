@@ -18,6 +18,8 @@ import importlib
 import importlib.util
 from typing import Callable
 
+from wallbot_mjx import import_mjx_quietly
+
 ENGINES = {"mjx": "wallbot_mjx.engines.mjx", "mujoco_c": "wallbot_mjx.engines.mujoco_c",
            "warp": "wallbot_mjx.engines.warp"}
 
@@ -26,6 +28,8 @@ def get(name: str) -> Callable:
     """The simulate_batch of engine `name`, importing its module; ValueError if it cannot run here."""
     if name not in ENGINES:
         raise ValueError(f"engine {name!r}: choose one of 'auto', {', '.join(map(repr, ENGINES))}")
+    if name != "mujoco_c":
+        import_mjx_quietly()
     try:
         module = importlib.import_module(ENGINES[name])
     except ImportError as err:  # an optional backend (warp) that is not installed

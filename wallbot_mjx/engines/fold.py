@@ -1,8 +1,12 @@
 """The shared metrics fold: what one physics step leaves behind (`Observation`), folded step by
 step into the run's totals (`accumulate`) and turned into the metrics a designer reads
 (`summarize`). Every engine feeds it: MJX inside its rollout, MuJoCo C and Warp from their
-recordings, so the engines differ only in the physics, never in how a run is judged.
+recordings (`fold_steps`), so the engines differ only in the physics, never in how a run is judged.
 One robot, scalars and (4,)-per-cup arrays; the engines vmap it.
+
+A run that fell, or that measured no whole gait cycle, has no rates and no margins: every
+metric of WINDOW_METRICS is NaN there (None in metrics.json), never a best-case default;
+`fell_at_s` says when it fell.
 """
 
 from __future__ import annotations
@@ -10,6 +14,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -71,6 +76,17 @@ class Accumulator(NamedTuple):
     battery_peak_a: jnp.ndarray
     reached_s: jnp.ndarray  # when the body's front cups reached the obstacle (terrain.crossing_places); inf before
     cleared_s: jnp.ndarray  # when its rear cups had cleared it; inf before
+    fell_at_s: jnp.ndarray  # when the run first met a fall condition; inf before
+
+
+class Trace(NamedTuple):
+    """Rows every `trace_every` steps (the last step of each frame of RunConfig.trace_every)."""
+
+    time_s: jnp.ndarray  # (n,) after the step
+    body_pos: jnp.ndarray  # (n, 3)
+    power_w: jnp.ndarray  # (n,)
+    vacuum: jnp.ndarray  # (n, 4) each cup's vacuum (a claw's or magnet's engagement) as a fraction of full
+    attached: jnp.ndarray  # (n, 4)
 
 
 class Observation(NamedTuple):
@@ -137,7 +153,8 @@ def initial_accumulator(faces, reachable) -> Accumulator:
         measured_steps=jnp.zeros((), jnp.int32), torque_sq=jnp.zeros(N_SERVOS), leading=jnp.ones(N_SERVOS, bool),
         above_lead=jnp.zeros(N_SERVOS, jnp.int32), above_run=jnp.zeros(N_SERVOS, jnp.int32),
         above_longest=jnp.zeros(N_SERVOS, jnp.int32), current_peak_a=jnp.zeros(()), current_sq=jnp.zeros(()),
-        battery_peak_a=jnp.zeros(()), reached_s=jnp.asarray(jnp.inf), cleared_s=jnp.asarray(jnp.inf))
+        battery_peak_a=jnp.zeros(()), reached_s=jnp.asarray(jnp.inf), cleared_s=jnp.asarray(jnp.inf),
+        fell_at_s=jnp.asarray(jnp.inf))
 
 
 def accumulate(p: Params, cfg: RunConfig, acc: Accumulator, obs: Observation):
@@ -199,8 +216,24 @@ def accumulate(p: Params, cfg: RunConfig, acc: Accumulator, obs: Observation):
         battery_peak_a=jnp.maximum(acc.battery_peak_a, gate * battery),
         reached_s=jnp.minimum(acc.reached_s, jnp.where(body_wall >= reach, after, jnp.inf)),
         cleared_s=jnp.minimum(acc.cleared_s, jnp.where(body_wall >= clear, after, jnp.inf)),
+        fell_at_s=jnp.minimum(acc.fell_at_s, jnp.where(fell, after, jnp.inf)),
     )
     return acc, attached, watts.total
+
+
+def fold_steps(p: Params, cfg: RunConfig, faces, steps: Observation):
+    """summarize of one recorded run: the cup faces at the start (4, 3) and one Observation per step
+    (leaves with a leading (n,) axis) through accumulate, as the MJX rollout folds its steps.
+    Returns (metrics dict of scalars, Trace of every cfg.trace_every-th step, or None)."""
+    first = initial_accumulator(faces, jnp.ones(ik.N_LEGS, bool))
+
+    def step(acc, obs):
+        acc, attached, watts = accumulate(p, cfg, acc, obs)
+        return acc, Trace(obs.t + TIMESTEP_S, obs.torso_pos, watts, obs.vacuum, attached) if cfg.trace_every else None
+
+    acc, rows = jax.lax.scan(step, first, steps)
+    trace = jax.tree.map(lambda r: r[cfg.trace_every - 1::cfg.trace_every], rows) if cfg.trace_every else None
+    return summarize(p, acc, *window(p, cfg)), trace
 
 
 # The keys of metrics.json / results.csv, in order, with what they mean.
@@ -219,6 +252,7 @@ METRICS = {
     "cost_of_transport": "mean_power_w / (mass * g * speed_m_s) (inf if it does not advance)",
     "slip_m": "largest travel of one cup along the wall while it had to hold",
     "fell": "the body left the wall, slid 0.2 m below its path, tilted past 45 deg or went NaN",
+    "fell_at_s": "when it fell (None if it did not); after a fall every rate and margin is None",
     "peeled": "a cup that had to hold lost its seal",
     "min_attached_cups": "fewest cups attached at any moment after the first 0.1 s",
     "peak_torque_ratio": "largest servo torque over its stall torque (1 = stalled)",
@@ -239,17 +273,29 @@ METRICS = {
     "mass_kg": "total mass",
     "cup_force_n": "holding force of one cup (claw, magnet) at full vacuum (engagement)",
     "max_payload_kg": "heaviest payload carried with the smallest shear, pull-off and combined margins at the data "
-                      "file's safety factors: margins scaled by weight (limits.max_payload_kg); 0 if it fell or peeled",
+                      "file's safety factors: margins scaled by weight (limits.max_payload_kg); 0 if it peeled",
     "cycle_period_s": "gait cycle actually run (stretched if the vacuum or swing needs it)",
     "measured_s": "length of the measurement window",
     "reachable": "every IK target of the run was reachable within the servo range",
     "finite": "the simulation stayed finite",
     "crossed": "the body passed the obstacle (its rear cups beyond it) with three cups attached throughout, no "
-               "peel and no fall (without an obstacle: the run kept three cups and did not fall)",
+               "peel and no fall; None: its front cups never reached the obstacle (without an obstacle: the run "
+               "kept three cups and did not fall)",
+    "obstacle_reached_s": "when the front cups reached the obstacle (None without one, or if they never did)",
     "crossing_time_s": "time from the front cups reaching the obstacle to the rear cups clearing it "
                        "(None without an obstacle or if it did not cross)",
     "crossing_delay_s": "crossing_time_s minus the gait's time over the same distance on a flat wall",
 }
+
+
+# Measured over the window: undefined (NaN) where the run fell or the window holds no whole gait cycle.
+WINDOW_METRICS = (
+    "climb_speed_m_s", "speed_m_s", "lateral_drift_m_s", "heading_error_deg", "yaw_rate_deg_s", "mean_power_w",
+    "servo_power_w", "pump_power_w", "valve_power_w", "electronics_power_w", "energy_per_m_j", "cost_of_transport",
+    "slip_m", "peak_torque_ratio", "min_adhesion_margin", "min_shear_margin", "min_pull_off_margin",
+    "rms_torque_ratio", "time_above_continuous_s", "servo_current_peak_a", "servo_current_rms_a",
+    "regulator_peak_ratio", "regulator_continuous_ratio", "battery_current_peak_a", "battery_current_ratio",
+    "endurance_s", "climb_height_per_charge_m", "max_payload_kg", "crossing_time_s", "crossing_delay_s")
 
 
 def summarize(p: Params, acc, start, end) -> dict:
@@ -281,7 +327,8 @@ def summarize(p: Params, acc, start, end) -> dict:
     crossing = jnp.where(obstacle & crossed, acc.cleared_s - acc.reached_s, jnp.nan)
     reach, clear = terrain.crossing_places(p, ik.stance_feet(p)[:, :2])
     flat_time = (clear - reach) * gait.timing(p).cycle / jnp.maximum(p.stride_m, 1e-9)
-    return {
+    undefined = acc.fell | ~finite | (acc.measured_steps == 0)
+    out = {
         "climb_speed_m_s": climb,
         "speed_m_s": speed,
         "lateral_drift_m_s": across / span,
@@ -315,20 +362,25 @@ def summarize(p: Params, acc, start, end) -> dict:
         "climb_height_per_charge_m": endurance * jnp.maximum(climb, 0.0),
         "mass_kg": total_mass,
         "cup_force_n": adhesion.cup_force_n(p),
-        "max_payload_kg": jnp.where(acc.fell | ~finite | acc.peeled, 0.0, limits.max_payload_kg(
+        "max_payload_kg": jnp.where(acc.peeled, 0.0, limits.max_payload_kg(
             p, acc.min_shear_margin, acc.min_pull_off_margin, acc.min_load_factor)),
         "cycle_period_s": gait.timing(p).cycle,
         "measured_s": end - start,
         "reachable": acc.reachable,
         "finite": finite,
         "crossed": crossed,
+        "obstacle_reached_s": jnp.where(obstacle, acc.reached_s, jnp.nan),
         "crossing_time_s": crossing,
         "crossing_delay_s": crossing - flat_time,
+        "fell_at_s": acc.fell_at_s,
     }
+    return {key: jnp.where(undefined, jnp.nan, value) if key in WINDOW_METRICS else value
+            for key, value in out.items()}
 
 
-def records(out: dict, inclinations_deg, design) -> list[dict]:
-    """metrics.json rows: one per inclination, JSON-ready (inf -> None), with the design's fields.
+def records(out: dict, inclinations_deg, design, engine: str) -> list[dict]:
+    """metrics.json rows: one per inclination, JSON-ready (NaN and inf -> None; `crossed` with its
+    third state, crossed_state), with the engine that ran them and the design's fields.
 
     out: metric -> array (n_inclinations,), as `simulate` returns."""
     rows = []
@@ -337,6 +389,38 @@ def records(out: dict, inclinations_deg, design) -> list[dict]:
         for key in METRICS:
             value = np.asarray(out[key])[i].item()
             row[key] = None if isinstance(value, float) and not math.isfinite(value) else value
+        row["crossed"] = crossed_state(row["crossed"], row["obstacle_reached_s"], design.obstacle)
+        row["engine"] = engine
         row["design"] = design.to_dict()
         rows.append(row)
     return rows
+
+
+def crossed_state(crossed, reached_s, obstacle: str) -> bool | None:
+    """The `crossed` metric as a row holds it: True or False, or None where the design has an
+    obstacle that its front cups never reached (reached_s None or not finite): not reached."""
+    if obstacle != "none" and (reached_s is None or not math.isfinite(reached_s)):
+        return None
+    return bool(crossed)
+
+
+def shortest_duration_s(designs, cfg: RunConfig) -> float:
+    """The shortest duration (s) that measures something for every design (a Design or a list):
+    cfg.warmup_cycles gait cycles of warm-up and one whole cycle (hold mode: past HOLD_SETTLE_S)."""
+    if cfg.hold:
+        return HOLD_SETTLE_S + TIMESTEP_S
+    cycle = float(np.max(np.asarray(gait.timing(Params.from_designs(designs)).cycle)))
+    return (cfg.warmup_cycles + 1) * cycle
+
+
+def check_duration(designs, cfg: RunConfig, where: str = "duration") -> None:
+    """ValueError, one line naming the shortest valid duration, if cfg's run measures no whole gait
+    cycle of some design: its metrics would all be None."""
+    shortest = shortest_duration_s(designs, cfg)
+    if cfg.n_steps * TIMESTEP_S < shortest - 1e-6:
+        what = (f"the robot settles on its cups for the first {HOLD_SETTLE_S:g} s" if cfg.hold else
+                f"{cfg.warmup_cycles} gait cycle of {shortest / (cfg.warmup_cycles + 1):.4g} s is warm-up, "
+                "and the metrics need one whole cycle more")
+        step = TIMESTEP_S * max(cfg.trace_every, 1)  # n_steps keeps whole trace frames
+        shortest = math.ceil(shortest / step - 1e-6) * step
+        raise ValueError(f"{where}: {cfg.duration_s:g} s measures nothing ({what}); give at least {shortest:.4g} s")

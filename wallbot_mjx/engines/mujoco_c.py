@@ -26,7 +26,6 @@ import os
 from typing import Iterator, NamedTuple
 
 import jax
-import jax.numpy as jnp
 import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
@@ -172,8 +171,8 @@ def roll(runner: mj_rollout.Rollout, models: list[mujoco.MjModel], states: np.nd
 
 @functools.cache
 def _metrics_batch(cfg: RunConfig):
-    """jit of (params (B,), start faces (B, 4, 3), observations (B, n, ...)) -> metrics (B,)."""
-    return jax.jit(jax.vmap(lambda p, faces, steps: recorded_metrics(p, cfg, faces, steps)))
+    """jit of (params (B,), start faces (B, 4, 3), observations (B, n, ...)) -> (metrics (B,), trace (B, rows) or None)."""
+    return jax.jit(jax.vmap(lambda p, faces, steps: fold.fold_steps(p, cfg, faces, steps)))
 
 
 def _pad(tree, size: int):
@@ -185,7 +184,8 @@ def simulate_batch(designs: list[Design], inclinations_deg, cfg: RunConfig = Run
                    threads: int | None = None):
     """The engine: every design at every inclination on `threads` (default: every core this process
     may run on, so that sweeps run side by side under taskset each get their own): (metrics dict of
-    numpy arrays (n_designs, n_inclinations), None); no trace rows (cfg.trace_every is ignored)."""
+    numpy arrays (n_designs, n_inclinations), fold.Trace with leaves (n_designs, n_inclinations,
+    rows, ...), or None without cfg.trace_every)."""
     designs = list(designs)
     angles = np.asarray(inclinations_deg, np.float32).reshape(-1)  # as simulate_batch passes them
     # A chunk's runs share their MjData, so their models one layout: an obstacle adds geometry.
@@ -199,12 +199,14 @@ def simulate_batch(designs: list[Design], inclinations_deg, cfg: RunConfig = Run
                  for group in by_obstacle.values() for i in range(0, len(group), chunk)]
     position = {d: i for i, d in enumerate(unique)}
     rows = np.array([position[d] for d in designs], int)
-    return {k: np.concatenate([part[k] for part in parts])[rows] for k in parts[0]}, None
+    metrics, traces = zip(*parts)
+    trace = jax.tree.map(lambda *each: np.concatenate(each)[rows], *traces) if cfg.trace_every else None
+    return {k: np.concatenate([part[k] for part in metrics])[rows] for k in metrics[0]}, trace
 
 
-def _chunk(runner: mj_rollout.Rollout, designs: list[Design], angles: np.ndarray, cfg: RunConfig, size: int) -> dict:
-    """Metrics (n_designs, n_angles) of designs at angles (k,), their metrics in a batch padded
-    to `size` designs."""
+def _chunk(runner: mj_rollout.Rollout, designs: list[Design], angles: np.ndarray, cfg: RunConfig, size: int):
+    """(metrics (n_designs, n_angles), trace (n_designs, n_angles, rows, ...) or None) of designs at
+    angles (k,), their metrics in a batch padded to `size` designs."""
     k = len(angles)
     params = [Params.from_designs(d) for d in designs]
     tables = [open_loop(p, cfg.n_steps, cfg.hold) for p in params]
@@ -223,8 +225,9 @@ def _chunk(runner: mj_rollout.Rollout, designs: list[Design], angles: np.ndarray
     observed = [observations(params[j], tables[j], recording(m, first[i], states[i], sensordata[i]), vacuum[i])
                 for i, (m, j) in enumerate(zip(models, runs))]
     stacked = jax.tree.map(lambda *each: np.stack(each), *observed)
-    out = _metrics_batch(cfg)(*_pad((run_params, *stacked), size * k))
-    return {key: np.asarray(v)[: len(models)].reshape(len(designs), k) for key, v in out.items()}
+    out, trace = _metrics_batch(cfg)(*_pad((run_params, *stacked), size * k))
+    mine = lambda v: np.asarray(v)[: len(models)].reshape(len(designs), k, *np.shape(v)[1:])  # noqa: E731
+    return {key: mine(v) for key, v in out.items()}, (None if trace is None else jax.tree.map(mine, trace))
 
 
 def closed_loop(runner: mj_rollout.Rollout, models: list[mujoco.MjModel], start: np.ndarray, control: np.ndarray,
@@ -351,8 +354,6 @@ def observations(p: Params, table: OpenLoop, rec: Recording, vacuum: np.ndarray 
 @functools.partial(jax.jit, static_argnums=1)
 def recorded_metrics(p: Params, cfg: RunConfig, faces, steps: fold.Observation) -> dict:
     """fold.summarize of one run from observations(): the same fold.accumulate as the MJX rollout."""
-    first = fold.initial_accumulator(faces, jnp.ones(ik.N_LEGS, bool))
-    acc = jax.lax.scan(lambda acc, obs: (fold.accumulate(p, cfg, acc, obs)[0], None), first, steps)[0]
-    return fold.summarize(p, acc, *fold.window(p, cfg))
+    return fold.fold_steps(p, cfg._replace(trace_every=0), faces, steps)[0]
 
 

@@ -4,7 +4,7 @@
     scene.xml    includes robot.xml; the wall, the wall contact pairs, gravity, lights
     gait.csv     time_s, every actuator's control (actuator order), gravity_scale; a row per step
     design.toml  the design
-    metrics.json this tool's prediction (MJX), as `wallbot simulate` writes it
+    metrics.json the prediction of the engine export ran (its `engine`), as `wallbot simulate` writes it
 """
 
 from __future__ import annotations

@@ -5,10 +5,11 @@ start keyframe), `scene.xml` (includes the robot; adds the wall, the wall contac
 gravity for the inclination, lights), `gait.csv` (every actuator's control at every
 physics step, open loop: the gait's IK targets and the vacuum each cup would reach if it
 sealed whenever its valve is open, plus the let-go gravity ramp), `design.toml` and
-`metrics.json` (the MJX prediction, as `wallbot simulate` writes it).
+`metrics.json` (the prediction of the engine chosen, as `wallbot simulate` writes it; the
+replay of the folder in plain MuJoCo is the check against it).
 
 An infeasible design (invalid, out of reach at the stance or during the gait, or falling
-in the MJX prediction) raises ValueError before anything is written.
+in the prediction) raises ValueError before anything is written.
 """
 
 from __future__ import annotations
@@ -20,9 +21,9 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from wallbot_mjx import engines
 from wallbot_mjx.engines import fold, mujoco_c
 from wallbot_mjx.engines.fold import RunConfig
-from wallbot_mjx.engines.mjx import simulate
 from wallbot_mjx.engines.open_loop import OpenLoop, check_reachable, open_loop
 from wallbot_mjx.robot import spec
 from wallbot_mjx.robot.design import Design, Params
@@ -92,23 +93,29 @@ def mjcf(scene: mujoco.MjSpec) -> tuple[str, str]:
     return robot_xml, ET.tostring(tree, encoding="unicode") + "\n"
 
 
-def files(design: Design, inclination_deg: float = 90.0, duration_s: float = 12.0) -> dict[str, str]:
-    """Every file of the export folder, name -> text; ValueError if the design is infeasible."""
+def files(design: Design, inclination_deg: float = 90.0, duration_s: float = 12.0,
+          engine: str = "mujoco_c") -> dict[str, str]:
+    """Every file of the export folder, name -> text, the prediction (metrics.json) from `engine`
+    (a name of engines.ENGINES); ValueError if the design is infeasible."""
     cfg = RunConfig(duration_s=duration_s)
+    fold.check_duration(design, cfg)
+    if engine != "mujoco_c":
+        engines.refuse_obstacles([design], engine)
     p = Params.from_designs(design)
     table = open_loop(p, cfg.n_steps)
     check_reachable(p, table)
     scene = scene_spec(design, inclination_deg, table)
     robot_xml, scene_xml = mjcf(scene)
-    prediction, _ = simulate(design, [inclination_deg], cfg)
+    batch, _ = engines.get(engine)([design], [inclination_deg], cfg)
+    prediction = {k: v[0] for k, v in batch.items()}
     if bool(prediction["fell"][0]) or not bool(prediction["finite"][0]):
-        raise ValueError(f"infeasible: the design falls at {inclination_deg:g} deg in the MJX prediction")
+        raise ValueError(f"infeasible: the design falls at {inclination_deg:g} deg in the {engine} prediction")
     return {
         ROBOT_XML: robot_xml,
         SCENE_XML: scene_xml,
         GAIT_CSV: gait_csv([actuator.name for actuator in scene.actuators], table),
         DESIGN_TOML: design.to_toml(),
-        METRICS_JSON: json.dumps(fold.records(prediction, [inclination_deg], design), indent=2) + "\n",
+        METRICS_JSON: json.dumps(fold.records(prediction, [inclination_deg], design, engine), indent=2) + "\n",
     }
 
 

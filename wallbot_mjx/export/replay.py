@@ -37,8 +37,16 @@ class Export(NamedTuple):
         return mujoco_c.start(self.model, self.ctrl[0, spec.index(self.model).servo_actuators])
 
 
+REPLAY_ENGINE = "replay: plain MuJoCo C of scene.xml and gait.csv"  # the `engine` of a replay's records
+
+
 def load(folder) -> Export:
+    """An export folder; ValueError naming what is missing if the folder is not one."""
     folder = Path(folder)
+    missing = [name for name in (layout.SCENE_XML, layout.ROBOT_XML, layout.GAIT_CSV, layout.DESIGN_TOML)
+               if not (folder / name).is_file()]
+    if missing:
+        raise ValueError(f"{folder}: not an export folder of `wallbot export` (no {', '.join(missing)})")
     m = mujoco.MjModel.from_xml_path(str(folder / layout.SCENE_XML))
     names, ctrl, gravity_scale = layout.read_gait(folder / layout.GAIT_CSV)
     expected = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, i) for i in range(m.nu)]
@@ -70,4 +78,4 @@ def replay_folder(folder, inclination_deg: float | None = None) -> list[dict]:
     table = open_loop(p, len(run.ctrl))
     cfg = RunConfig(duration_s=len(table.time_s) * spec.TIMESTEP_S)
     values = mujoco_c.recorded_metrics(p, cfg, *mujoco_c.observations(p, table, record(run, angle)))
-    return fold.records({k: np.asarray(v)[None] for k, v in values.items()}, [angle], run.design)
+    return fold.records({k: np.asarray(v)[None] for k, v in values.items()}, [angle], run.design, REPLAY_ENGINE)

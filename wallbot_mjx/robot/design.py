@@ -4,20 +4,25 @@
 cup, materials, components by name, gait. `Params` is the same robot as numbers only
 (component names resolved through the data file), a frozen dataclass pytree whose
 leaves are traced, so every design of the one topology shares one compiled function.
+This module imports JAX only when the first `Params` is made: reading and checking a design
+(the command line's errors) costs no JAX start-up.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import tomllib
 from dataclasses import dataclass, fields
+from typing import TYPE_CHECKING
 
-import jax
-import jax.numpy as jnp
 import numpy as np
 
-from wallbot_mjx.robot import components, effectors, geometry
+from wallbot_mjx.robot import components, effectors
+
+if TYPE_CHECKING:
+    import jax
 
 
 @dataclass(frozen=True)
@@ -186,17 +191,20 @@ def validate(design: Design) -> Design:
 
 
 def parse_overrides(pairs: list[str]) -> dict:
-    """['a1_m=0.08', 'material=carbon_fibre'] -> {'a1_m': '0.08', 'material': 'carbon_fibre'}."""
+    """['a1_m=0.08', 'material=carbon_fibre'] -> {'a1_m': '0.08', 'material': 'carbon_fibre'};
+    ValueError for a pair without '=' or a key given twice."""
     out = {}
     for pair in pairs:
         key, sep, value = pair.partition("=")
+        key = key.strip()
         if not sep:
             raise ValueError(f"--set {pair!r}: expected key=value")
-        out[key.strip()] = value.strip()
+        if key in out:
+            raise ValueError(f"--set {key}: given twice ({key}={out[key]} and {pair}); give each field once")
+        out[key] = value.strip()
     return out
 
 
-@jax.tree_util.register_dataclass
 @dataclass(frozen=True)
 class Params:
     """One robot (or a batch, with a leading axis on every leaf) as traced numbers.
@@ -273,13 +281,27 @@ class Params:
     @staticmethod
     def from_designs(designs: "Design | list[Design]") -> "Params":
         """Params of one design (scalar leaves) or of a list (leaves of shape (n,))."""
+        import jax.numpy as jnp
+
+        _register_pytree()
         single = isinstance(designs, Design)
         rows = [_numbers(d) for d in ([designs] if single else designs)]
         columns = {k: np.array([r[k] for r in rows], np.float32) for k in rows[0]}
         return Params(**{k: jnp.asarray(v[0] if single else v) for k, v in columns.items()})
 
 
+@functools.cache
+def _register_pytree() -> None:
+    """Params as a JAX pytree (every field a leaf), done once, before the first Params exists."""
+    import jax
+
+    jax.tree_util.register_dataclass(Params, data_fields=[f.name for f in fields(Params)], meta_fields=[])
+
+
 def _numbers(d: Design) -> dict:
+    from wallbot_mjx.robot import geometry  # its traced functions import JAX
+
+
     servo = components.spec("servo", d.servo)
     battery = components.spec("battery", d.battery)
     regulator = components.spec("regulator", d.regulator)

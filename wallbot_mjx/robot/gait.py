@@ -131,14 +131,16 @@ def command(p: Params, t, body_error=None) -> Command:
     in_plane = _rotate(-body_yaw, on_wall - body_xy)
     height = jnp.where(mine, lift, 0.0) * (p.lift_height_m + press) - press
     feet = jnp.concatenate([in_plane, (nominal[:, 2] + height)[:, None]], axis=1)
-    # The flat wall's feet are computed as they always were, bit for bit; an obstacle's are chosen over them.
-    feet = jnp.where(p.obstacle_kind > 0, _over_obstacle(p, mine, phase, advance, press, body_xy, body_yaw,
-                                                         before, after, lift, nominal), feet)
+    # The flat wall's feet are computed as they always were, bit for bit; an obstacle's are chosen over
+    # them only where it shapes the gait: a flat stretch of wall is climbed as a flat wall.
+    near = terrain.near(p, terrain.along(p, before), terrain.along(p, after))  # (4,) swings the obstacle shapes
+    over, shaped = _over_obstacle(p, mine, phase, advance, press, body_xy, body_yaw, before, after, lift, nominal, near)
+    feet = jnp.where((p.obstacle_kind > 0) & shaped, over, feet)
     venting = mine & (tau < tm.release + tm.swing)
     if body_error is not None:
-        # in over the release (the cup still holds), out over the attach dwell (it seats); with an
+        # in over the release (the cup still holds), out over the attach dwell (it seats); near an
         # obstacle out only once the cup holds: dragged before it seals, it may slide off its flat patch
-        seated = jnp.where(p.obstacle_kind > 0, adhesion.load_wait_s(p), 0.0)
+        seated = jnp.where(near, adhesion.load_wait_s(p), 0.0)
         engaged = smoothstep(tau / tm.release) * (1.0 - smoothstep((tau - tm.release - tm.swing - seated)
                                                                    / (tm.attach - seated)))
         weight = p.foothold_feedback * engaged * mine  # (4,) the moving leg only
@@ -147,12 +149,15 @@ def command(p: Params, t, body_error=None) -> Command:
     return Command(feet, ~venting, ~mine, body_xy, body_yaw)
 
 
-def _over_obstacle(p: Params, mine, phase, advance, press, body_xy, body_yaw, before, after, lift, nominal):
+def _over_obstacle(p: Params, mine, phase, advance, press, body_xy, body_yaw, before, after, lift, nominal, near):
     """command's feet (4, 3) on a wall with an obstacle (terrain.py): footholds moved onto flat patches
     and set at the wall's height; over higher wall the cup rises first, to clear the highest wall
     between its footholds by the lift height, then moves along the wall, then drops onto its foothold;
-    a landing cup is pushed a further LANDING_PRESS_M (the body tilts when its feet stand on two
-    levels); the body keeps its stand-off above the mean height of its footholds."""
+    a landing cup near the obstacle (`near`, (4,)) or with the feet on two levels (the body tilts) is
+    pushed a further LANDING_PRESS_M; the body keeps its stand-off above the mean height of its
+    footholds. Returns (feet, shaped): shaped is false where no foot is near the obstacle or off the
+    wall plane, and the flat wall's feet are then the ones to use (these equal them but for the
+    float rounding of another formula)."""
     before, after = terrain.on_flat(p, before), terrain.on_flat(p, after)
     wall_before, wall_after = terrain.along(p, before), terrain.along(p, after)
     ground_before, ground_after = terrain.height(p, wall_before), terrain.height(p, wall_after)
@@ -167,9 +172,12 @@ def _over_obstacle(p: Params, mine, phase, advance, press, body_xy, body_yaw, be
     on_wall = before + travel[:, None] * (after - before)
     height = jnp.where(climbing, climb_height,
                        ground_after + jnp.where(mine, lift, 0.0) * (p.lift_height_m + press) - press)
-    height = height - jnp.where(mine & (phase >= 1.0), terrain.LANDING_PRESS_M, 0.0)
+    levels = jnp.concatenate([ground_after, jnp.where(mine, ground_before, ground_after)])
+    tilted = jnp.max(levels) > jnp.min(levels)
+    height = height - jnp.where(mine & (phase >= 1.0) & (near | tilted), terrain.LANDING_PRESS_M, 0.0)
     rise = jnp.mean(ground_before + travel * (ground_after - ground_before))
-    return jnp.concatenate([_rotate(-body_yaw, on_wall - body_xy), (nominal[:, 2] + height - rise)[:, None]], axis=1)
+    feet = jnp.concatenate([_rotate(-body_yaw, on_wall - body_xy), (nominal[:, 2] + height - rise)[:, None]], axis=1)
+    return feet, jnp.any(near) | (jnp.max(levels) > 0)
 
 
 def let_go(t):

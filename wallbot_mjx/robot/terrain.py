@@ -8,7 +8,8 @@ at the wall plane: a cup that lands there holds nothing, it does not fall in). A
 on a flat patch: its face centre at least a cup radius from every edge (`flat`; fold.sealed_on_wall); the gait
 (gait.py) moves its footholds a further FOOTHOLD_CLEARANCE_M clear (`on_flat`), puts each at the
 wall's height there (`height`), lifts a swing over the highest wall between its footholds
-(`top_between`) and keeps the body its stand-off above the mean height of its footholds.
+(`top_between`) and keeps the body its stand-off above the mean height of its footholds; what it
+does differently from a flat wall it does only near the band (`near`) or with the feet on two levels.
 
 One robot, traced numbers: `p.obstacle_kind` is the index of the design's kind in KINDS
 (geometry.OBSTACLE_KINDS), so
@@ -98,6 +99,16 @@ def on_flat(p: Params, xy) -> jnp.ndarray:
         moved = jnp.where((moved > lo) & (moved < hi), jnp.where(moved - lo < hi - moved, lo, hi), moved)
     shift = jnp.where(p.obstacle_kind == 0, 0.0, moved - s)
     return xy + shift[..., None] * heading_direction(p)
+
+
+def near(p: Params, s0, s1) -> jnp.ndarray:
+    """Whether a cup going from s0 to s1 (...) comes within a cup radius and FOOTHOLD_CLEARANCE_M of
+    the obstacle's band: the swings and landings the obstacle shapes. Everywhere else the wall is
+    flat and the gait is the flat wall's, to the last bit."""
+    near_edge, far_edge = edges(p)
+    margin = p.cup_diameter_m / 2 + FOOTHOLD_CLEARANCE_M
+    return ((p.obstacle_kind > 0) & (jnp.maximum(s0, s1) + margin >= near_edge)
+            & (jnp.minimum(s0, s1) - margin <= far_edge))
 
 
 def crossing_places(p: Params, stance_xy) -> tuple[jnp.ndarray, jnp.ndarray]:

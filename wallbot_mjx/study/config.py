@@ -42,19 +42,20 @@ The defaults of the constraints are these values, each from the data file's sour
 applies (README, "Limits from practice").
 
 Everything is checked before anything runs: an unknown key, a value of the wrong type,
-a range with min >= max or an unknown choice is a ValueError whose one line names the key.
+a range with min >= max, an unknown choice or a duration too short to measure one gait cycle
+after the warm-up is a ValueError whose one line names the key.
 """
 
 from __future__ import annotations
 
 import math
 import re
+from operator import ge, le, lt
 import tomllib
 from dataclasses import asdict, dataclass, field
 
 from wallbot_mjx.robot import components
 from wallbot_mjx.robot.design import CATEGORICAL_FIELDS, FIELD_TYPES, Design
-from wallbot_mjx.robot.spec import TIMESTEP_S
 from wallbot_mjx.study import mission as missions
 
 SAMPLERS = ("grid", "random", "sobol", "lhs")
@@ -93,7 +94,9 @@ class Constraints:
     climb_height_per_charge_at_least_m: float = 0.0  # a mission requirement; 0: none
 
     def violations(self, row: dict) -> list[str]:
-        """Names of the constraints that one simulated row (metric -> value) breaks."""
+        """Names of the constraints that one simulated row (metric -> value) breaks. A run that fell or
+        measured nothing has no rates or margins (None or NaN): its reason says so once, not once per
+        undefined limit; elsewhere an undefined value breaks its constraint."""
         broken = []
         if not row["finite"]:
             broken.append("not finite")
@@ -101,31 +104,31 @@ class Constraints:
             broken.append("not measured")
         if self.no_fall and row["fell"]:
             broken.append("fell")
+        explained = bool(broken)
         if self.no_peel and row["peeled"]:
             broken.append("peeled")
         if self.reachable and not row["reachable"]:
             broken.append("unreachable")
-        if not row["peak_torque_ratio"] < self.peak_torque_ratio_below:
-            broken.append("stalled")
-        if not row["min_adhesion_margin"] >= self.adhesion_margin_at_least:
-            broken.append("adhesion margin")
-        if not row["min_shear_margin"] >= self.shear_margin_at_least:
-            broken.append("shear margin")
-        if not row["min_pull_off_margin"] >= self.pull_off_margin_at_least:
-            broken.append("pull-off margin")
-        if not row["rms_torque_ratio"] <= self.rms_torque_ratio_at_most:
-            broken.append("servo rms torque")
-        if not row["time_above_continuous_s"] <= self.time_above_continuous_at_most_s:
-            broken.append("servo time above rating")
-        if not row["regulator_peak_ratio"] <= self.regulator_peak_ratio_at_most:
-            broken.append("regulator peak current")
-        if not row["regulator_continuous_ratio"] <= self.regulator_continuous_ratio_at_most:
-            broken.append("regulator continuous current")
-        if not row["battery_current_ratio"] <= self.battery_current_ratio_at_most:
-            broken.append("battery current")
-        if self.climb_height_per_charge_at_least_m > 0 and not (
-                row["climb_height_per_charge_m"] >= self.climb_height_per_charge_at_least_m):
-            broken.append("climb height per charge")
+        limits = [("peak_torque_ratio", lt, self.peak_torque_ratio_below, "stalled"),
+                  ("min_adhesion_margin", ge, self.adhesion_margin_at_least, "adhesion margin"),
+                  ("min_shear_margin", ge, self.shear_margin_at_least, "shear margin"),
+                  ("min_pull_off_margin", ge, self.pull_off_margin_at_least, "pull-off margin"),
+                  ("rms_torque_ratio", le, self.rms_torque_ratio_at_most, "servo rms torque"),
+                  ("time_above_continuous_s", le, self.time_above_continuous_at_most_s, "servo time above rating"),
+                  ("regulator_peak_ratio", le, self.regulator_peak_ratio_at_most, "regulator peak current"),
+                  ("regulator_continuous_ratio", le, self.regulator_continuous_ratio_at_most,
+                   "regulator continuous current"),
+                  ("battery_current_ratio", le, self.battery_current_ratio_at_most, "battery current")]
+        if self.climb_height_per_charge_at_least_m > 0:
+            limits.append(("climb_height_per_charge_m", ge, self.climb_height_per_charge_at_least_m,
+                           "climb height per charge"))
+        for key, sense, limit, name in limits:
+            value = row[key]
+            if value is None or math.isnan(value):
+                if not explained:
+                    broken.append(name)
+            elif not sense(value, limit):
+                broken.append(name)
         return broken
 
 
@@ -199,12 +202,12 @@ def parse(data: dict) -> SweepConfig:
                          "categorical field a list of choices")
     _check_designs(ranges, fixed, legs)
     default_objectives = missions.OBJECTIVES if legs else OBJECTIVES
-    return SweepConfig(
+    config = SweepConfig(
         name=name,
         samples=int(_number("samples", data["samples"], low=2, high=MAX_SAMPLES, integer=True)),
         sampler=_one_of("sampler", data["sampler"], SAMPLERS),
         inclinations_deg=angles,
-        duration_s=_number("duration_s", data["duration_s"], low=TIMESTEP_S, high=MAX_DURATION_S),
+        duration_s=_number("duration_s", data["duration_s"], low=0.0, high=MAX_DURATION_S, open_low=True),
         ranges=ranges, choices=choices, fixed=fixed,
         seed=int(_number("seed", data.get("seed", 0), low=0, integer=True)),
         chunk_size=int(_number("chunk_size", data.get("chunk_size", 16), low=1, high=MAX_CHUNK, integer=True)),
@@ -213,6 +216,8 @@ def parse(data: dict) -> SweepConfig:
         constraints=_constraints(_table("constraints", data.get("constraints", {}))),
         mission=legs,
     )
+    _check_duration(config)
+    return config
 
 
 def _inclinations(inclinations) -> tuple[float, ...]:
@@ -273,6 +278,19 @@ def _check_designs(ranges: dict, fixed: dict, legs=()) -> None:
                 base.replace(**{key: value})
             except ValueError as err:
                 raise ValueError(f"design.{key}: range {end} {value!r}: {err}") from None
+
+
+def _check_duration(config: SweepConfig) -> None:
+    """duration_s measures a whole gait cycle after the warm-up for the fixed design, for each end of
+    each range and each choice with it, and on each mission leg (fold.check_duration: its one line
+    names the shortest duration that does). A sampled design slower still gets rows "not measured"."""
+    from wallbot_mjx.engines import fold  # JAX starts here, after every check that needs none
+
+    base = Design.from_dict(config.fixed)
+    designs = [base, *(base.replace(**{key: end}) for key, ends in config.ranges.items() for end in ends),
+               *(base.replace(**{key: name}) for key, names in config.choices.items() for name in names),
+               *(leg.design(base) for leg in config.mission)]
+    fold.check_duration(designs, fold.RunConfig(duration_s=config.duration_s), "duration_s")
 
 
 def _range(where: str, value: list, integer: bool) -> tuple:

@@ -21,12 +21,14 @@ from typing import TYPE_CHECKING
 import numpy as np
 from matplotlib.figure import Figure
 
-from wallbot_mjx.study import files, pareto
+from wallbot_mjx.engines.fold import HOLD_SETTLE_S
+from wallbot_mjx.study import files, pareto, tables
 
 if TYPE_CHECKING:  # for annotations: a config is read by field, never built here
     from wallbot_mjx.study.config import SweepConfig
 
 TOP_DESIGNS = 5
+LEG_NAMES = ("front-right", "front-left", "rear-left", "rear-right")  # geometry.LEG_SIGNS' order
 OBJECTIVE_AXES = {"climb_speed_m_s": ("climb speed (mm/s)", 1e3), "mean_power_w": ("mean power (W)", 1.0),
                   "climb_height_per_charge_m": ("climb height per charge (m)", 1.0),
                   "mission_time_s": ("mission time (s)", 1.0), "mission_energy_j": ("mission energy (kJ)", 1e-3)}
@@ -166,40 +168,85 @@ def _save(path: Path, fig: Figure) -> None:
     files.write_atomic(path, buffer.getvalue())
 
 
-def write_traces(trace, angles, out: Path) -> None:
-    """`wallbot simulate`'s figures: body height (up-slope travel), power and cup states over time,
-    one figure per quantity, and the trace itself as trace.npz; trace leaves (n_angles, rows, ...)."""
-    import matplotlib
+def write_traces(trace: dict, rows: list[dict], design, out: Path, hold: bool = False) -> None:
+    """`wallbot simulate`'s figures, each line cut where its run fell (rows' fell_at_s): body travel
+    up-slope, power, the cups' vacuum (a claw's or magnet's engagement) and attachment, and for a
+    heading other than up-slope or a turn the body's path on the wall; the trace itself as
+    trace.npz. trace: fold.Trace's fields, leaves (n_angles, rows, ...); rows: metrics.json's; hold:
+    the run held every cup (RunConfig.hold), no gait."""
+    t = np.asarray(trace["time_s"][0])
+    upto = [t <= (r["fell_at_s"] if r["fell_at_s"] is not None else np.inf) for r in rows]
+    cut = lambda values, i: np.where(upto[i].reshape(-1, *[1] * (np.ndim(values) - 1)), values, np.nan)  # noqa: E731
+    labels = [f"{r['inclination_deg']:g}°" + (f" (fell at {r['fell_at_s']:.2f} s)" if r["fell"] else "") for r in rows]
+    body = np.asarray(trace["body_pos"])
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    fig = Figure(figsize=(7, 4), layout="constrained")
+    ax = fig.add_subplot()
+    settle = HOLD_SETTLE_S if hold else rows[0]["cycle_period_s"]
+    ax.axvspan(0.0, min(settle, t[-1]), color="0.92", label="settling (not measured)" if hold else
+               "warm-up cycle (not measured)")
+    if design.stride_m > 0 and not hold:
+        plan = 1e3 * design.stride_m / settle * np.cos(np.radians(design.heading_deg))
+        ax.plot(t, plan * t, ":", color="0.4", label=f"the gait's plan, {plan:.3g} mm/s")
+    for i, label in enumerate(labels):
+        line, = ax.plot(t, cut(1e3 * (body[i, :, 1] - body[i, 0, 1]), i), label=label)
+        if rows[i]["fell"]:
+            last = np.flatnonzero(upto[i])[-1]
+            ax.plot(t[last], 1e3 * (body[i, last, 1] - body[i, 0, 1]), "x", color=line.get_color(), markersize=10)
+    ax.set(xlabel="time (s)", ylabel="body travel up-slope (mm)",
+           title="Body travel along the wall" + (" (x: fell; the line stops there)" if any(r["fell"] for r in rows)
+                                                 else ""))
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    _save(out / "body_height.png", fig)
 
-    t = trace.time_s[0]
-    fig, ax = plt.subplots(figsize=(7, 4))
-    for i, angle in enumerate(angles):
-        ax.plot(t, 1e3 * (trace.body_pos[i, :, 1] - trace.body_pos[i, 0, 1]), label=f"{angle:g}°")
-    ax.set(xlabel="time (s)", ylabel="body travel up-slope (mm)", title="Body height along the wall")
-    ax.legend()
-    fig.savefig(out / "body_height.png", dpi=120, bbox_inches="tight")
-    plt.close(fig)
-
-    fig, ax = plt.subplots(figsize=(7, 4))
-    for i, angle in enumerate(angles):
-        ax.plot(t, trace.power_w[i], label=f"{angle:g}°")
+    fig = Figure(figsize=(7, 4), layout="constrained")
+    ax = fig.add_subplot()
+    for i, label in enumerate(labels):
+        ax.plot(t, cut(np.asarray(trace["power_w"][i]), i), label=label, lw=0.8)
     ax.set(xlabel="time (s)", ylabel="electrical power (W)", title="Power drawn from the battery")
-    ax.legend()
-    fig.savefig(out / "power.png", dpi=120, bbox_inches="tight")
-    plt.close(fig)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    _save(out / "power.png", fig)
 
-    fig, axes = plt.subplots(len(angles), 1, figsize=(7, 2.2 * len(angles)), squeeze=False, sharex=True)
-    for i, angle in enumerate(angles):
-        ax = axes[i, 0]
-        for leg in range(trace.vacuum.shape[-1]):
-            ax.plot(t, trace.vacuum[i, :, leg], label=f"cup {leg} vacuum")
-        ax.plot(t, trace.attached[i].sum(-1) / 4.0, "k--", lw=1, label="attached cups / 4")
-        ax.set(ylabel="fraction", title=f"Cup states at {angle:g}°", ylim=(-0.05, 1.05))
-    axes[-1, 0].set_xlabel("time (s)")
-    axes[0, 0].legend(fontsize=7, ncol=5, loc="lower left")
-    fig.savefig(out / "cups.png", dpi=120, bbox_inches="tight")
-    plt.close(fig)
-    np.savez_compressed(out / "trace.npz", **{k: np.asarray(v) for k, v in trace._asdict().items()})
+    held = "vacuum" if design.effector == "suction_cup" else "engagement"
+    fig = Figure(figsize=(8.5, 0.6 + 2.0 * len(rows)), layout="constrained")
+    axes = fig.subplots(len(rows), 1, squeeze=False, sharex=True)[:, 0]
+    for i, ax in enumerate(axes):
+        for leg, name in enumerate(LEG_NAMES):
+            ax.plot(t, cut(np.asarray(trace["vacuum"][i, :, leg]), i), lw=1, label=f"{name} {held}")
+        ax.plot(t, cut(np.asarray(trace["attached"][i]).sum(-1) / 4.0, i), "k--", lw=1, label="attached cups / 4")
+        ax.set(ylabel="fraction of full", title=f"{design.effector.replace('_', ' ')} {held} at {labels[i]}",
+               ylim=(-0.05, 1.05))
+        ax.title.set_fontsize(9)
+    axes[-1].set_xlabel("time (s)")
+    axes[0].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
+    _save(out / "cups.png", fig)
+
+    if (design.heading_deg or design.turn_deg_s) and not hold:
+        _save(out / "path.png", path(body, upto, labels, design, float(t[-1]), rows[0]["cycle_period_s"]))
+    np.savez_compressed(out / "trace.npz", **{k: np.asarray(v) for k, v in trace.items()})
+
+
+def path(body: np.ndarray, upto: list[np.ndarray], labels: list[str], design, duration_s: float,
+         cycle_s: float) -> Figure:
+    """The body's path in the wall plane (x right, y up-slope) against the gait's plan (a straight line
+    along the heading at stride / cycle): body (n_angles, rows, 3), upto (n_angles,) of (rows,) masks
+    (before any fall)."""
+    fig = Figure(figsize=(6, 5), layout="constrained")
+    ax = fig.add_subplot()
+    if design.stride_m > 0:
+        reach = 1e3 * design.stride_m / cycle_s * duration_s
+        heading = np.radians(design.heading_deg)
+        ax.plot([0, reach * np.sin(heading)], [0, reach * np.cos(heading)], ":", color="0.4",
+                label=f"the gait's plan: heading {design.heading_deg:g}°")
+    for i, label in enumerate(labels):
+        xy = 1e3 * (body[i, upto[i], :2] - body[i, 0, :2])
+        line, = ax.plot(xy[:, 0], xy[:, 1], label=label)
+        ax.plot(xy[-1, 0], xy[-1, 1], "o", color=line.get_color(), markersize=4)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set(xlabel="across the wall, to the right (mm)", ylabel="up-slope (mm)",
+           title="Body path on the wall, seen from outside (dot: where it ended)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return fig

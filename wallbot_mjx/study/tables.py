@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from wallbot_mjx.engines import fold
 from wallbot_mjx.engines.fold import METRICS
 from wallbot_mjx.robot.design import FIELD_TYPES, Design
 from wallbot_mjx.study import files, mission, pareto
@@ -32,9 +33,10 @@ if TYPE_CHECKING:  # for annotations: a config is read by field, never built her
     from wallbot_mjx.study.config import Constraints, SweepConfig
 
 # How each metric combines over inclinations. With aggregate = "worst", a metric where
-# "higher" is worse takes its maximum and one where "lower" is worse its minimum; flags are
-# flags whatever the aggregate ("true": set if set at any angle, "false": set only if set at
-# every angle); None: a property of the design, equal at every angle, averaged.
+# "higher" is worse takes its maximum and one where "lower" is worse its minimum; "first" is a
+# time, the earliest whatever the aggregate; flags are flags whatever the aggregate ("true": set
+# if set at any angle, "false": set only if set at every angle, None where none is set or unset);
+# None: a property of the design, equal at every angle, averaged.
 WORSE = {
     "climb_speed_m_s": "lower",
     "speed_m_s": "lower",
@@ -50,6 +52,7 @@ WORSE = {
     "cost_of_transport": "higher",
     "slip_m": "higher",
     "fell": "true",
+    "fell_at_s": "first",
     "peeled": "true",
     "min_attached_cups": "lower",
     "peak_torque_ratio": "higher",
@@ -74,6 +77,7 @@ WORSE = {
     "reachable": "false",
     "finite": "false",
     "crossed": "false",
+    "obstacle_reached_s": "higher",
     "crossing_time_s": "higher",
     "crossing_delay_s": "higher",
 }
@@ -105,10 +109,16 @@ def result_rows(design_id: int, point: dict, inclinations, metrics: dict | None,
             row.update({m: None for m in METRICS}, feasible=False, reason=INVALID + invalid)
         else:
             row.update({m: metrics[m][i] for m in METRICS})
+            row["crossed"] = fold.crossed_state(row["crossed"], row["obstacle_reached_s"], point["obstacle"])
             broken = constraints.violations(row)
             row.update(feasible=not broken, reason="; ".join(broken))
         rows.append(row)
     return rows
+
+
+def is_simulated(row: dict) -> bool:
+    """Whether a row of results.csv or designs.csv was simulated (one that failed validation has no metrics)."""
+    return row["finite"] is not None
 
 
 def typed(row: dict) -> dict:
@@ -138,7 +148,7 @@ def designs(rows: list[dict], config: SweepConfig) -> list[dict]:
     table = [_design(design_id, group, config.aggregate) for design_id, group in by_design.items()]
     if config.mission:
         for d, group in zip(table, by_design.values()):
-            simulated = group[0]["finite"] is not None
+            simulated = is_simulated(group[0])
             d.update(mission.totals(group) if simulated else dict.fromkeys(mission.MISSION_METRICS))
     return rank(table, config)
 
@@ -157,7 +167,7 @@ def rank(table: list[dict], config: SweepConfig) -> list[dict]:
 
 def _design(design_id: int, rows: list[dict], how: str) -> dict:
     out = {"design_id": design_id, **{f: rows[0][f] for f in FIELD_TYPES}}
-    simulated = rows[0]["finite"] is not None
+    simulated = is_simulated(rows[0])
     for metric, worse in WORSE.items():
         values = [r[metric] for r in rows]
         out[metric] = aggregate(values, worse, how) if simulated else None
@@ -169,10 +179,11 @@ def _design(design_id: int, rows: list[dict], how: str) -> dict:
 
 def aggregate(values: list, worse: str | None, how: str):
     """One metric's values combined as WORSE[metric] (`worse`) and the aggregate `how` say."""
-    if worse == "true":
-        return any(values)
-    if worse == "false":
-        return all(values)
+    if worse in ("true", "false"):
+        known = [v for v in values if v is not None]  # None: `crossed` where the obstacle was not reached
+        return (any(known) if worse == "true" else all(known)) if known else None
+    if worse == "first":
+        return np.float32(np.min(values))
     if how == "worst" and worse is not None:
         return np.float32(np.max(values) if worse == "higher" else np.min(values))
     return np.float32(np.mean(values))
@@ -213,10 +224,10 @@ def csv_cell(value) -> str:
 
 
 def display(value) -> str:
-    """A cell for a person (terminal tables, Markdown reports): 4 significant digits; "—" for
+    """A cell for a person (terminal tables, Markdown reports): 4 significant digits; "–" for
     no value (not simulated, or infinite as metrics.json writes it)."""
     if value is None:
-        return "—"
+        return "–"
     if isinstance(value, (bool, np.bool_)):
         return "yes" if value else "no"
     if isinstance(value, (int, np.integer)):
