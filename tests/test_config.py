@@ -16,7 +16,7 @@ name = "t"
 samples = 9
 sampler = "sobol"
 inclinations_deg = [0, 90]
-duration_s = 2.0
+duration_s = 12.0
 [design]
 a1_m = [0.05, 0.09]
 n_pumps = [1, 3]
@@ -75,9 +75,9 @@ BROKEN = [
     ('inclinations_deg = [0, 90]', 'inclinations_deg = [0, 200]', "inclinations_deg[1]: must be <= 180"),
     ('inclinations_deg = [0, 90]', 'inclinations_deg = []', "inclinations_deg: expected a non-empty list"),
     ('inclinations_deg = [0, 90]', 'inclinations_deg = [90, 90]', "inclinations_deg: angles repeat"),
-    ('duration_s = 2.0', 'duration_s = 0', "duration_s: must be >= 0.002"),
-    ('duration_s = 2.0', 'duration_s = nan', "duration_s: expected a number"),
-    ('duration_s = 2.0', 'duration_s = 1e9', "duration_s: must be <= 3600"),
+    ('duration_s = 12.0', 'duration_s = 0', "duration_s: must be > 0"),
+    ('duration_s = 12.0', 'duration_s = nan', "duration_s: expected a number"),
+    ('duration_s = 12.0', 'duration_s = 1e9', "duration_s: must be <= 3600"),
     ('samples = 9', 'samples = 1000000000000', "samples: must be <= 1000000"),
     ('samples = 9', 'samples = -3', "samples: must be >= 2"),
     ('[design]', 'seed = -1\n[design]', "seed: must be >= 0"),
@@ -93,7 +93,7 @@ BROKEN = [
     ('payload_kg = 0.1', 'payload_kg = -0.1', "design.payload_kg: payload_kg: must be >= 0"),
     ('payload_kg = 0.1', 'vacuum_kpa = 90.0', "design.vacuum_kpa: vacuum_kpa: 90.0 exceeds"),
     ('payload_kg = 0.1', 'link_wall_m = 0.02', "design.link_wall_m: link_wall_m: 0.02 leaves no hollow"),
-    ('duration_s = 2.0\n', '', "duration_s: required key is missing"),
+    ('duration_s = 12.0\n', '', "duration_s: required key is missing"),
     ('a1_m = [0.05, 0.09]', 'a1_m = [0.09, 0.05]', "design.a1_m: range min 0.09 must be below max 0.05"),
     ('a1_m = [0.05, 0.09]', 'a1_m = [0.05, 0.07, 0.09]', "design.a1_m: a range is [min, max]"),
     ('a1_m = [0.05, 0.09]', 'a1_m = ["a", 0.09]', "design.a1_m[0]: expected a number"),
@@ -155,3 +155,16 @@ def test_cli_error_is_one_line(tmp_path, capsys):
 
 def _never(*_):
     raise AssertionError("a broken config must not reach the simulator")
+
+
+@pytest.mark.parametrize("space, duration, shortest", [
+    ("", 4.0, 8.0),  # the baseline's 4 s cycle: one of warm-up, one measured
+    ("period_s = [3.0, 6.0]\n", 10.0, 12.0),  # the range's slowest end sets it
+])
+def test_a_duration_that_measures_nothing_is_refused_naming_the_shortest(space, duration, shortest):
+    """The first gait cycle is warm-up (fold.window): a shorter run measures nothing, and its metrics
+    would all be None. The shortest duration is the gait's own arithmetic (gait.timing)."""
+    text = GOOD.replace("duration_s = 12.0", f"duration_s = {duration}").replace("[design]\n", "[design]\n" + space)
+    with pytest.raises(ValueError, match=rf"^duration_s: {duration:g} s measures nothing .*give at least {shortest:g} s$"):
+        parse(text)
+    parse(text.replace(f"duration_s = {duration}", f"duration_s = {shortest}"))

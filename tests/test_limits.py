@@ -326,7 +326,7 @@ def test_each_limit_is_a_named_constraint():
     assert mission.violations({**PASSING, "climb_height_per_charge_m": 10.0}) == []
 
 
-BASE_SWEEP = {"name": "t", "samples": 4, "sampler": "random", "inclinations_deg": [90], "duration_s": 1.0,
+BASE_SWEEP = {"name": "t", "samples": 4, "sampler": "random", "inclinations_deg": [90], "duration_s": 8.0,
               "design": {"a1_m": [0.05, 0.09]}}
 
 

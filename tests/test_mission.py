@@ -19,7 +19,7 @@ LEGS = [
     {"name": "turn", "inclination_deg": 90, "turn_deg": -30, "turn_deg_s": 2.0},
     {"name": "across", "inclination_deg": 45, "distance_m": 0.5, "surface": "glass", "heading_deg": 90},
 ]
-MISSION = {"name": "m", "samples": 20, "sampler": "sobol", "duration_s": 1.0, "chunk_size": 8,
+MISSION = {"name": "m", "samples": 20, "sampler": "sobol", "duration_s": 10.0, "chunk_size": 8,
            "design": {"stride_m": [0.02, 0.06], "period_s": [3.0, 5.0]}, "mission": LEGS}
 SLOW_BELOW_STRIDE_M = 0.025  # the fake engine has these designs go nowhere
 

@@ -20,7 +20,7 @@ PEERS_FIGURES = Path(__file__).parents[1] / "benchmarks" / "results" / "search_p
 
 CONFIG = parse({
     "name": "search-test", "samples": 8, "sampler": "sobol", "seed": 3, "inclinations_deg": [0, 90],
-    "duration_s": 1.0, "chunk_size": 16,
+    "duration_s": 12.0, "chunk_size": 16,
     "design": {"stride_m": [0.02, 0.06], "period_s": [3.0, 6.0], "cup_diameter_m": [0.02, 0.05],
                "material": ["aluminium_6061", "carbon_fibre"]},
 })
@@ -159,7 +159,7 @@ def test_tpe_es_asks_as_tpe_then_starts_es_on_every_design_told(tmp_path, monkey
 @pytest.mark.parametrize("method", ["es", "tpe-es"])
 def test_a_design_space_without_numeric_ranges_is_refused_before_any_simulation(method, tmp_path):
     choices_only = parse({"name": "choices", "samples": 4, "sampler": "sobol", "seed": 0, "inclinations_deg": [90],
-                          "duration_s": 1.0, "chunk_size": 4,
+                          "duration_s": 8.0, "chunk_size": 4,
                           "design": {"material": ["aluminium_6061", "carbon_fibre"]}})
     calls = []
     with pytest.raises(ValueError, match="at least one numeric range"):

@@ -27,7 +27,7 @@ from wallbot_mjx.engines.fold import RunConfig
 from wallbot_mjx.engines.mjx import simulate, simulate_batch
 
 FAKE = config.parse({
-    "name": "fake", "samples": 40, "sampler": "sobol", "inclinations_deg": [0, 45, 90], "duration_s": 1.0,
+    "name": "fake", "samples": 40, "sampler": "sobol", "inclinations_deg": [0, 45, 90], "duration_s": 8.0,
     "chunk_size": 16,
     # link width and wall each make valid designs alone, not together: some draws fail validation
     "design": {"a1_m": [0.05, 0.09], "link_width_m": [0.012, 0.03], "link_wall_m": [0.001, 0.0095],
@@ -187,7 +187,7 @@ def test_cli_runs_a_sweep_and_prints_the_best(tmp_path, monkeypatch, capsys):
     from wallbot_mjx import cli
 
     path = tmp_path / "s.toml"
-    path.write_text('name = "cli"\nsamples = 6\nsampler = "lhs"\ninclinations_deg = [0, 90]\nduration_s = 1.0\n'
+    path.write_text('name = "cli"\nsamples = 6\nsampler = "lhs"\ninclinations_deg = [0, 90]\nduration_s = 8.0\n'
                     '[design]\ncup_diameter_m = [0.03, 0.05]\nstride_m = [0.02, 0.06]\n')
     monkeypatch.chdir(tmp_path)
     monkeypatch.setattr(engines, "choose", lambda name: fake_evaluate)
@@ -201,7 +201,7 @@ def test_cli_runs_a_sweep_and_prints_the_best(tmp_path, monkeypatch, capsys):
 # ---- real MJX, kept short: each distinct batch shape costs one jit compile (~1 min here) ----
 
 VARIANTS = config.parse({
-    "name": "variants", "samples": 64, "sampler": "sobol", "inclinations_deg": [90], "duration_s": 1.0,
+    "name": "variants", "samples": 64, "sampler": "sobol", "inclinations_deg": [90], "duration_s": 8.0,
     "design": {"a1_m": [0.06, 0.08], "cup_diameter_m": [0.035, 0.05], "stride_m": [0.03, 0.05],
                "material": ["aluminium_6061", "carbon_fibre"], "servo": ["mg996r", "ds3218"]},
 })

@@ -38,8 +38,15 @@ COMMANDS = {  # name: (module, one line of help); one line per command
 }
 
 
+class _Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose error is one line, as every other input error is (usage: --help)."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} ({self.prog} --help tells the options)\n")
+
+
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="wallbot", description=DESCRIPTION)
+    parser = _Parser(prog="wallbot", description=DESCRIPTION)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     argv = sys.argv[1:] if argv is None else argv
     chosen = next((a for a in argv if not a.startswith("-")), None)

@@ -85,7 +85,8 @@ def run_sweep(config: SweepConfig, out_dir, evaluate) -> list[dict] | None:
     rows = [tables.typed(r) for r in text_rows]
     table = tables.designs(rows, config)
     tables.write_tables(out, text_rows, table, config)
-    plots.write_all(out / "plots", rows, table, config)
+    plots.write_all(out / "plots", [r for r in rows if tables.is_simulated(r)],
+                    [d for d in table if tables.is_simulated(d)], config)
     computed = n - resumed
     tables.write_manifest(out, config, {
         "wall_s": round(time.perf_counter() - started, 3),

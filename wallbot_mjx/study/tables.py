@@ -2,7 +2,8 @@
 
 results.csv  design_id, inclination_deg, every Design field, every metric, feasible, reason
 designs.csv  design_id, every Design field, each metric aggregated over the inclinations
-             (config.aggregate), feasible, pareto_rank (0 = the front; empty if infeasible), reason
+             (config.aggregate; margins, limits and peaks at their worst angle: WORST_ALWAYS),
+             feasible, pareto_rank (0 = the front; empty if infeasible), reason
 pareto.csv   the rows of designs.csv with pareto_rank 0, fastest first
 manifest.json config, seed, package versions, git commit, device, timings
 
@@ -82,6 +83,13 @@ WORSE = {
     "crossing_delay_s": "higher",
 }
 FLAGS = tuple(m for m, worse in WORSE.items() if worse in ("true", "false"))
+# Margins, limits and peaks: over the angles, the worst angle's, whatever the aggregate. A mean of
+# minimum margins is a margin no angle has (the baseline's payload would read 1.71 kg where 90 deg
+# allows 0.25 kg).
+WORST_ALWAYS = ("slip_m", "min_attached_cups", "peak_torque_ratio", "min_adhesion_margin", "min_shear_margin",
+                "min_pull_off_margin", "rms_torque_ratio", "time_above_continuous_s", "servo_current_peak_a",
+                "regulator_peak_ratio", "regulator_continuous_ratio", "battery_current_peak_a",
+                "battery_current_ratio", "max_payload_kg", "crossing_time_s", "crossing_delay_s")
 
 RESULT_COLUMNS = ("design_id", "inclination_deg", *FIELD_TYPES, *METRICS, "feasible", "reason")
 DESIGN_COLUMNS = ("design_id", *FIELD_TYPES, *METRICS, "feasible", "pareto_rank", "reason")
@@ -170,7 +178,7 @@ def _design(design_id: int, rows: list[dict], how: str) -> dict:
     simulated = is_simulated(rows[0])
     for metric, worse in WORSE.items():
         values = [r[metric] for r in rows]
-        out[metric] = aggregate(values, worse, how) if simulated else None
+        out[metric] = aggregate(values, worse, "worst" if metric in WORST_ALWAYS else how) if simulated else None
     out["feasible"] = all(r["feasible"] for r in rows)
     out["pareto_rank"] = None
     out["reason"] = _reason(rows) if simulated else rows[0]["reason"]
