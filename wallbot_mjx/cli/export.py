@@ -4,8 +4,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from wallbot_mjx.cli import (add_engine_argument, add_set_argument, engine_name, inclination, positive, starting,
-                             warn_weak_hold)
+from wallbot_mjx.cli import (
+    add_engine_argument,
+    add_set_argument,
+    engine_name,
+    inclination,
+    positive,
+    starting,
+    warn_weak_hold,
+)
 from wallbot_mjx.robot.design import Design, parse_overrides
 
 

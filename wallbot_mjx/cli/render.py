@@ -4,30 +4,32 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-
-from wallbot_mjx.export import replay
-from wallbot_mjx.export.render import FORMATS, check_gl, frames, save
-from wallbot_mjx.robot import spec
+from wallbot_mjx.cli import inclination, positive
 
 
 def add_arguments(parser) -> None:
     parser.add_argument("folder", help="an export folder (models/<name>/)")
-    parser.add_argument("--out", required=True, help="climb.gif, climb.mp4 or frame.png")
-    parser.add_argument("--inclination", type=float, help="climb angle, deg (default: the scene's gravity)")
-    parser.add_argument("--fps", type=float, default=15.0, help="frames per second of the video")
-    parser.add_argument("--speed", type=float, default=2.0, help="simulated seconds per video second")
+    parser.add_argument("--out", required=True, help="climb.gif, climb.mp4 (ffmpeg) or frame.png")
+    parser.add_argument("--inclination", type=inclination, help="climb angle, deg (default: the scene's gravity)")
+    parser.add_argument("--fps", type=positive, default=15.0, help="frames per second of the video")
+    parser.add_argument("--speed", type=positive, default=2.0, help="simulated seconds per video second")
     parser.add_argument("--time", type=float, help="simulated time of a .png frame, s (default: the end)")
-    parser.add_argument("--width", type=int, default=480)
-    parser.add_argument("--height", type=int, default=360)
+    parser.add_argument("--width", type=int, default=480, help="picture width, pixels")
+    parser.add_argument("--height", type=int, default=360, help="picture height, pixels")
 
 
 def main(args) -> int:
+    import numpy as np
+
+    from wallbot_mjx.export import replay
+    from wallbot_mjx.export.render import FORMATS, check_gl, frames, save
+    from wallbot_mjx.robot import spec
+
     out = Path(args.out)
     if out.suffix not in FORMATS:
         raise ValueError(f"--out: give a {', '.join(FORMATS)} file, got {out.name}")
-    if args.fps <= 0 or args.speed <= 0:
-        raise ValueError("--fps and --speed: must be > 0")
+    if not (args.width > 0 and args.height > 0):
+        raise ValueError("--width and --height: must be > 0")
     check_gl()
     run = replay.load(args.folder)
     duration = len(run.ctrl) * spec.TIMESTEP_S

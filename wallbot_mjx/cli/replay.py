@@ -21,6 +21,8 @@ def main(args) -> int:
     from wallbot_mjx.study.tables import text_table
 
     (row,) = replay_folder(args.folder, args.inclination)
+    if args.out:
+        Path(args.out).write_text(json.dumps([row], indent=2) + "\n")
     predicted = json.loads((Path(args.folder) / layout.METRICS_JSON).read_text())
     other = next((r for r in predicted if abs(r["inclination_deg"] - row["inclination_deg"]) < 1e-6), None)
     header = ["metric", "replay (MuJoCo C)"]
@@ -29,6 +31,4 @@ def main(args) -> int:
     else:
         print(f"metrics.json has no prediction at {row['inclination_deg']:g} deg: the replay alone")
     print(text_table(header, [[key, row[key]] + ([other.get(key)] if other else []) for key in METRICS]))
-    if args.out:
-        Path(args.out).write_text(json.dumps([row], indent=2) + "\n")
     return 0

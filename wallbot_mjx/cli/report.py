@@ -13,6 +13,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("folder", help="a results folder (results/<name>/)")
     parser.add_argument("--design", type=int, help="design_id to report (default: the fastest on the front)")
     parser.add_argument("--out", help="Markdown file (default: <folder>/report.md)")
+    parser.add_argument("--export", type=Path, help="the design's export folder, for its render and replay check "
+                                                    "(default: models/<folder name>_<design_id>, if it exists)")
     parser.add_argument("--robust", action="store_true",
                         help="first re-run the front at 30, 60, 75 deg and under manufacturing and payload "
                              f"tolerances ({ROBUSTNESS_CSV}); the report says which designs stay feasible")
@@ -29,7 +31,7 @@ def main(args) -> int:
         starting(engine, "the front's designs off the nominal point")
         search.reevaluate_folder(args.folder, engines.get(engine))
     out = Path(args.out) if args.out else Path(args.folder) / REPORT_MD
-    text = render(args.folder, args.design, out)
+    text = render(args.folder, args.design, out, args.export)
     out.write_text(text)
     print(f"wrote {out}")
     return 0

@@ -7,8 +7,15 @@ import sys
 import time
 from pathlib import Path
 
-from wallbot_mjx.cli import (add_engine_argument, add_set_argument, engine_name, inclination, positive, starting,
-                             warn_weak_hold)
+from wallbot_mjx.cli import (
+    add_engine_argument,
+    add_set_argument,
+    engine_name,
+    inclination,
+    positive,
+    starting,
+    warn_weak_hold,
+)
 from wallbot_mjx.robot.design import Design, parse_overrides
 
 TRACE_EVERY = 10  # one plot point per 20 ms

@@ -226,7 +226,10 @@ def _chunk(runner: mj_rollout.Rollout, designs: list[Design], angles: np.ndarray
                 for i, (m, j) in enumerate(zip(models, runs))]
     stacked = jax.tree.map(lambda *each: np.stack(each), *observed)
     out, trace = _metrics_batch(cfg)(*_pad((run_params, *stacked), size * k))
-    mine = lambda v: np.asarray(v)[: len(models)].reshape(len(designs), k, *np.shape(v)[1:])  # noqa: E731
+
+    def mine(v):  # the padded runs dropped, (designs x angles, ...) -> (designs, angles, ...)
+        return np.asarray(v)[: len(models)].reshape(len(designs), k, *np.shape(v)[1:])
+
     return {key: mine(v) for key, v in out.items()}, (None if trace is None else jax.tree.map(mine, trace))
 
 

@@ -1,35 +1,100 @@
 """An exported folder climbing, rendered offscreen with `mujoco.Renderer`.
 
-The climb is the replay's (MuJoCo C, scene.xml + gait.csv). `.gif` (Pillow), `.mp4`
-(ffmpeg on PATH) or `.png` (one frame, at --time). Without a display, MuJoCo needs an
-offscreen GL chosen before it is imported: run with MUJOCO_GL=egl (or osmesa).
+The climb is the replay's (MuJoCo C, scene.xml + gait.csv). The wall is shown as a wall: the
+camera looks at it from outside, a little down-slope and to the side, with the up-slope direction
+up in the picture (on a vertical wall, up is up), framed on the robot and the path the gait plans
+for it so that no leg leaves the first frame; an arrow beside the robot shows gravity, and each
+frame carries its time and the climb angle. `.gif` (Pillow), `.mp4` (ffmpeg on PATH) or `.png`
+(one frame, at --time). Without a display, MuJoCo needs an offscreen GL chosen before it is
+imported: run with MUJOCO_GL=egl (or osmesa).
 """
 
 from __future__ import annotations
 
+import math
 import os
 import shutil
 import subprocess
 from pathlib import Path
-from typing import Iterator
+from typing import Iterator, NamedTuple
 
 import mujoco
 import numpy as np
 
 from wallbot_mjx.engines import mujoco_c
 from wallbot_mjx.export.replay import Export, inclination_of
-from wallbot_mjx.robot import spec
+from wallbot_mjx.robot import gait, spec
+from wallbot_mjx.robot.design import Params
 
-FORMATS = (".gif", ".mp4", ".png")
+FORMATS = (".gif", ".png", ".mp4")
+VIEW = np.array([0.3, -0.3, 0.9])  # from the robot to the camera: out from the wall, down-slope, to the right
+FRAME_MARGIN = 1.1  # the framed radius over the robot's own
+GRAVITY_ARROW_M = 0.15
 
 
-def camera(m: mujoco.MjModel, d: mujoco.MjData) -> mujoco.MjvCamera:
-    """A fixed camera out from the wall and down-slope of the robot, looking up-slope at its start."""
-    cam = mujoco.MjvCamera()
-    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-    cam.lookat[:] = d.xpos[spec.index(m).torso_body] + [0.0, 0.03, 0.0]
-    cam.distance, cam.azimuth, cam.elevation = 0.8, 110.0, -55.0
-    return cam
+class View(NamedTuple):
+    """Where the camera is and how it is turned, in the wall frame (x right, y up-slope, z out of the wall)."""
+
+    pos: np.ndarray  # (3,)
+    forward: np.ndarray  # (3,) unit
+    up: np.ndarray  # (3,) unit: the picture's up, the up-slope direction seen from pos
+
+
+def view(m: mujoco.MjModel, d: mujoco.MjData, run: Export) -> View:
+    """The camera for the whole climb: aimed at the middle of the path the gait plans (its heading at
+    stride / cycle over the gait's length), far enough to hold the robot's reach and that path."""
+    idx = spec.index(m)
+    torso = d.xpos[idx.torso_body]
+    robot = [g for g in range(m.ngeom) if m.geom_bodyid[g] != 0]  # every geom but the world's (wall, obstacle)
+    radius = max(np.linalg.norm(d.geom_xpos[g] - torso) + m.geom_rbound[g] for g in robot)
+    p = Params.from_designs(run.design)
+    travel = float(p.stride_m) / float(gait.timing(p).cycle) * len(run.ctrl) * spec.TIMESTEP_S
+    heading = math.radians(run.design.heading_deg)
+    target = torso + 0.5 * travel * np.array([math.sin(heading), math.cos(heading), 0.0])
+    half_fov = math.radians(m.vis.global_.fovy) / 2
+    distance = FRAME_MARGIN * (radius + 0.5 * travel) / math.sin(half_fov)
+    offset = VIEW / np.linalg.norm(VIEW)
+    forward = -offset
+    up = np.array([0.0, 1.0, 0.0]) - forward[1] * forward  # up-slope, square to the line of sight
+    return View(target + distance * offset, forward, up / np.linalg.norm(up))
+
+
+def _aim(scene: mujoco.MjvScene, at: View) -> None:
+    """Points the scene's (stereo pair of) GL cameras as `at` says; the frustum stays MuJoCo's."""
+    for camera in scene.camera:
+        camera.pos[:], camera.forward[:], camera.up[:] = at.pos, at.forward, at.up
+
+
+def _gravity_arrow(scene: mujoco.MjvScene, start: np.ndarray, gravity: np.ndarray) -> None:
+    """Adds an arrow GRAVITY_ARROW_M long from `start` along gravity to the scene."""
+    if scene.ngeom >= scene.maxgeom or not np.linalg.norm(gravity) > 0:
+        return
+    direction = gravity / np.linalg.norm(gravity)
+    mujoco.mjv_initGeom(scene.geoms[scene.ngeom], mujoco.mjtGeom.mjGEOM_ARROW, np.zeros(3), np.zeros(3),
+                        np.zeros(9), np.array([0.9, 0.2, 0.1, 1.0], np.float32))
+    mujoco.mjv_connector(scene.geoms[scene.ngeom], mujoco.mjtGeom.mjGEOM_ARROW, 0.008, start,
+                         start + GRAVITY_ARROW_M * direction)
+    scene.ngeom += 1
+
+
+def _caption(image: np.ndarray, text: str) -> np.ndarray:
+    """The frame with `text` in its top-left corner."""
+    from PIL import Image, ImageDraw, ImageFont
+
+    picture = Image.fromarray(image)
+    draw = ImageDraw.Draw(picture)
+    font = ImageFont.load_default(size=max(10, image.shape[0] // 28))
+    box = draw.textbbox((6, 4), text, font=font)
+    draw.rectangle((box[0] - 3, box[1] - 2, box[2] + 3, box[3] + 2), fill=(255, 255, 255))
+    draw.text((6, 4), text, fill=(20, 20, 20), font=font)
+    return np.asarray(picture)
+
+
+def describe(inclination_deg: float) -> str:
+    """'90° wall' and the like: the climb angle as a designer names it."""
+    kind = ("floor" if inclination_deg < 15 else "slope" if inclination_deg < 75 else "wall"
+            if inclination_deg <= 105 else "overhang" if inclination_deg < 165 else "ceiling")
+    return f"{inclination_deg:g}° {kind}"
 
 
 def frames(run: Export, times_s, width: int, height: int,
@@ -38,23 +103,29 @@ def frames(run: Export, times_s, width: int, height: int,
     m = run.model
     angle = inclination_of(m) if inclination_deg is None else inclination_deg
     d = run.start()
-    cam = camera(m, d)
+    at = view(m, d, run)
+    gravity = np.asarray(spec.gravity(angle), np.float64)
+    # the arrow to the right of the robot, level with its body: it never hides a leg
+    arrow = d.xpos[spec.index(m).torso_body] + np.array([0.3, 0.06, 0.03])
     wanted = np.round(np.asarray(times_s) / spec.TIMESTEP_S).astype(int)
     if wanted.size and not 0 <= wanted.min() <= wanted.max() <= len(run.ctrl):
         raise ValueError(f"time: the gait lasts {len(run.ctrl) * spec.TIMESTEP_S:g} s")
     with mujoco.Renderer(m, height, width) as renderer:
-        def shot():
-            renderer.update_scene(d, cam)
-            return renderer.render()
+        def shot(step: int):
+            renderer.update_scene(d)
+            _aim(renderer.scene, at)
+            _gravity_arrow(renderer.scene, arrow, gravity)
+            return _caption(renderer.render(), f"t = {step * spec.TIMESTEP_S:5.2f} s   {describe(angle)}   "
+                                               "red arrow: gravity")
 
         pending = list(wanted)
         while pending and pending[0] == 0:
             pending.pop(0)
-            yield shot()
-        for i in mujoco_c.play(m, d, run.ctrl, run.gravity_scale, spec.gravity(angle)):
+            yield shot(0)
+        for i in mujoco_c.play(m, d, run.ctrl, run.gravity_scale, gravity):
             while pending and pending[0] == i + 1:
                 pending.pop(0)
-                yield shot()
+                yield shot(i + 1)
             if not pending:
                 return
 

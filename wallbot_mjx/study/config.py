@@ -48,11 +48,16 @@ after the warm-up is a ValueError whose one line names the key.
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import math
+import operator
 import re
-from operator import ge, le, lt
-import tomllib
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import NamedTuple
+
+import tomllib
 
 from wallbot_mjx.robot import components
 from wallbot_mjx.robot.design import CATEGORICAL_FIELDS, FIELD_TYPES, Design
@@ -71,6 +76,25 @@ OBJECTIVES = {"climb_speed_m_s": "max", "mean_power_w": "min"}  # the default pa
 # then buys range).
 SECOND_OBJECTIVES = {"mean_power_w": "min", "climb_height_per_charge_m": "max"}
 _SAFETY = components.catalogue()["safety_factors"]
+
+
+class Limit(NamedTuple):
+    """One numeric constraint: the metric, its comparison with the limit (<, <= or >=), the name a reason uses."""
+
+    metric: str
+    sense: str
+    limit: float
+    name: str
+
+    def holds(self, value: float) -> bool:
+        return {"<": operator.lt, "<=": operator.le, ">=": operator.ge}[self.sense](value, self.limit)
+
+    def headroom(self, value: float) -> float:
+        """How far inside the limit `value` is, as a share of the limit (< 0 outside; inf for a limit of 0)."""
+        if self.limit == 0:
+            return math.inf if self.holds(value) else -math.inf
+        share = value / self.limit - 1.0
+        return share if self.sense == ">=" else -share
 
 
 @dataclass(frozen=True)
@@ -93,6 +117,23 @@ class Constraints:
     battery_current_ratio_at_most: float = 1.0
     climb_height_per_charge_at_least_m: float = 0.0  # a mission requirement; 0: none
 
+    def limits(self) -> list[Limit]:
+        """The numeric limits a feasible row keeps (the flags aside: fall, peel, reach)."""
+        out = [Limit("peak_torque_ratio", "<", self.peak_torque_ratio_below, "stalled"),
+               Limit("min_adhesion_margin", ">=", self.adhesion_margin_at_least, "adhesion margin"),
+               Limit("min_shear_margin", ">=", self.shear_margin_at_least, "shear margin"),
+               Limit("min_pull_off_margin", ">=", self.pull_off_margin_at_least, "pull-off margin"),
+               Limit("rms_torque_ratio", "<=", self.rms_torque_ratio_at_most, "servo rms torque"),
+               Limit("time_above_continuous_s", "<=", self.time_above_continuous_at_most_s, "servo time above rating"),
+               Limit("regulator_peak_ratio", "<=", self.regulator_peak_ratio_at_most, "regulator peak current"),
+               Limit("regulator_continuous_ratio", "<=", self.regulator_continuous_ratio_at_most,
+                     "regulator continuous current"),
+               Limit("battery_current_ratio", "<=", self.battery_current_ratio_at_most, "battery current")]
+        if self.climb_height_per_charge_at_least_m > 0:
+            out.append(Limit("climb_height_per_charge_m", ">=", self.climb_height_per_charge_at_least_m,
+                             "climb height per charge"))
+        return out
+
     def violations(self, row: dict) -> list[str]:
         """Names of the constraints that one simulated row (metric -> value) breaks. A run that fell or
         measured nothing has no rates or margins (None or NaN): its reason says so once, not once per
@@ -109,26 +150,13 @@ class Constraints:
             broken.append("peeled")
         if self.reachable and not row["reachable"]:
             broken.append("unreachable")
-        limits = [("peak_torque_ratio", lt, self.peak_torque_ratio_below, "stalled"),
-                  ("min_adhesion_margin", ge, self.adhesion_margin_at_least, "adhesion margin"),
-                  ("min_shear_margin", ge, self.shear_margin_at_least, "shear margin"),
-                  ("min_pull_off_margin", ge, self.pull_off_margin_at_least, "pull-off margin"),
-                  ("rms_torque_ratio", le, self.rms_torque_ratio_at_most, "servo rms torque"),
-                  ("time_above_continuous_s", le, self.time_above_continuous_at_most_s, "servo time above rating"),
-                  ("regulator_peak_ratio", le, self.regulator_peak_ratio_at_most, "regulator peak current"),
-                  ("regulator_continuous_ratio", le, self.regulator_continuous_ratio_at_most,
-                   "regulator continuous current"),
-                  ("battery_current_ratio", le, self.battery_current_ratio_at_most, "battery current")]
-        if self.climb_height_per_charge_at_least_m > 0:
-            limits.append(("climb_height_per_charge_m", ge, self.climb_height_per_charge_at_least_m,
-                           "climb height per charge"))
-        for key, sense, limit, name in limits:
-            value = row[key]
+        for limit in self.limits():
+            value = row[limit.metric]
             if value is None or math.isnan(value):
                 if not explained:
-                    broken.append(name)
-            elif not sense(value, limit):
-                broken.append(name)
+                    broken.append(limit.name)
+            elif not limit.holds(value):
+                broken.append(limit.name)
         return broken
 
 
@@ -220,6 +248,23 @@ def parse(data: dict) -> SweepConfig:
     return config
 
 
+def of_folder(folder) -> SweepConfig:
+    """The config a results folder of `wallbot sweep` or `wallbot search` was made with (config.json)."""
+    stamp = Path(folder) / "config.json"
+    if not stamp.exists():
+        raise ValueError(f"{folder}: no config.json; not a results folder of wallbot sweep or search")
+    data = json.loads(stamp.read_text())
+    if "search" in data:  # a search's stamp holds its config and its options
+        data = data["config"]
+    known = {f.name for f in dataclasses.fields(SweepConfig)}
+    return dataclasses.replace(
+        SweepConfig(**{k: v for k, v in data.items() if k in known}),
+        inclinations_deg=tuple(data["inclinations_deg"]),
+        ranges={k: tuple(v) for k, v in data["ranges"].items()},
+        choices={k: tuple(v) for k, v in data["choices"].items()},
+        constraints=Constraints(**data["constraints"]))
+
+
 def _inclinations(inclinations) -> tuple[float, ...]:
     if not isinstance(inclinations, list) or not inclinations:
         raise ValueError(f"inclinations_deg: expected a non-empty list of angles, got {inclinations!r}")
@@ -284,7 +329,9 @@ def _check_duration(config: SweepConfig) -> None:
     """duration_s measures a whole gait cycle after the warm-up for the fixed design, for each end of
     each range and each choice with it, and on each mission leg (fold.check_duration: its one line
     names the shortest duration that does). A sampled design slower still gets rows "not measured"."""
-    from wallbot_mjx.engines import fold  # JAX starts here, after every check that needs none
+    from wallbot_mjx.engines import (
+        fold,  # JAX starts here, after every check that needs none
+    )
 
     base = Design.from_dict(config.fixed)
     designs = [base, *(base.replace(**{key: end}) for key, ends in config.ranges.items() for end in ends),

@@ -149,7 +149,10 @@ def _objective_panel(ax, points: list[dict], objectives: dict[str, str], best: l
     feasible points' scatter (for a colour bar)."""
     (first, (xlabel, xscale)), (second, (ylabel, yscale)) = ((k, OBJECTIVE_AXES[k]) for k in objectives)
     on_wall = [d for d in points if _on_wall(d)]
-    xy = lambda group: ([d[first] * xscale for d in group], [d[second] * yscale for d in group])  # noqa: E731
+
+    def xy(group):
+        return [d[first] * xscale for d in group], [d[second] * yscale for d in group]
+
     for name, reasons, marker, colour in REASONS:
         group = [d for d in on_wall if not d["feasible"] and _reason_group(d["reason"]) == name]
         if group:
@@ -210,7 +213,7 @@ def by_parameter(table: list[dict], config: SweepConfig, metric: str) -> Figure:
         ax = fig.add_subplot(rows, cols, k + 1)
         names = config.choices.get(field)
         xlabel, xscale = (field.replace("_", " "), 1.0) if names else field_label(field)
-        for feasible, style in ((False, dict(marker="x", color="0.65")), (True, dict(marker="o", color="C0"))):
+        for feasible, style in ((False, {"marker": "x", "color": "0.65"}), (True, {"marker": "o", "color": "C0"})):
             group = [d for d in simulated if d["feasible"] == feasible]
             x = [names.index(d[field]) if names else d[field] * xscale for d in group]
             ax.plot(x, [d[metric] * scale for d in group], linestyle="none", markersize=4,
@@ -249,7 +252,10 @@ def write_traces(trace: dict, rows: list[dict], design, out: Path, hold: bool = 
     the run held every cup (RunConfig.hold), no gait."""
     t = np.asarray(trace["time_s"][0])
     upto = [t <= (r["fell_at_s"] if r["fell_at_s"] is not None else np.inf) for r in rows]
-    cut = lambda values, i: np.where(upto[i].reshape(-1, *[1] * (np.ndim(values) - 1)), values, np.nan)  # noqa: E731
+
+    def cut(values, i):  # NaN after the fall of run i: the line stops there
+        return np.where(upto[i].reshape(-1, *[1] * (np.ndim(values) - 1)), values, np.nan)
+
     labels = [f"{r['inclination_deg']:g}°" + (f" (fell at {r['fell_at_s']:.2f} s)" if r["fell"] else "") for r in rows]
     body = np.asarray(trace["body_pos"])
 

@@ -29,7 +29,7 @@ import numpy as np
 
 from wallbot_mjx.study import files, pareto, peers, robust, sampling, sweep, tables
 from wallbot_mjx.study.members import ES_LEARNING_RATE, ES_SIGMA, check_numeric_range, cmaes_method, es_method
-from wallbot_mjx.study.config import Constraints, SweepConfig
+from wallbot_mjx.study.config import SweepConfig, of_folder
 from wallbot_mjx.study.optimisers import Problem, handover
 
 METHOD_NAMES = ("es", "nsga2", "tpe", "tpe-es", "pymoo-nsga2", "cmaes", "sobol")
@@ -228,23 +228,6 @@ def worst_case(per_variant: list[list[dict]], config: SweepConfig) -> list[dict]
     return tables.rank(table, config)
 
 
-def config_of(folder) -> SweepConfig:
-    """The config a results folder of `wallbot sweep` or `wallbot search` was made with (config.json)."""
-    stamp = Path(folder) / "config.json"
-    if not stamp.exists():
-        raise ValueError(f"{folder}: no config.json; not a results folder of wallbot sweep or search")
-    data = json.loads(stamp.read_text())
-    if "search" in data:  # a search's stamp holds its config and its options
-        data = data["config"]
-    known = {f.name for f in dataclasses.fields(SweepConfig)}
-    return dataclasses.replace(
-        SweepConfig(**{k: v for k, v in data.items() if k in known}),
-        inclinations_deg=tuple(data["inclinations_deg"]),
-        ranges={k: tuple(v) for k, v in data["ranges"].items()},
-        choices={k: tuple(v) for k, v in data["choices"].items()},
-        constraints=Constraints(**data["constraints"]))
-
-
 def evaluate_variants(points: list[dict], signs: np.ndarray, config: SweepConfig, evaluate,
                       first_id: int = 0) -> list[dict]:
     """variant_columns(config) rows (as CSV text) of every point and its variants at config's angles,
@@ -299,7 +282,7 @@ def reevaluate(front: list[dict], config: SweepConfig, evaluate, out_dir) -> lis
 
 def reevaluate_folder(folder, evaluate) -> list[dict]:
     """reevaluate() of the front of a results folder (its pareto.csv), written into the folder."""
-    config = config_of(folder)
+    config = of_folder(folder)
     front = [tables.typed(r) for r in tables.read_csv(Path(folder) / "pareto.csv")]
     return reevaluate(front, config, evaluate, folder)
 

@@ -233,8 +233,8 @@ def csv_cell(value) -> str:
 
 def display(value) -> str:
     """A cell for a person (terminal tables, Markdown reports): 4 significant digits; "–" for
-    no value (not simulated, or infinite as metrics.json writes it)."""
-    if value is None:
+    no value (not simulated, undefined after a fall: None or NaN; infinite, as metrics.json writes it)."""
+    if value is None or (isinstance(value, (float, np.floating)) and not np.isfinite(value)):
         return "–"
     if isinstance(value, (bool, np.bool_)):
         return "yes" if value else "no"
