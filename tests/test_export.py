@@ -1,8 +1,9 @@
 """Export to MJCF, replay in MuJoCo C, render and report.
 
-The MJX predictions (the slow part: one compile, then 12 s of simulated climb per design)
-are made once, by the module fixture that exports both designs: the baseline and a design the
-search found.
+The predictions (the export's default engine on a CPU, MuJoCo C with the closed-loop vacuum: 12 s
+of simulated climb per design) are made once, by the module fixture that exports both designs: the
+baseline and a design the search found. The replay of the files in plain MuJoCo is the check
+against them.
 """
 
 import json
@@ -48,11 +49,12 @@ def exported(tmp_path_factory) -> dict[str, Path]:
 # What an export reproduces on any x86-64 machine. design.toml is exact. The XML's and
 # gait.csv's numbers come from float32 IK on the CPU: MjSpec.to_xml keeps 6 significant digits
 # (a last-bit change can flip the 6th: 1e-5 relative), gait.csv 9 (float32's own ~6e-8, so a
-# few ulps of another CPU's vector math: 1e-6). metrics.json is the MJX prediction, which the
-# contact dynamics make sensitive to last-bit differences: on another 2-core x86-64 machine the
-# baseline's climb speed came out 0.7 % off (3.549 vs 3.523 mm/s) and its power 0.1 % (issue 15),
-# so speed-derived metrics get 3 %, power 1 %, contact-force metrics (margins, torques,
-# currents) 5 %, slip 0.5 mm, and the design's own numbers (mass, cup force, cycle) 1e-5.
+# few ulps of another CPU's vector math: 1e-6). metrics.json is the prediction, which the
+# contact dynamics make sensitive to last-bit differences of the gait's float32 targets: the MJX
+# prediction on another 2-core x86-64 machine put the baseline's climb speed 0.7 % off (3.549 vs
+# 3.523 mm/s) and its power 0.1 % (issue 15); MuJoCo C steps in float64 from the same targets, and
+# keeps the same tolerances: speed-derived metrics 3 %, power 1 %, contact-force metrics (margins,
+# torques, currents) 5 %, slip 0.5 mm, and the design's own numbers (mass, cup force, cycle) 1e-5.
 # The straight climb's near-zero sideways motion follows the same noise as the speed (0.7 % of
 # ~4 mm/s is 3e-5 m/s; here it is 5e-5 m/s, 0.7 deg off the heading, 0.01 deg/s of yaw):
 # absolute tolerances a few times that.
@@ -86,7 +88,7 @@ def test_exporting_again_reproduces_the_committed_models(exported, name):
     assert_same_numbers((fresh / layout.GAIT_CSV).read_text(), (committed / layout.GAIT_CSV).read_text(),
                         GAIT_RTOL, layout.GAIT_CSV)
     (new,), (old,) = (json.loads((folder / layout.METRICS_JSON).read_text()) for folder in (fresh, committed))
-    assert new.keys() == old.keys() and new["design"] == old["design"]
+    assert new.keys() == old.keys() and new["design"] == old["design"] and new["engine"] == old["engine"]
     for key in fold.METRICS:
         if isinstance(old[key], (bool, type(None))) or key == "min_attached_cups":
             assert new[key] == old[key], key
@@ -96,14 +98,16 @@ def test_exporting_again_reproduces_the_committed_models(exported, name):
 
 
 @pytest.mark.parametrize("name", DESIGNS)
-def test_mujoco_c_replay_agrees_with_mjx(exported, name):
+def test_mujoco_c_replay_agrees_with_the_prediction(exported, name):
+    """The replay plays gait.csv's open-loop vacuum; the prediction closes the loop on the seal."""
     (c,) = replay.replay_folder(exported[name], 90.0)
-    mjx = metrics_of(exported[name])
-    assert c.keys() == mjx.keys() and c["inclination_deg"] == mjx["inclination_deg"] == 90.0
-    assert c["fell"] is mjx["fell"] is False
+    predicted = metrics_of(exported[name])
+    assert c.keys() == predicted.keys() and c["inclination_deg"] == predicted["inclination_deg"] == 90.0
+    assert predicted["engine"] == "mujoco_c" and c["engine"] == replay.REPLAY_ENGINE
+    assert c["fell"] is predicted["fell"] is False
     assert c["climb_speed_m_s"] > 0.0
     for key, rtol in AGREEMENT.items():
-        assert c[key] == pytest.approx(mjx[key], rel=rtol), key
+        assert c[key] == pytest.approx(predicted[key], rel=rtol), key
 
 
 @pytest.mark.parametrize("name", DESIGNS)
@@ -138,7 +142,7 @@ def test_export_folder_layout(exported):
     np.testing.assert_allclose(scene.key("start").ctrl, ctrl[0], atol=1e-5)
     assert ((ctrl >= scene.actuator_ctrlrange[:, 0] - 1e-5) & (ctrl <= scene.actuator_ctrlrange[:, 1] + 1e-5)).all()
     assert Design.from_toml(folder / layout.DESIGN_TOML) == Design.baseline()
-    assert set(metrics_of(folder)) == {"inclination_deg", *fold.METRICS, "design"}
+    assert set(metrics_of(folder)) == {"inclination_deg", *fold.METRICS, "engine", "design"}
 
 
 def metrics_of(folder: Path) -> dict:
@@ -149,7 +153,7 @@ def metrics_of(folder: Path) -> dict:
 @pytest.mark.parametrize("override, message", [
     ("cup_diameter_m=-0.04", "cup_diameter_m"),  # fails validation
     ("stride_m=0.3", "unreachable"),  # the gait's footholds are out of reach
-    ("vacuum_kpa=10", "falls"),  # cups too weak: the MJX prediction falls
+    ("vacuum_kpa=10", "falls"),  # cups too weak: the prediction falls
 ])
 def test_infeasible_export_says_so_and_writes_nothing(tmp_path, capsys, override, message):
     out = tmp_path / "model"
@@ -214,8 +218,11 @@ def test_report_of_the_fastest_design_on_the_front(tmp_path):
     assert cli.main(["report", str(folder)]) == 0
     text = (folder / report.REPORT_MD).read_text()
     assert text.startswith("# Design 1 of `quick`")
-    for section in ("Where it sits on the front", "Parameters", "Mass budget", "Metrics per inclination", "Plots"):
+    for section in ("Why this design", "Beside the runner-up and the baseline", "Where it sits on the front",
+                    "Parameters", "Mass budget", "Metrics per inclination", "The export: render and replay check",
+                    "Plots"):
         assert f"## {section}" in text
+    assert "| this design (1) | baseline (0) |" in text  # the front holds no other design: no runner-up
     assert "number 1 of 1 by climb speed" in text and "--row 0" in text
     assert "| material | carbon_fibre | aluminium_6061 | changed |" in text
     assert "| 45° | 90° |" in text
@@ -230,4 +237,25 @@ def test_report_of_a_chosen_design(tmp_path):
     assert "Pareto rank 1" in text and "](../quick/plots/pareto_front.png)" in text
     with pytest.raises(ValueError, match="design_id 7"):
         report.render(folder, design_id=7)
-    assert set(FIELD_TYPES) <= {line.split(" | ")[0].strip("| ") for line in text.splitlines()}
+    parameters = text.split("## Parameters")[1].split("## Mass budget")[0]
+    shown = {line.split(" | ")[0].strip("| ") for line in parameters.splitlines() if line.startswith("| ")}
+    assert shown - {"field", "---"} == {"a1_m", "a2_m", "material"}  # the fields that vary, no others
+    assert set(FIELD_TYPES) >= shown - {"field", "---"}
+
+
+def test_designs_keep_margins_and_payload_at_the_worst_angle():
+    """A mean of minimum margins is a margin no angle has: over the angles designs.csv keeps the
+    worst angle's margins and payload, and the mean of speed and power (aggregate = "mean")."""
+    from wallbot_mjx.study import config as sweep_config
+
+    cfg = sweep_config.parse({"name": "t", "samples": 2, "sampler": "random", "inclinations_deg": [45, 90],
+                              "duration_s": 8.0, "design": {"a1_m": [0.05, 0.09]}})
+    values = {m: 1.0 for m in fold.METRICS}
+    values.update({m: False for m in tables.FLAGS}, reachable=True, finite=True)
+    rows = [{"design_id": 0, "inclination_deg": angle, **Design.baseline().to_dict(), **values,
+             "min_adhesion_margin": margin, "max_payload_kg": payload, "climb_speed_m_s": speed,
+             "feasible": True, "reason": ""}
+            for angle, margin, payload, speed in ((45.0, 3.0, 1.7, 0.006), (90.0, 1.6, 0.25, 0.004))]
+    (design,) = tables.designs(rows, cfg)
+    assert design["min_adhesion_margin"] == np.float32(1.6) and design["max_payload_kg"] == np.float32(0.25)
+    assert design["climb_speed_m_s"] == np.float32(0.005)

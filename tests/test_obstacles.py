@@ -155,6 +155,9 @@ def test_the_baseline_crosses_a_20_mm_step_the_short_design_cannot():
                                      RunConfig(duration_s=CROSSING_S))
     crossed, short, flat = ({k: np.asarray(v)[i, 0] for k, v in out.items()} for i in range(3))
     assert crossed["crossed"] and not crossed["fell"] and crossed["min_attached_cups"] == 3
+    # obstacle_at_m is measured from the body's centre: 0.25 m puts the step 14 mm ahead of the front
+    # cups, which reach it in the first gait cycle (terrain.crossing_places)
+    assert 0.0 < crossed["obstacle_reached_s"] < float(gait.timing(Params.from_designs(CROSSER)).cycle)
     # The gait's plan over the same distance takes 47.1 s; measured 47.4 s. 2 s: about half a gait
     # cycle, more than the body's lag behind its plan changes over the crossing.
     assert 0.0 < crossed["crossing_delay_s"] < 2.0

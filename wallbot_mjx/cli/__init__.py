@@ -38,6 +38,15 @@ COMMANDS = {  # name: (module, one line of help); one line per command
 }
 
 
+class _Help(argparse.ArgumentDefaultsHelpFormatter):
+    """--help with each option's default, where it has one (not None, off or empty)."""
+
+    def _get_help_string(self, action):
+        if action.default in (None, False, [], argparse.SUPPRESS):
+            return action.help
+        return super()._get_help_string(action)
+
+
 class _Parser(argparse.ArgumentParser):
     """An ArgumentParser whose error is one line, as every other input error is (usage: --help)."""
 
@@ -46,27 +55,31 @@ class _Parser(argparse.ArgumentParser):
 
 
 def main(argv=None) -> int:
-    parser = _Parser(prog="wallbot", description=DESCRIPTION)
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     argv = sys.argv[1:] if argv is None else argv
-    chosen = next((a for a in argv if not a.startswith("-")), None)
-    for name, (module, help_text) in COMMANDS.items():
-        command = sub.add_parser(name, help=help_text, description=help_text,
-                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-        if name == chosen:
-            # quietly: a module that imports MJX at the top (bench) would print mujoco.mjx's
-            # 'Failed to import warp' where warp is absent (wallbot_mjx.import_mjx_quietly)
-            with contextlib.redirect_stdout(io.StringIO()):
-                mod = importlib.import_module(module)
-            mod.add_arguments(command)
-            command.set_defaults(func=mod.main)
-    args = parser.parse_args(argv)
+    args = parser(next((a for a in argv if not a.startswith("-")), None)).parse_args(argv)
     _persistent_compile_cache()
     try:
         return int(args.func(args) or 0)
     except (ValueError, FileNotFoundError) as err:
         print(f"wallbot {args.command}: error: {err}", file=sys.stderr)
         return 2
+
+
+def parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The `wallbot` parser, with the arguments of `command` (the one given; only its module is imported)."""
+    top = _Parser(prog="wallbot", description=DESCRIPTION)
+    sub = top.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name, (module, help_text) in COMMANDS.items():
+        command_parser = sub.add_parser(name, help=help_text, description=help_text,
+                                        formatter_class=_Help)
+        if name == command:
+            # quietly: a module that imports MJX at the top (bench) would print mujoco.mjx's
+            # 'Failed to import warp' where warp is absent (wallbot_mjx.import_mjx_quietly)
+            with contextlib.redirect_stdout(io.StringIO()):
+                mod = importlib.import_module(module)
+            mod.add_arguments(command_parser)
+            command_parser.set_defaults(func=mod.main)
+    return top
 
 
 def _persistent_compile_cache() -> None:

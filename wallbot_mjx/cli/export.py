@@ -29,6 +29,7 @@ def add_arguments(parser) -> None:
 
 
 def main(args) -> int:
+    from wallbot_mjx.engines import fold
     from wallbot_mjx.export import layout, mjcf
 
     design, name = mjcf.choose(args.design, args.pareto, args.row)
@@ -36,6 +37,7 @@ def main(args) -> int:
         if not args.out:
             raise ValueError("--set changes the design: give --out for it")
         design = Design.from_dict(parse_overrides(args.set), base=design)
+    fold.check_duration(design, fold.RunConfig(duration_s=args.duration))  # before the progress line: one line
     engine = engine_name(args.engine)
     warn_weak_hold(design, engine)
     starting(engine, f"the prediction, {args.duration:g} s at {args.inclination:g} deg")
