@@ -65,7 +65,8 @@ def test_a_fall_leaves_no_rate_and_no_margin():
     assert all(row[k] is None for k in fold.WINDOW_METRICS)
     assert row["fell_at_s"] == pytest.approx(float(fell["fell_at_s"])) and tables.display(row["endurance_s"]) == "–"
     # the trace runs on past the fall (the plots cut it there, from fell_at_s)
-    assert trace.time_s.shape == (2, 1, round(MEASURED_S / 0.02)) and trace.time_s[0, 0, -1] == pytest.approx(MEASURED_S)
+    assert trace.time_s.shape == (2, 1, round(MEASURED_S / 0.02))
+    assert trace.time_s[0, 0, -1] == pytest.approx(MEASURED_S)
 
 
 def test_a_run_that_measured_nothing_has_no_rate_and_no_margin():
@@ -83,7 +84,8 @@ def test_a_flat_stretch_before_an_obstacle_climbs_as_a_flat_wall():
     applied everywhere changed the power by 3.6 % and the margin by 5 %), and `crossed` says not reached."""
     base = Design.baseline()
     far = {"obstacle": "step", "obstacle_height_m": 0.02, "obstacle_at_m": 1.0}
-    designs = [base, base.replace(**far), base.replace(foothold_feedback=1.0), base.replace(foothold_feedback=1.0, **far)]
+    fed = base.replace(foothold_feedback=1.0)
+    designs = [base, base.replace(**far), fed, fed.replace(**far)]
     out, _ = mujoco_c.simulate_batch(designs, [90.0], RunConfig(duration_s=MEASURED_S))
     for flat, stepped in ((0, 1), (2, 3)):
         for key in set(fold.METRICS) - {"crossed", "obstacle_reached_s"}:
@@ -111,14 +113,15 @@ def test_help_and_input_errors_start_no_jax():
         import sys
         from wallbot_mjx import cli
         for argv in (["--help"], ["simulate", "--help"], ["simulate", "--set", "bogus=1"],
-                     ["simulate", "--inclination", "200"], ["export", "--duration", "-1"], ["replay", "x", "--inclination", "300"]):
+                     ["simulate", "--inclination", "200"], ["export", "--duration", "-1"],
+                     ["replay", "x", "--inclination", "300"]):
             try:
                 cli.main(argv)
             except SystemExit:
                 pass
         print(sorted(m for m in ("jax", "mujoco.mjx", "matplotlib") if m in sys.modules))
     """
-    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=False)
     assert run.stdout.strip().splitlines()[-1] == "[]", run.stderr
     assert cli.DESCRIPTION.split(":")[0] in " ".join(run.stdout.split())
     errors = [line for line in run.stderr.splitlines() if "error" in line]

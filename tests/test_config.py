@@ -165,6 +165,7 @@ def test_a_duration_that_measures_nothing_is_refused_naming_the_shortest(space, 
     """The first gait cycle is warm-up (fold.window): a shorter run measures nothing, and its metrics
     would all be None. The shortest duration is the gait's own arithmetic (gait.timing)."""
     text = GOOD.replace("duration_s = 12.0", f"duration_s = {duration}").replace("[design]\n", "[design]\n" + space)
-    with pytest.raises(ValueError, match=rf"^duration_s: {duration:g} s measures nothing .*give at least {shortest:g} s$"):
+    message = rf"^duration_s: {duration:g} s measures nothing .*give at least {shortest:g} s$"
+    with pytest.raises(ValueError, match=message):
         parse(text)
     parse(text.replace(f"duration_s = {duration}", f"duration_s = {shortest}"))

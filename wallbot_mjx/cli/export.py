@@ -4,15 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from wallbot_mjx.cli import (
-    add_engine_argument,
-    add_set_argument,
-    engine_name,
-    inclination,
-    positive,
-    starting,
-    warn_weak_hold,
-)
+from wallbot_mjx import cli
 from wallbot_mjx.robot.design import Design, parse_overrides
 
 
@@ -20,11 +12,12 @@ def add_arguments(parser) -> None:
     parser.add_argument("--design", metavar="TOML", help="a design TOML (default: the baseline)")
     parser.add_argument("--pareto", metavar="CSV", help="a pareto.csv of a sweep or search")
     parser.add_argument("--row", type=int, help="row of --pareto, 0 = fastest")
-    add_set_argument(parser)
-    parser.add_argument("--inclination", type=inclination, default=90.0, help="climb angle, deg (90 = vertical wall)")
-    parser.add_argument("--duration", type=positive, default=12.0,
+    cli.add_set_argument(parser)
+    parser.add_argument("--inclination", type=cli.inclination, default=90.0,
+                        help="climb angle, deg (90 = vertical wall)")
+    parser.add_argument("--duration", type=cli.positive, default=12.0,
                         help="simulated seconds of gait.csv and the prediction")
-    add_engine_argument(parser, "the prediction in metrics.json; ")
+    cli.add_engine_argument(parser, "the prediction in metrics.json; ")
     parser.add_argument("--out", help="output folder (default models/<name>/)")
 
 
@@ -38,9 +31,9 @@ def main(args) -> int:
             raise ValueError("--set changes the design: give --out for it")
         design = Design.from_dict(parse_overrides(args.set), base=design)
     fold.check_duration(design, fold.RunConfig(duration_s=args.duration))  # before the progress line: one line
-    engine = engine_name(args.engine)
-    warn_weak_hold(design, engine)
-    starting(engine, f"the prediction, {args.duration:g} s at {args.inclination:g} deg")
+    engine = cli.engine_name(args.engine)
+    cli.warn_weak_hold(design, engine)
+    cli.starting(engine, f"the prediction, {args.duration:g} s at {args.inclination:g} deg")
     out = layout.write(args.out or Path("models") / name, mjcf.files(design, args.inclination, args.duration, engine))
     print(f"wrote {out}/: {', '.join(layout.FILES)} (prediction: {engine})")
     return 0

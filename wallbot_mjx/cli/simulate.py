@@ -7,15 +7,7 @@ import sys
 import time
 from pathlib import Path
 
-from wallbot_mjx.cli import (
-    add_engine_argument,
-    add_set_argument,
-    engine_name,
-    inclination,
-    positive,
-    starting,
-    warn_weak_hold,
-)
+from wallbot_mjx import cli
 from wallbot_mjx.robot.design import Design, parse_overrides
 
 TRACE_EVERY = 10  # one plot point per 20 ms
@@ -29,17 +21,17 @@ MARGINS = {"min_adhesion_margin": "combined", "min_shear_margin": "shear", "min_
 
 def add_arguments(parser):
     parser.add_argument("--design", type=Path, help="design TOML ([design] table); default: the baseline")
-    add_set_argument(parser)
-    parser.add_argument("--inclination", nargs="+", type=inclination, default=[90.0],
+    cli.add_set_argument(parser)
+    parser.add_argument("--inclination", nargs="+", type=cli.inclination, default=[90.0],
                         help="climb angles in degrees: 0 floor, 90 vertical wall, 180 ceiling")
     parser.add_argument("--heading", type=float, metavar="DEG",
                         help="direction of travel in the wall plane: 0 up-slope, 90 right, 180 down-slope")
     parser.add_argument("--turn", type=float, metavar="DEG_PER_S",
                         help="turn in place about the wall normal at this yaw rate (counter-clockwise > 0)")
-    parser.add_argument("--duration", type=positive, default=12.0,
+    parser.add_argument("--duration", type=cli.positive, default=12.0,
                         help="simulated seconds: the first gait cycle is warm-up, then whole cycles are measured")
     parser.add_argument("--hold", action="store_true", help="all cups attached, no gait: report the drift")
-    add_engine_argument(parser)
+    cli.add_engine_argument(parser)
     parser.add_argument("--out", type=Path, default=Path("results/simulate"),
                         help="folder for metrics.json, trace.npz and the plots")
 
@@ -59,11 +51,11 @@ def main(args) -> int:
 
     cfg = RunConfig(duration_s=args.duration, hold=args.hold, trace_every=TRACE_EVERY)
     fold.check_duration(design, cfg)
-    engine = engine_name(args.engine)
+    engine = cli.engine_name(args.engine)
     if engine != "mujoco_c":
         engines.refuse_obstacles([design], engine)
-    warn_weak_hold(design, engine)
-    start = starting(engine, f"1 design x {len(angles)} inclination{'s' * (len(angles) > 1)} x {args.duration:g} s")
+    cli.warn_weak_hold(design, engine)
+    start = cli.starting(engine, f"1 design x {len(angles)} inclination{'s' * (len(angles) > 1)} x {args.duration:g} s")
     batch, trace = engines.get(engine)([design], angles, cfg)
     print(f"done in {time.perf_counter() - start:.1f} s", file=sys.stderr)
     out = {k: v[0] for k, v in batch.items()}
@@ -97,8 +89,8 @@ def print_table(rows: list[dict], design: Design) -> None:
         angle = f"{row['inclination_deg']:g}°"
         if row["fell"]:
             notes.append(f"{angle}: fell at {display(row['fell_at_s'])} s: no rates or margins (–)")
-        notes += [f"{angle}: {k} {row[k]:.3g} is below its safety factor {factors[name]:g}" + (" (!)" if k in shown else "")
-                  for k, name in MARGINS.items() if k in low]
+        notes += [f"{angle}: {k} {row[k]:.3g} is below its safety factor {factors[name]:g}"
+                  + (" (!)" if k in shown else "") for k, name in MARGINS.items() if k in low]
     print(text_table(["incl_deg", *shown], cells))
     for note in notes:
         print(note)

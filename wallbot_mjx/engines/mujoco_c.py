@@ -171,7 +171,8 @@ def roll(runner: mj_rollout.Rollout, models: list[mujoco.MjModel], states: np.nd
 
 @functools.cache
 def _metrics_batch(cfg: RunConfig):
-    """jit of (params (B,), start faces (B, 4, 3), observations (B, n, ...)) -> (metrics (B,), trace (B, rows) or None)."""
+    """jit of (params (B,), start faces (B, 4, 3), observations (B, n, ...)) -> (metrics (B,), trace
+    (B, rows, ...) or None)."""
     return jax.jit(jax.vmap(lambda p, faces, steps: fold.fold_steps(p, cfg, faces, steps)))
 
 

@@ -61,7 +61,8 @@ def _why(row: dict, mine: list[dict], constraints: Constraints) -> list[str]:
 
 
 def _side_by_side(row: dict, front: list[dict], table: list[dict], varied: list[str]) -> list[str]:
-    """The design beside the runner-up (the next on the front; its first if the design is not on it) and the baseline."""
+    """The design beside the runner-up (the next on the front; its first if the design is not on it)
+    and the baseline."""
     others = [d for d in front if d["design_id"] != row["design_id"]]
     place = next((i for i, d in enumerate(front) if d["design_id"] == row["design_id"]), None)
     runner = (others[place] if place is not None and place < len(others) else others[-1] if others else None)
@@ -115,7 +116,8 @@ def _mass_budget(design: Design) -> list[str]:
 
 
 def _per_inclination(row: dict, mine: list[dict], aggregate: str) -> list[str]:
-    head = ["metric"] + [f"{r['inclination_deg']:g}°" for r in mine] + [f"over the angles ({aggregate}; limits: worst)"]
+    head = (["metric"] + [f"{r['inclination_deg']:g}°" for r in mine]
+            + [f"over the angles ({aggregate}; limits: worst)"])
     body = [[key] + [r[key] for r in mine] + [row[key]] for key in fold.METRICS]
     return (["## Metrics per inclination", "", "– : no value (after a fall there are no rates or margins; "
              "see fold.METRICS for each metric).", ""] + _table(head, body))
@@ -207,10 +209,10 @@ def render(folder, design_id: int | None = None, out: Path | None = None, export
     command = (f"wallbot export --pareto {folder / 'pareto.csv'} --row {place}" if place is not None
                else f"wallbot export --design DESIGN.toml --out models/{folder.name}_{design_id}")
     export = export if export is not None else Path("models") / f"{folder.name}_{design_id}"
-    lines = [f"# Design {design_id} of `{folder.name}`", "",
-             f"Results folder `{folder}`; git commit {manifest.get('git_commit', 'unknown')}, "
-             f"device {manifest.get('device', 'unknown')}, engine {manifest.get('timings', {}).get('engine', 'unknown')}.",
-             ""]
+    provenance = (f"Results folder `{folder}`; git commit {manifest.get('git_commit', 'unknown')}, "
+                  f"device {manifest.get('device', 'unknown')}, "
+                  f"engine {manifest.get('timings', {}).get('engine', 'unknown')}.")
+    lines = [f"# Design {design_id} of `{folder.name}`", "", provenance, ""]
     lines += _why(row, mine, constraints)
     lines += _side_by_side(row, front, table, varied)
     lines += _front_section(row, front, table, folder / "pareto.csv")
