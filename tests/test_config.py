@@ -161,11 +161,12 @@ def _never(*_):
     ("", 4.0, 8.0),  # the baseline's 4 s cycle: one of warm-up, one measured
     ("period_s = [3.0, 6.0]\n", 10.0, 12.0),  # the range's slowest end sets it
 ])
-def test_a_duration_that_measures_nothing_is_refused_naming_the_shortest(space, duration, shortest):
+def test_a_duration_that_measures_nothing_is_refused_naming_the_shortest(space, duration, shortest, tmp_path):
     """The first gait cycle is warm-up (fold.window): a shorter run measures nothing, and its metrics
     would all be None. The shortest duration is the gait's own arithmetic (gait.timing)."""
     text = GOOD.replace("duration_s = 12.0", f"duration_s = {duration}").replace("[design]\n", "[design]\n" + space)
     message = rf"^duration_s: {duration:g} s measures nothing .*give at least {shortest:g} s$"
     with pytest.raises(ValueError, match=message):
-        parse(text)
-    parse(text.replace(f"duration_s = {duration}", f"duration_s = {shortest}"))
+        sweep.run_sweep(parse(text), tmp_path / "out", evaluate=_never)
+    assert not (tmp_path / "out").exists()  # refused before anything is written
+    config.check_duration(parse(text.replace(f"duration_s = {duration}", f"duration_s = {shortest}")))

@@ -131,7 +131,7 @@ name = "s"
 samples = 9
 sampler = "grid"
 inclinations_deg = [90]
-duration_s = 2.0
+duration_s = 8.0
 [design]
 surface = ["glass", "painted_steel"]
 effector = ["suction_cup", "magnet"]
@@ -152,7 +152,7 @@ def test_holds_on_its_surface_and_fails_elsewhere(holds):
         assert not holds[key]["fell"] and not holds[key]["peeled"], key
         assert abs(holds[key]["climb_speed_m_s"]) < 5e-4, key  # soft-contact creep only (test_physics)
     for key in set(holds) - set(ok):
-        assert holds[key]["fell"] and holds[key]["max_payload_kg"] == 0.0, key
+        assert holds[key]["fell"] and np.isnan(holds[key]["max_payload_kg"]), key  # none after a fall
     claw = Params.from_designs(HOLDS[("claw", "rough_concrete_brick")])
     assert 4 * float(adhesion.cup_force_n(claw)) < weight_n(HOLDS[("claw", "rough_concrete_brick")])
 

@@ -5,6 +5,7 @@ import pytest
 
 from wallbot_mjx.robot import adhesion, components, spec
 from wallbot_mjx.robot.design import Design, Params
+from wallbot_mjx.engines import fold
 from wallbot_mjx.engines.fold import RunConfig
 from wallbot_mjx.engines.fold import HOLD_SETTLE_S
 from wallbot_mjx.engines.mjx import simulate, simulate_batch
@@ -67,7 +68,8 @@ def test_slip_threshold_agrees_with_friction_statics(holds):
 def test_without_suction_it_falls_and_the_metrics_say_so(holds):
     run = holds["none"]
     assert run["fell"]
-    assert run["climb_height_per_charge_m"] == 0.0 and not np.isfinite(run["energy_per_m_j"])
+    # a run that fell has no rates and no margins (fold.WINDOW_METRICS), and says when it fell
+    assert all(np.isnan(run[key]) for key in fold.WINDOW_METRICS) and np.isfinite(run["fell_at_s"])
 
 
 def test_holding_power_is_above_zero_and_grows_with_mass(holds):

@@ -91,6 +91,9 @@ def print_table(rows: list[dict], design: Design) -> None:
             notes.append(f"{angle}: fell at {display(row['fell_at_s'])} s: no rates or margins (–)")
         notes += [f"{angle}: {k} {row[k]:.3g} is below its safety factor {factors[name]:g}"
                   + (" (!)" if k in shown else "") for k, name in MARGINS.items() if k in low]
+    if design.obstacle != "none" and design.foothold_feedback == 0:
+        notes.append("open loop (foothold_feedback = 0) the body lags its plan and its cups miss the footholds "
+                     "planned over the obstacle: --set foothold_feedback=1 crosses it (docs/commands.md)")
     print(text_table(["incl_deg", *shown], cells))
     for note in notes:
         print(note)

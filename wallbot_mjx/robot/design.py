@@ -4,8 +4,8 @@
 cup, materials, components by name, gait. `Params` is the same robot as numbers only
 (component names resolved through the data file), a frozen dataclass pytree whose
 leaves are traced, so every design of the one topology shares one compiled function.
-This module imports JAX only when the first `Params` is made: reading and checking a design
-(the command line's errors) costs no JAX start-up.
+This module imports NumPy and JAX only when the first `Params` is made: reading and checking a
+design (the command line's errors) costs neither's start-up.
 """
 
 from __future__ import annotations
@@ -17,9 +17,7 @@ import tomllib
 from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING
 
-import numpy as np
-
-from wallbot_mjx.robot import components, effectors
+from wallbot_mjx.robot import components
 
 if TYPE_CHECKING:
     import jax
@@ -282,6 +280,7 @@ class Params:
     def from_designs(designs: "Design | list[Design]") -> "Params":
         """Params of one design (scalar leaves) or of a list (leaves of shape (n,))."""
         import jax.numpy as jnp
+        import numpy as np
 
         _register_pytree()
         single = isinstance(designs, Design)
@@ -299,7 +298,7 @@ def _register_pytree() -> None:
 
 
 def _numbers(d: Design) -> dict:
-    from wallbot_mjx.robot import geometry  # its traced functions import JAX
+    from wallbot_mjx.robot import effectors, geometry  # numpy, and JAX for geometry's traced functions
 
 
     servo = components.spec("servo", d.servo)

@@ -42,8 +42,9 @@ The defaults of the constraints are these values, each from the data file's sour
 applies (README, "Limits from practice").
 
 Everything is checked before anything runs: an unknown key, a value of the wrong type,
-a range with min >= max, an unknown choice or a duration too short to measure one gait cycle
-after the warm-up is a ValueError whose one line names the key.
+a range with min >= max or an unknown choice is a ValueError whose one line names the key (`parse`),
+and so is a duration too short to measure one gait cycle after the warm-up (`check_duration`,
+which the sweep and the search run first).
 """
 
 from __future__ import annotations
@@ -244,7 +245,6 @@ def parse(data: dict) -> SweepConfig:
         constraints=_constraints(_table("constraints", data.get("constraints", {}))),
         mission=legs,
     )
-    _check_duration(config)
     return config
 
 
@@ -325,13 +325,13 @@ def _check_designs(ranges: dict, fixed: dict, legs=()) -> None:
                 raise ValueError(f"design.{key}: range {end} {value!r}: {err}") from None
 
 
-def _check_duration(config: SweepConfig) -> None:
-    """duration_s measures a whole gait cycle after the warm-up for the fixed design, for each end of
-    each range and each choice with it, and on each mission leg (fold.check_duration: its one line
-    names the shortest duration that does). A sampled design slower still gets rows "not measured"."""
-    from wallbot_mjx.engines import (
-        fold,  # JAX starts here, after every check that needs none
-    )
+def check_duration(config: SweepConfig) -> None:
+    """ValueError unless duration_s measures a whole gait cycle after the warm-up for the fixed design,
+    for each end of each range and each choice with it, and on each mission leg (fold.check_duration:
+    its one line names the shortest duration that does); a sampled design slower still gets rows
+    "not measured". Run by run_sweep and run_search before anything is simulated, not by `parse`:
+    it starts JAX, which a multi-host sweep must initialise first (engines/distributed.py)."""
+    from wallbot_mjx.engines import fold
 
     base = Design.from_dict(config.fixed)
     designs = [base, *(base.replace(**{key: end}) for key, ends in config.ranges.items() for end in ends),

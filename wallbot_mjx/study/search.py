@@ -29,7 +29,7 @@ import numpy as np
 
 from wallbot_mjx.study import files, pareto, peers, robust, sampling, sweep, tables
 from wallbot_mjx.study.members import ES_LEARNING_RATE, ES_SIGMA, check_numeric_range, cmaes_method, es_method
-from wallbot_mjx.study.config import SweepConfig, of_folder
+from wallbot_mjx.study.config import SweepConfig, check_duration, of_folder
 from wallbot_mjx.study.optimisers import Problem, handover
 
 METHOD_NAMES = ("es", "nsga2", "tpe", "tpe-es", "pymoo-nsga2", "cmaes", "sobol")
@@ -166,6 +166,7 @@ def run_search(config: SweepConfig, out_dir, options: SearchOptions = SearchOpti
     if options.method in ("es", "tpe-es"):
         check_numeric_range(config)  # tpe-es would otherwise fail at its handover, mid-search
     started = time.perf_counter()
+    check_duration(config)
     out = Path(out_dir)
     _claim(out, config, options)
     evaluator = Evaluator(config, evaluate, out, options)

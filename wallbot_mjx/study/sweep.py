@@ -20,6 +20,7 @@ import numpy as np
 from wallbot_mjx.engines import distributed
 from wallbot_mjx.engines.fold import RunConfig
 from wallbot_mjx.robot.design import Design
+from wallbot_mjx.study import config as sweep_config
 from wallbot_mjx.study import files, mission, pareto, plots, sampling, tables
 from wallbot_mjx.study.progress import Progress
 
@@ -57,6 +58,7 @@ def run_sweep(config: SweepConfig, out_dir, evaluate) -> list[dict] | None:
     evaluate is an engine's simulate_batch: (designs, inclinations_deg, RunConfig) ->
     (dict of metric -> (n_designs, n_inclinations) arrays, trace)."""
     started = time.perf_counter()
+    sweep_config.check_duration(config)
     candidates = [candidate(p, config.mission) for p in sampling.points(config)]
     out = Path(out_dir)
     _claim(out, config)
