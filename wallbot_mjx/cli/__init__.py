@@ -90,7 +90,7 @@ def _persistent_compile_cache() -> None:
     folder = os.environ.get("WALLBOT_JAX_CACHE", str(Path.home() / ".cache" / "wallbot_mjx" / "jax"))
     if not folder:
         return
-    settings = {"jax_compilation_cache_dir": folder, "jax_persistent_cache_min_compile_time_secs": 1.0}
+    settings = {"jax_compilation_cache_dir": folder, "jax_persistent_cache_min_compile_time_secs": 0.0}
     if "jax" in sys.modules:  # started already (a test calling main): its config is live
         import jax
 

@@ -11,6 +11,7 @@ metric of WINDOW_METRICS is NaN there (None in metrics.json), never a best-case 
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import NamedTuple
 
@@ -29,6 +30,11 @@ FALL_DROP_M = 0.2  # body this far below its start: it has slid off
 FALL_TILT_COS = np.cos(np.radians(45.0))
 TRAVELLED_M = 1e-3  # below this the direction of travel is noise: no heading error
 N_SERVOS = 4 * ik.N_LEGS
+# XLA options for the small host-side programs of the recorded engines (MuJoCo C, the export's
+# replay: the gait table, the vacuum, this fold), which compile for seconds and run for
+# milliseconds: measured on the 2-core CPU, the gait table's program compiles in 3.6 s instead of
+# 6.7 s and runs in 0.09 s instead of 0.04 s, its numbers the same to float32 rounding.
+HOST_COMPILE = {"xla_backend_optimization_level": 0, "xla_llvm_disable_expensive_passes": True}
 
 
 class RunConfig(NamedTuple):
@@ -157,20 +163,26 @@ def initial_accumulator(faces, reachable) -> Accumulator:
         fell_at_s=jnp.asarray(jnp.inf))
 
 
+def attached_and_power(p: Params, obs: Observation):
+    """Which cups are attached after the step, (4,), and the power drawn during it (power.Power)."""
+    # Attached is the seal's geometry and the vacuum, not contact: a sealed lip may lose
+    # contact for a step while it rests across the contact margin.
+    attached = sealed_on_wall(p, obs.faces, obs.axis_cos) & (obs.vacuum >= adhesion.ATTACHED_VACUUM)
+    watts = power.power(p, obs.servo_force, obs.servo_speed, obs.valve_open,
+                        adhesion.pump_load(p, obs.vacuum, obs.valve_open))
+    return attached, watts
+
+
 def accumulate(p: Params, cfg: RunConfig, acc: Accumulator, obs: Observation):
     """Folds one step into the run's metrics. Returns (accumulator, attached (4,), power W)."""
     start, end = window(p, cfg)
     after = obs.t + TIMESTEP_S
     measuring = (obs.t >= start) & (obs.t < end)
     settled = obs.t >= SETTLE_S
-    # Attached is the seal's geometry and the vacuum, not contact: a sealed lip may lose
-    # contact for a step while it rests across the contact margin.
-    attached = sealed_on_wall(p, obs.faces, obs.axis_cos) & (obs.vacuum >= adhesion.ATTACHED_VACUUM)
+    attached, watts = attached_and_power(p, obs)
     # Holding is judged by the vacuum the cup had during the step, attached by the seal after it:
     # a lip that lets go loses its vacuum within the step (LEAK_TAU_S), which must not hide the peel.
     holding = obs.loaded & (obs.applied >= adhesion.LOAD_VACUUM * adhesion.cup_force_n(p))
-    watts = power.power(p, obs.servo_force, obs.servo_speed, obs.valve_open,
-                        adhesion.pump_load(p, obs.vacuum, obs.valve_open))
     load = jnp.where(holding, adhesion.load_factor(p, obs.applied, obs.cup_force), adhesion.LOAD_FACTOR_CAP)
     xy = obs.torso_pos[:2]
     yaw = acc.yaw + _wrap(obs.torso_yaw - acc.yaw)  # unwrapped: a step turns the body far less than pi
@@ -226,14 +238,14 @@ def fold_steps(p: Params, cfg: RunConfig, faces, steps: Observation):
     (leaves with a leading (n,) axis) through accumulate, as the MJX rollout folds its steps.
     Returns (metrics dict of scalars, Trace of every cfg.trace_every-th step, or None)."""
     first = initial_accumulator(faces, jnp.ones(ik.N_LEGS, bool))
-
-    def step(acc, obs):
-        acc, attached, watts = accumulate(p, cfg, acc, obs)
-        return acc, Trace(obs.t + TIMESTEP_S, obs.torso_pos, watts, obs.vacuum, attached) if cfg.trace_every else None
-
-    acc, rows = jax.lax.scan(step, first, steps)
-    trace = jax.tree.map(lambda r: r[cfg.trace_every - 1::cfg.trace_every], rows) if cfg.trace_every else None
-    return summarize(p, acc, *window(p, cfg)), trace
+    acc = jax.lax.scan(lambda acc, obs: (accumulate(p, cfg, acc, obs)[0], None), first, steps)[0]
+    if not cfg.trace_every:
+        return summarize(p, acc, *window(p, cfg)), None
+    # the trace's steps only, outside the scan: its compile stays the metrics' alone
+    rows = jax.tree.map(lambda x: x[cfg.trace_every - 1::cfg.trace_every], steps)
+    attached, watts = jax.vmap(lambda obs: attached_and_power(p, obs))(rows)
+    return summarize(p, acc, *window(p, cfg)), Trace(rows.t + TIMESTEP_S, rows.torso_pos, watts.total, rows.vacuum,
+                                                     attached)
 
 
 # The keys of metrics.json / results.csv, in order, with what they mean.
@@ -409,8 +421,14 @@ def shortest_duration_s(designs, cfg: RunConfig) -> float:
     cfg.warmup_cycles gait cycles of warm-up and one whole cycle (hold mode: past HOLD_SETTLE_S)."""
     if cfg.hold:
         return HOLD_SETTLE_S + TIMESTEP_S
-    cycle = float(np.max(np.asarray(gait.timing(Params.from_designs(designs)).cycle)))
+    cycle = float(np.max(np.asarray(_cycle(Params.from_designs(designs)))))
     return (cfg.warmup_cycles + 1) * cycle
+
+
+@functools.partial(jax.jit, compiler_options=HOST_COMPILE)
+def _cycle(p: Params) -> jnp.ndarray:
+    """gait.timing's cycle, s, compiled once (eager, its dozen operations would compile one by one)."""
+    return gait.timing(p).cycle
 
 
 def check_duration(designs, cfg: RunConfig, where: str = "duration") -> None:

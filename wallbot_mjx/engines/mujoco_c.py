@@ -173,7 +173,8 @@ def roll(runner: mj_rollout.Rollout, models: list[mujoco.MjModel], states: np.nd
 def _metrics_batch(cfg: RunConfig):
     """jit of (params (B,), start faces (B, 4, 3), observations (B, n, ...)) -> (metrics (B,), trace
     (B, rows, ...) or None)."""
-    return jax.jit(jax.vmap(lambda p, faces, steps: fold.fold_steps(p, cfg, faces, steps)))
+    return jax.jit(jax.vmap(lambda p, faces, steps: fold.fold_steps(p, cfg, faces, steps)),
+                   compiler_options=fold.HOST_COMPILE)
 
 
 def _pad(tree, size: int):
@@ -274,7 +275,7 @@ def closed_loop(runner: mj_rollout.Rollout, models: list[mujoco.MjModel], start:
     return states, sensordata, vacuum
 
 
-@jax.jit
+@functools.partial(jax.jit, compiler_options=fold.HOST_COMPILE)
 def _servo_steps(params: Params, times, torso_xy):
     """Runs (R,): the servo targets (R, k, 16) at `times` (k,) of the gait with foothold feedback
     from the body's measured place torso_xy (R, 2), as the MJX rollout computes them."""
@@ -287,13 +288,13 @@ def _servo_steps(params: Params, times, torso_xy):
     return jax.vmap(one)(params, torso_xy)
 
 
-@jax.jit
+@functools.partial(jax.jit, compiler_options=fold.HOST_COMPILE)
 def _sealed(params: Params, faces, axis_cos):
     """Runs (R,): whether each cup seals, (R, 4), from its face (R, 4, 3) on the design's wall (fold.sealed_on_wall)."""
     return jax.vmap(fold.sealed_on_wall)(params, faces, axis_cos)
 
 
-@jax.jit
+@functools.partial(jax.jit, compiler_options=fold.HOST_COMPILE)
 def _vacuum_steps(params: Params, vacuum, valve_open, is_sealed):
     """Runs (R,): vacuum (R, 4) stepped through valve_open (R, k, 4) with the seal is_sealed (R, 4)
     held: (vacuum during each step (R, k, 4), after them (R, 4))."""
@@ -355,7 +356,7 @@ def observations(p: Params, table: OpenLoop, rec: Recording, vacuum: np.ndarray 
     return as_rollout(rec.face_pos[0]), jax.tree.map(as_rollout, steps)
 
 
-@functools.partial(jax.jit, static_argnums=1)
+@functools.partial(jax.jit, static_argnums=1, compiler_options=fold.HOST_COMPILE)
 def recorded_metrics(p: Params, cfg: RunConfig, faces, steps: fold.Observation) -> dict:
     """fold.summarize of one run from observations(): the same fold.accumulate as the MJX rollout."""
     return fold.fold_steps(p, cfg._replace(trace_every=0), faces, steps)[0]

@@ -12,6 +12,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from wallbot_mjx.engines.fold import HOST_COMPILE
 from wallbot_mjx.robot import adhesion, gait, ik
 from wallbot_mjx.robot.design import Params
 from wallbot_mjx.robot.spec import TIMESTEP_S
@@ -42,7 +43,7 @@ def open_loop(p: Params, n_steps: int, hold: bool = False) -> OpenLoop:
     return OpenLoop(np.arange(n_steps) * TIMESTEP_S, *(np.asarray(x) for x in _open_loop(p, n_steps, hold)))
 
 
-@functools.partial(jax.jit, static_argnums=(1, 2))
+@functools.partial(jax.jit, static_argnums=(1, 2), compiler_options=HOST_COMPILE)
 def _open_loop(p: Params, n_steps: int, hold: bool):
     times = jnp.arange(n_steps) * TIMESTEP_S
     command = gait.hold_command if hold else gait.command
