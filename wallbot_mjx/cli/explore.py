@@ -4,10 +4,11 @@ from __future__ import annotations
 
 from wallbot_mjx.export import explorer
 from wallbot_mjx.study import search
+from wallbot_mjx.study.config import of_folder
 
 # The study's readers of a folder: its config, and a robust search's worst case over its variants.
 STUDY = explorer.Study(
-    config_of=search.config_of,
+    config_of=of_folder,
     worst_case=lambda rows, variants, config: search.worst_case(search.variant_tables(rows, variants, config), config))
 
 

@@ -36,6 +36,7 @@ import numpy as np
 from wallbot_mjx.engines import distributed
 from wallbot_mjx.engines.fold import RunConfig
 from wallbot_mjx.robot.design import Design
+from wallbot_mjx.study import config as sweep_config
 from wallbot_mjx.study import files, mission, pareto, plots, sampling, tables
 from wallbot_mjx.study.progress import Progress
 
@@ -115,6 +116,7 @@ def run_sweep(config: SweepConfig, out_dir, evaluate, runner: Runner = run_local
     (dict of metric -> (n_designs, n_inclinations) arrays, trace); runner runs the chunks
     (run_local, or a cluster.Cluster)."""
     started = time.perf_counter()
+    sweep_config.check_duration(config)
     candidates = [candidate(p, config.mission) for p in sampling.points(config)]
     out = Path(out_dir)
     _claim(out, config)
@@ -146,7 +148,8 @@ def run_sweep(config: SweepConfig, out_dir, evaluate, runner: Runner = run_local
     rows = [tables.typed(r) for r in text_rows]
     table = tables.designs(rows, config)
     tables.write_tables(out, text_rows, table, config)
-    plots.write_all(out / "plots", rows, table, config)
+    plots.write_all(out / "plots", [r for r in rows if tables.is_simulated(r)],
+                    [d for d in table if tables.is_simulated(d)], config)
     computed = n - resumed
     records = [_record(path) for path in paths]
     tables.write_manifest(out, config, {
