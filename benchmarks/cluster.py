@@ -80,9 +80,9 @@ def on_nodes(n_nodes: int, cores: int, args, evaluate) -> dict:
     every chunk size of the real sweep."""
     import ray
     from ray.cluster_utils import Cluster
-    from test_sweep import fake_evaluate
+    from helpers import fake_evaluate
 
-    ray.cloudpickle.register_pickle_by_value(sys.modules["test_sweep"])  # the workers cannot import tests/
+    ray.cloudpickle.register_pickle_by_value(sys.modules["helpers"])  # the workers cannot import tests/
     head = Cluster(initialize_head=True, head_node_args={"num_cpus": 0, "include_dashboard": False})
     try:
         for _ in range(n_nodes):

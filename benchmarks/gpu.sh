@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The GPU benchmark of issue 5, as run through the `device` tool (one H100, 16 cores, no network).
+# The GPU benchmarks, as run through the `device` tool (one H100, 16 cores, no network).
 # Usage there: bash benchmarks/gpu.sh STAGE...   (rows land in $OUT/<stage>.json)
 # Stages: scale (batch sizes, MuJoCo C on every core); cache (a second process: compile from
 # the persistent cache); big, big4 (65536 designs, reference and 4/4 solver iterations);
@@ -8,12 +8,12 @@
 # of the rollout at 8192 and 65536, kernel time by MJX phase), profile_graphs_off (the same at
 # 8192 without CUDA graphs, which is what attributes every kernel);
 # cpu (MJX on the same host's CPU vs MuJoCo C).
-# Issue 16, after `bash ../shared/device/stage-warp.sh` here and a first call that copied
-# .warp/a/* to /tmp/w (carry .warp/b and .whl): warp (joins and installs warp-lang into
+# The Warp stages, after `bash ../shared/gpu/stage-gpu.sh` here and a first call that copied
+# .gpu/a/* to /tmp/w (carry .gpu/b; docs/gpu.md gives the calls): warp (joins and installs warp-lang into
 # /tmp/warpsite, kept off the path of the CPU stages), engines (MuJoCo C on every core, MJX and
 # Warp at 8 k / 32 k / 128 k worlds, solver iterations, bytes per world, compile), dense (Warp
 # with the dense Jacobian), agreement (the engine panel, all three), full (sweeps/full.toml end
-# to end on Warp); issue 15: suite_cpu (the default test suite with JAX on this host's CPU), or
+# to end on Warp); suite_cpu (the default test suite with JAX on this host's CPU), or
 # suite_fast (the same over 8 pytest-xdist workers).
 # Each stage has its own time limit so that one slow stage leaves the others their time.
 set -u

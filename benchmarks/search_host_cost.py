@@ -16,7 +16,7 @@ from pathlib import Path
 HERE = Path(__file__).parent
 sys.path.insert(0, str(HERE.parent / "tests"))
 
-from test_sweep import fake_evaluate  # noqa: E402
+from helpers import fake_evaluate  # noqa: E402
 
 from wallbot_mjx.study import config, search  # noqa: E402
 

@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 
 import pytest
-from test_sweep import FAKE, fake_evaluate, final_files
+from helpers import FAKE, fake_evaluate, final_files
 
 from wallbot_mjx import cli, engines
 from wallbot_mjx.study import cluster, config, search, sweep
@@ -41,7 +41,7 @@ def ray_cluster():
     from ray.cluster_utils import Cluster
 
     # the workers cannot import the tests' modules: their evaluators travel by value
-    for name in ("test_sweep", __name__):
+    for name in ("helpers", __name__):
         ray.cloudpickle.register_pickle_by_value(sys.modules[name])
     # a lost node is declared dead after 2 missed 1 s health checks, not Ray's 5 x 3 s
     system = {"health_check_period_ms": 1000, "health_check_failure_threshold": 2}
@@ -219,7 +219,7 @@ sys.path.insert(0, {tests!r})
 import wallbot_mjx, ray
 from test_cluster import FAULTY, marked_evaluate
 from wallbot_mjx.study import cluster, sweep
-for name in ("test_sweep", "test_cluster"):
+for name in ("helpers", "test_cluster"):
     ray.cloudpickle.register_pickle_by_value(sys.modules[name])
 sweep.run_sweep(FAULTY, {out!r}, functools.partial(marked_evaluate, folder={marks!r}), cluster.Cluster({address!r}))
 """

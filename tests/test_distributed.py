@@ -45,7 +45,7 @@ import wallbot_mjx
 from wallbot_mjx.engines import distributed
 from wallbot_mjx.study import sweep
 import dataclasses
-from test_sweep import FAKE, fake_evaluate
+from helpers import FAKE, fake_evaluate
 distributed.initialize({coordinator!r}, 2, int(sys.argv[1]))
 slow = float(sys.argv[2])
 config = dataclasses.replace(FAKE, chunk_size=8)  # 5 chunks: hosts 0 and 1 take 0, 2, 4 and 1, 3
@@ -85,7 +85,7 @@ def wait_for(paths, seconds=300):
 def test_two_hosts_equal_one_and_a_killed_host_loses_nothing(tmp_path):
     import dataclasses
 
-    from test_sweep import FAKE, fake_evaluate
+    from helpers import FAKE, fake_evaluate
 
     from wallbot_mjx.study import sweep
 

@@ -1,4 +1,4 @@
-"""Surfaces, swappable end effectors and the payload metric (issue 13, points 2, 3 and 5).
+"""Surfaces, swappable end effectors and the payload metric.
 
 References nobody here wrote: the vacuum-gripper load cases (Schmalz: pulled straight off, F = m g
 S / n; along the wall, mu F = m g S / n), the Ixtur MAP-6 pull-vs-gap table and SpinybotII's

@@ -16,7 +16,7 @@ from wallbot_mjx.export import layout, mjcf, replay
 from wallbot_mjx.robot import ik, spec
 from wallbot_mjx.robot.design import Design, Params
 from wallbot_mjx.engines.fold import RunConfig
-from test_export import AGREEMENT, BASELINE_FOLDER, CARBON
+from helpers import AGREEMENT, BASELINE_FOLDER, CARBON
 
 DESIGNS = [Design.baseline(), CARBON]
 CONFIGS = {"gait": RunConfig(duration_s=12.0), "hold": RunConfig(duration_s=3.0, hold=True)}

@@ -23,22 +23,10 @@ from wallbot_mjx.export import layout, mjcf, render, replay, report
 from wallbot_mjx.robot import mass, spec
 from wallbot_mjx.study import tables
 from wallbot_mjx.robot.design import FIELD_TYPES, Design, Params
+from helpers import AGREEMENT, BASELINE_FOLDER, CARBON, DURATION_S, SEARCHED_FOLDER
 
-MODELS = Path(__file__).parents[1] / "models"
-BASELINE_FOLDER = MODELS / "baseline"
-# The fastest design on the front of the ES search of `sweeps/quick.toml` (seed 0, by the former
-# benchmarks/search_vs_random.py), exported with `wallbot export --pareto .../pareto.csv --row 0 --out models/quick_search`.
-SEARCHED_FOLDER = MODELS / "quick_search"
-CARBON = Design.baseline().replace(material="carbon_fibre", a1_m=0.06, a2_m=0.06)
 DESIGNS = {"baseline": Design.baseline(), "searched": Design.from_toml(SEARCHED_FOLDER / "design.toml")}
 COMMITTED = {"baseline": BASELINE_FOLDER, "searched": SEARCHED_FOLDER}
-DURATION_S = 12.0  # 3 gait cycles: one of warm-up, two measured (the export's default)
-# MuJoCo C vs MJX, relative. Measured on the engine-agreement panel (32 Sobol designs over the
-# full space x 0/45/90 deg, 12 s; benchmarks/results/agreement_cpu.json): no verdict differs;
-# over the 80 runs that stay on the wall, speed within 4.4 % at the 95th percentile (9.7 % at
-# worst, a design whose servos stall), power within 2.2 % at worst.
-AGREEMENT = {"climb_speed_m_s": 0.05, "mean_power_w": 0.025}
-
 
 @pytest.fixture(scope="module")
 def exported(tmp_path_factory) -> dict[str, Path]:
@@ -54,7 +42,7 @@ def exported(tmp_path_factory) -> dict[str, Path]:
 # get 1e-5 rad absolute (0.0006 deg). metrics.json is the prediction, which the
 # contact dynamics make sensitive to last-bit differences of the gait's float32 targets: the MJX
 # prediction on another 2-core x86-64 machine put the baseline's climb speed 0.7 % off (3.549 vs
-# 3.523 mm/s) and its power 0.1 % (issue 15); MuJoCo C steps in float64 from the same targets, and
+# 3.523 mm/s) and its power 0.1 %; MuJoCo C steps in float64 from the same targets, and
 # keeps the same tolerances: speed-derived metrics 3 %, power 1 %, contact-force metrics (margins,
 # torques, currents) 5 %, slip 0.5 mm, and the design's own numbers (mass, cup force, cycle) 1e-5.
 # The straight climb's near-zero sideways motion follows the same noise as the speed (0.7 % of

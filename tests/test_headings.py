@@ -14,7 +14,7 @@ from wallbot_mjx.engines.fold import RunConfig
 from wallbot_mjx.export import layout, mjcf, replay
 from wallbot_mjx.robot.design import Design, Params
 from wallbot_mjx.robot import gait
-from test_export import AGREEMENT, DURATION_S
+from helpers import AGREEMENT, DURATION_S
 
 FOLLOWING = Design.baseline().replace(foothold_feedback=1.0)
 HEADINGS = (0.0, 90.0, 180.0, -90.0)

@@ -15,9 +15,9 @@ from pathlib import Path
 ROOT = Path(__file__).parents[1]
 PACKAGE = ROOT / "wallbot_mjx"
 LAYERS = ("robot", "engines", "study", "export", "cli")
-# The longest chain of imports between the package's modules; 13 before the layered layout
-# (search -> sweep -> engine_c -> replay -> export -> simulate_cli -> simulate -> build ->
-# model -> mass -> ik -> design -> components).
+# The longest chain of imports between the package's modules: a command, its export or study
+# module, an engine, the fold and the robot's model below it fit in 8; a longer chain means a
+# module reaches across a layer it should take from its caller.
 MAX_CHAIN = 8
 
 

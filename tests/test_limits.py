@@ -1,4 +1,4 @@
-"""Limits from practice (issue 12): the new metrics against closed-form statics, and the
+"""Limits from practice: the new metrics against closed-form statics, and the
 constraints and objectives that read them.
 
 Physics: MuJoCo C holds (all four cups on, no gait) of two designs on a floor, a vertical wall

@@ -12,7 +12,7 @@ from wallbot_mjx.engines.fold import RunConfig
 from wallbot_mjx.robot import gait
 from wallbot_mjx.robot.design import Design, Params
 from wallbot_mjx.study import config, mission, pareto, sweep, tables
-from test_sweep import fake_evaluate
+from helpers import fake_evaluate
 
 LEGS = [
     {"name": "up", "inclination_deg": 90, "distance_m": 1.0, "surface": "painted_steel"},
@@ -62,7 +62,7 @@ def test_mission_time_and_energy_are_the_legs_sums(fake_mission):
     rows = [tables.typed(r) for r in tables.read_csv(out / "results.csv")]
     assert list(rows[0]) == list(tables.columns(cfg)[0])
     for design in table:
-        if design["finite"] is None:
+        if not tables.is_simulated(design):
             continue
         mine = sorted((r for r in rows if r["design_id"] == design["design_id"]), key=lambda r: r["leg"])
         speed = design["stride_m"] / design["period_s"]

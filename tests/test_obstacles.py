@@ -130,7 +130,7 @@ def test_a_cup_seals_only_on_a_flat_patch():
 def test_no_obstacle_leaves_the_scene_alone():
     m = spec.mujoco_c_spec(Design.baseline(), 90.0).compile()
     assert mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "obstacle") == -1
-    assert m.npair == 9  # the body plate and 4 x (cup, seal) against the wall, as before obstacles
+    assert m.npair == 9  # the body plate and 4 x (cup, seal) against the wall: a flat wall adds no pairs
 
 
 @pytest.mark.parametrize("changes, message", [

@@ -14,7 +14,7 @@ from wallbot_mjx.export.report import render
 from wallbot_mjx.study import es, optimisers, pareto, robust, sampling, search, sweep, tables
 from wallbot_mjx.study.config import parse
 
-from test_sweep import fake_evaluate, final_files
+from helpers import fake_evaluate, final_files
 
 PEERS_FIGURES = Path(__file__).parents[1] / "benchmarks" / "results" / "search_peers" / "figures.json"
 

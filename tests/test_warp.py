@@ -14,7 +14,7 @@ pytest.importorskip("warp", reason="the warp engine needs warp-lang (pip install
 from wallbot_mjx.engines import mjx, warp  # noqa: E402
 from wallbot_mjx.engines.fold import RunConfig  # noqa: E402
 from wallbot_mjx.robot.design import Design  # noqa: E402
-from test_export import CARBON  # noqa: E402
+from helpers import CARBON  # noqa: E402
 
 DESIGNS = [Design.baseline(), CARBON]  # aluminium and carbon fibre with shorter links: far apart
 ANGLES = [90.0, 45.0]

@@ -24,6 +24,8 @@ from typing import TYPE_CHECKING, Callable, NamedTuple
 
 import numpy as np
 
+from wallbot_mjx.study.rows import is_simulated
+
 if TYPE_CHECKING:  # annotations only: this module sits below every study module it serves
     from wallbot_mjx.study.config import SweepConfig
 
@@ -83,7 +85,7 @@ def violations(row: dict) -> int:
     """How many constraints an evaluated design breaks (0: feasible)."""
     if row["feasible"]:
         return 0
-    if row["finite"] is None:
+    if not is_simulated(row):
         return UNSIMULATED_VIOLATIONS
     return len(row["reason"].split("; "))
 
@@ -105,8 +107,8 @@ class Scalarise:
     def __init__(self, table: list[dict], objectives: dict[str, str]):
         self.keys = tuple(objectives)
         self.sign = np.array([-1.0 if sense == "max" else 1.0 for sense in objectives.values()])
-        # Scaled by the feasible designs: a fallen robot's "speed" is its slide down the wall
-        # (metres per second), whose spread would drown every real difference in speed.
+        # Scaled by the feasible designs where there are two: an infeasible design's objectives can
+        # spread far wider than the front's, and would drown every real difference; a fall has none.
         usable = [d for d in table if d["feasible"]]
         if len(usable) < 2:
             usable = [d for d in table if d["finite"] and not d["fell"]] or [d for d in table if d["finite"]]
@@ -116,7 +118,7 @@ class Scalarise:
         self.scale = np.maximum(np.ptp(values, 0), 1e-9) if len(values) else np.ones(2)
 
     def __call__(self, d: dict, weight: float) -> float:
-        if d[self.keys[0]] is None:  # failed validation: never simulated
+        if not is_simulated(d):
             return INFEASIBLE + UNSIMULATED_VIOLATIONS * PER_VIOLATION
         gaps = self.sign * (np.array([d[k] for k in self.keys], float) - self.ideal) / self.scale
         w = np.array([weight, 1.0 - weight])

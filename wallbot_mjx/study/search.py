@@ -248,7 +248,7 @@ def worst_case(per_variant: list[list[dict]], config: SweepConfig) -> list[dict]
     table = []
     for group in zip(*per_variant):
         row = dict(group[0])
-        simulated = [d for d in group if d["finite"] is not None]
+        simulated = [d for d in group if tables.is_simulated(d)]
         for metric, worse in tables.WORSE.items():
             values = [d[metric] for d in simulated]
             row[metric] = tables.aggregate(values, worse, "worst") if values and row[metric] is not None else None

@@ -29,6 +29,7 @@ from wallbot_mjx.engines import fold
 from wallbot_mjx.engines.fold import METRICS
 from wallbot_mjx.robot.design import FIELD_TYPES, Design
 from wallbot_mjx.study import files, mission, pareto
+from wallbot_mjx.study.rows import is_simulated  # noqa: F401  (tables.is_simulated for the readers of tables)
 
 if TYPE_CHECKING:  # for annotations: a config is read by field, never built here
     from wallbot_mjx.study.config import Constraints, SweepConfig
@@ -122,11 +123,6 @@ def result_rows(design_id: int, point: dict, inclinations, metrics: dict | None,
             row.update(feasible=not broken, reason="; ".join(broken))
         rows.append(row)
     return rows
-
-
-def is_simulated(row: dict) -> bool:
-    """Whether a row of results.csv or designs.csv was simulated (one that failed validation has no metrics)."""
-    return row["finite"] is not None
 
 
 def typed(row: dict) -> dict:
