@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
+import re
+import shlex
 import shutil
 import subprocess
 import sys
@@ -35,3 +39,45 @@ def test_the_data_page_is_generated_from_the_data_file():
     check = subprocess.run([sys.executable, str(ROOT / "scripts" / "data_doc.py"), "--check"], capture_output=True,
                            text=True)
     assert check.returncode == 0, check.stderr
+
+
+# An inline `wallbot ...` that is a template, not a command: [options], ..., <name>, a | b, NAME
+TEMPLATE = re.compile(r"[\[<|]|\.\.\.|\b[A-Z][A-Z_]*\b")
+
+
+def documented_commands() -> list[tuple[str, list[str]]]:
+    """Every `wallbot ...` line of the README's and docs' shell blocks, and every inline `wallbot ...`
+    that is not a template: (where, argv after `wallbot`)."""
+    found = []
+    for page in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]:
+        text = page.read_text()
+        blocks = re.findall(r"```(?:bash|sh|console)?\n(.*?)```", text, re.S)
+        inline = [" ".join(span.split()) for span in re.findall(r"(?<!`)`(wallbot [^`]+)`(?!`)", re.sub(r"```.*?```", "", text, flags=re.S))
+                  if not TEMPLATE.search(span.replace("MUJOCO_GL", ""))
+                  and not all(word.startswith("-") for word in span.split()[2:])]  # `wallbot sweep --robust`: a name
+        for block in [*blocks, "\n".join(inline)]:
+            for line in block.replace("\\\n", " ").splitlines():
+                words = shlex.split(line, comments=True)
+                while words and re.fullmatch(r"[A-Z_]+=\S*", words[0]):  # MUJOCO_GL=egl wallbot ...
+                    words.pop(0)
+                if words[:1] == ["wallbot"]:
+                    found.append((f"{page.relative_to(ROOT)}: {line.strip()}", words[1:]))
+    return found
+
+
+def test_every_documented_command_parses():
+    """A command the docs show and the tool refuses is a wrong answer given before the first run."""
+    from wallbot_mjx import cli
+
+    commands = documented_commands()
+    assert len(commands) > 10
+    refused = []
+    for where, argv in commands:
+        if argv[:1] in ([], ["--help"]) or "--help" in argv:
+            continue
+        try:
+            with contextlib.redirect_stderr(io.StringIO()) as err:
+                cli.parser(argv[0]).parse_args(argv)
+        except SystemExit:
+            refused.append(f"{where}\n    {err.getvalue().strip()}")
+    assert not refused, "\n".join(refused)
