@@ -7,6 +7,7 @@ so every constraint binds somewhere and the tables, ranks and history are the st
 """
 
 import base64
+import dataclasses
 import importlib.util
 import json
 import shutil
@@ -222,6 +223,22 @@ def test_the_report_links_to_the_explorer(small):
     assert "[explorer.html](explorer.html)" in report.render(small)
     beside = small.parent / "elsewhere" / "r.md"
     assert "](../small/explorer.html)" in report.render(small, out=beside)
+
+
+@pytest.mark.parametrize("sweep_file", sorted((Path(__file__).parents[1] / "sweeps").glob("*.toml")),
+                         ids=lambda path: path.stem)
+def test_every_sweep_file_gets_an_explorer(sweep_file, tmp_path):
+    """quick, full and the facade mission, each cut to 12 designs: the page names its angles (a
+    mission: its legs), objectives and varied fields as the sweep file does."""
+    cfg = config.load(sweep_file)
+    cfg = dataclasses.replace(cfg, samples=12, chunk_size=12)
+    sweep.run_sweep(cfg, tmp_path / cfg.name, load.synthetic_evaluate)
+    meta = embedded(explorer.write(tmp_path / cfg.name, STUDY).read_text())["meta"]
+    legs = [leg.name for leg in cfg.mission] if cfg.mission else None
+    assert meta["designs"] == 12 and meta["kind"] == ("mission" if legs else "sweep")
+    assert meta["objectives"] == [list(item) for item in cfg.objectives.items()]
+    assert meta["angles"] == (legs or [float(a) for a in cfg.inclinations_deg])
+    assert set(meta["varied"]) <= set(cfg.ranges) | set(cfg.choices)
 
 
 def test_a_folder_that_is_none_is_one_line(tmp_path):
