@@ -19,6 +19,7 @@ COMMANDS = {
     "render": ("wallbot_mjx.cli.render", "render an exported model climbing to a GIF, MP4 or PNG"),
     "report": ("wallbot_mjx.cli.report", "write a Markdown design report for a results folder"),
     "bench": ("wallbot_mjx.cli.bench", "benchmark the engines against each other"),
+    "calibrate": ("wallbot_mjx.cli.calibrate", "fit the model's estimates to a prototype's measured climbs"),
 }
 
 

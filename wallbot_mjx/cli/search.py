@@ -6,6 +6,7 @@ from pathlib import Path
 
 from wallbot_mjx import engines
 from wallbot_mjx.cli import add_engine_argument
+from wallbot_mjx.cli.calibrate import add_calibration_argument, apply_calibration
 from wallbot_mjx.study import config as sweep_config
 from wallbot_mjx.study.search import DEFAULT_METHODS, METHOD_NAMES, SearchOptions, run_search
 
@@ -30,9 +31,11 @@ def add_arguments(parser) -> None:
                         help="judge each design by its worst case over manufacturing and payload tolerances "
                              "(run in the same batch), and re-evaluate the front at unseen angles (robustness.csv)")
     add_engine_argument(parser)
+    add_calibration_argument(parser)
 
 
 def main(args) -> int:
+    apply_calibration(args.calibration)
     config = sweep_config.load(args.config)
     options = SearchOptions(args.method, args.budget, args.members, args.pairs, args.sigma, args.learning_rate,
                             args.robust)

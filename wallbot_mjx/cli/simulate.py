@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 from wallbot_mjx import engines
+from wallbot_mjx.cli.calibrate import add_calibration_argument, apply_calibration
 from wallbot_mjx.engines import fold
 from wallbot_mjx.engines.fold import RunConfig
 from wallbot_mjx.engines.mjx import simulate
@@ -33,9 +34,11 @@ def add_arguments(parser):
     parser.add_argument("--duration", type=float, default=12.0, help="simulated seconds")
     parser.add_argument("--hold", action="store_true", help="all cups attached, no gait: report the drift")
     parser.add_argument("--out", type=Path, default=Path("results/simulate"))
+    add_calibration_argument(parser)
 
 
 def main(args) -> int:
+    apply_calibration(args.calibration)
     design = Design.from_toml(args.design) if args.design else Design.baseline()
     design = Design.from_dict(parse_overrides(args.set), base=design)
     if args.heading is not None:

@@ -6,6 +6,7 @@ from pathlib import Path
 
 from wallbot_mjx import engines
 from wallbot_mjx.cli import add_engine_argument
+from wallbot_mjx.cli.calibrate import add_calibration_argument, apply_calibration
 from wallbot_mjx.engines import distributed
 from wallbot_mjx.study import config as sweep_config
 from wallbot_mjx.study.sweep import run_sweep, summary
@@ -18,9 +19,11 @@ def add_arguments(parser) -> None:
     parser.add_argument("--process-id", type=int, default=0, help="this host's index in [0, processes)")
     parser.add_argument("--coordinator", help="HOST:PORT of process 0, reachable from every host")
     add_engine_argument(parser)
+    add_calibration_argument(parser)
 
 
 def main(args) -> int:
+    apply_calibration(args.calibration)
     config = sweep_config.load(args.config)
     distributed.initialize(args.coordinator, args.processes, args.process_id)
     out = Path(args.out or Path("results") / config.name)

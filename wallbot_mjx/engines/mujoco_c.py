@@ -33,6 +33,7 @@ from mujoco import rollout as mj_rollout
 
 from wallbot_mjx.engines import fold
 from wallbot_mjx.engines.fold import RunConfig
+from wallbot_mjx.engines.mjx_rollout import Trace
 from wallbot_mjx.engines.open_loop import OpenLoop, open_loop
 from wallbot_mjx.robot import adhesion, gait, ik, spec
 from wallbot_mjx.robot.design import Design, Params
@@ -172,8 +173,8 @@ def roll(runner: mj_rollout.Rollout, models: list[mujoco.MjModel], states: np.nd
 
 @functools.cache
 def _metrics_batch(cfg: RunConfig):
-    """jit of (params (B,), start faces (B, 4, 3), observations (B, n, ...)) -> metrics (B,)."""
-    return jax.jit(jax.vmap(lambda p, faces, steps: recorded_metrics(p, cfg, faces, steps)))
+    """jit of (params (B,), start faces (B, 4, 3), observations (B, n, ...)) -> (metrics (B,), trace or None)."""
+    return jax.jit(jax.vmap(lambda p, faces, steps: recorded_run(p, cfg, faces, steps)))
 
 
 def _pad(tree, size: int):
@@ -185,7 +186,8 @@ def simulate_batch(designs: list[Design], inclinations_deg, cfg: RunConfig = Run
                    threads: int | None = None):
     """The engine: every design at every inclination on `threads` (default: every core this process
     may run on, so that sweeps run side by side under taskset each get their own): (metrics dict of
-    numpy arrays (n_designs, n_inclinations), None); no trace rows (cfg.trace_every is ignored)."""
+    numpy arrays (n_designs, n_inclinations), trace or None): with cfg.trace_every, mjx_rollout.Trace
+    rows as the MJX engine's, leaves (n_designs, n_inclinations, n_rows, ...)."""
     designs = list(designs)
     angles = np.asarray(inclinations_deg, np.float32).reshape(-1)  # as simulate_batch passes them
     # A chunk's runs share their MjData, so their models one layout: an obstacle adds geometry.
@@ -199,12 +201,14 @@ def simulate_batch(designs: list[Design], inclinations_deg, cfg: RunConfig = Run
                  for group in by_obstacle.values() for i in range(0, len(group), chunk)]
     position = {d: i for i, d in enumerate(unique)}
     rows = np.array([position[d] for d in designs], int)
-    return {k: np.concatenate([part[k] for part in parts])[rows] for k in parts[0]}, None
+    metrics, traces = zip(*parts)
+    join = lambda *chunks: np.concatenate(chunks)[rows]  # noqa: E731
+    return jax.tree.map(join, *metrics), (jax.tree.map(join, *traces) if cfg.trace_every else None)
 
 
-def _chunk(runner: mj_rollout.Rollout, designs: list[Design], angles: np.ndarray, cfg: RunConfig, size: int) -> dict:
-    """Metrics (n_designs, n_angles) of designs at angles (k,), their metrics in a batch padded
-    to `size` designs."""
+def _chunk(runner: mj_rollout.Rollout, designs: list[Design], angles: np.ndarray, cfg: RunConfig, size: int):
+    """(metrics (n_designs, n_angles), trace or None) of designs at angles (k,), their metrics in a
+    batch padded to `size` designs."""
     k = len(angles)
     params = [Params.from_designs(d) for d in designs]
     tables = [open_loop(p, cfg.n_steps, cfg.hold) for p in params]
@@ -224,7 +228,7 @@ def _chunk(runner: mj_rollout.Rollout, designs: list[Design], angles: np.ndarray
                 for i, (m, j) in enumerate(zip(models, runs))]
     stacked = jax.tree.map(lambda *each: np.stack(each), *observed)
     out = _metrics_batch(cfg)(*_pad((run_params, *stacked), size * k))
-    return {key: np.asarray(v)[: len(models)].reshape(len(designs), k) for key, v in out.items()}
+    return jax.tree.map(lambda v: np.asarray(v)[: len(models)].reshape(len(designs), k, *v.shape[1:]), out)
 
 
 def closed_loop(runner: mj_rollout.Rollout, models: list[mujoco.MjModel], start: np.ndarray, control: np.ndarray,
@@ -349,10 +353,21 @@ def observations(p: Params, table: OpenLoop, rec: Recording, vacuum: np.ndarray 
 
 
 @functools.partial(jax.jit, static_argnums=1)
-def recorded_metrics(p: Params, cfg: RunConfig, faces, steps: fold.Observation) -> dict:
-    """fold.summarize of one run from observations(): the same fold.accumulate as the MJX rollout."""
+def recorded_run(p: Params, cfg: RunConfig, faces, steps: fold.Observation) -> tuple[dict, Trace | None]:
+    """fold.summarize of one run from observations(), the same fold.accumulate as the MJX rollout,
+    and with cfg.trace_every its Trace rows, as the MJX rollout's (the step after every trace_every)."""
+    def step(acc, obs):
+        acc, attached, watts = fold.accumulate(p, cfg, acc, obs)
+        return acc, (obs.t + spec.TIMESTEP_S, obs.torso_pos, watts, obs.vacuum, attached) if cfg.trace_every else None
+
     first = fold.initial_accumulator(faces, jnp.ones(ik.N_LEGS, bool))
-    acc = jax.lax.scan(lambda acc, obs: (fold.accumulate(p, cfg, acc, obs)[0], None), first, steps)[0]
-    return fold.summarize(p, acc, *fold.window(p, cfg))
+    acc, rows = jax.lax.scan(step, first, steps)
+    every = slice(cfg.trace_every - 1, None, cfg.trace_every)
+    return fold.summarize(p, acc, *fold.window(p, cfg)), (Trace(*(r[every] for r in rows)) if cfg.trace_every else None)
+
+
+def recorded_metrics(p: Params, cfg: RunConfig, faces, steps: fold.Observation) -> dict:
+    """fold.summarize of one run from observations() (recorded_run's metrics)."""
+    return recorded_run(p, cfg, faces, steps)[0]
 
 

@@ -1,10 +1,20 @@
-"""The world's numbers: materials, servos, batteries, pumps, valves, surfaces, end effectors (data/components.toml)."""
+"""The world's numbers: materials, servos, batteries, pumps, valves, surfaces, end effectors (data/components.toml).
+
+A calibration (`wallbot calibrate`, study/calibrate.py) replaces some of them with values fitted to a
+prototype's measured climbs: `apply_overlay` writes its `[overlay]` over the data file, in this one
+place, so every engine and the export read the calibrated numbers; `overlay_record` says what was
+replaced, for the manifests. `bounds` reads the range a calibration may fit an estimate within (its
+`<key>_range` entry in the data file), and `extended` adds entries for a while (the fit's candidates).
+"""
 
 from __future__ import annotations
 
+import contextlib
 import functools
+import hashlib
 import tomllib
 from pathlib import Path
+from typing import Iterator
 
 DATA_FILE = Path(__file__).parent.parent / "data" / "components.toml"
 
@@ -20,11 +30,12 @@ CATEGORIES = {
     "effector": "effectors",
     "obstacle": "obstacles",
 }
+_APPLIED: list[dict] = []  # the overlays applied in this process, in order (overlay_record)
 
 
 @functools.cache
 def catalogue() -> dict:
-    """The parsed data file (read once)."""
+    """The parsed data file (read once), with any overlay applied over it."""
     with open(DATA_FILE, "rb") as f:
         return tomllib.load(f)
 
@@ -45,3 +56,88 @@ def spec(field: str, name: str) -> dict:
 def constant(section: str, key: str) -> float:
     """A scalar from an unnamed section, e.g. constant('cups', 'seal_tilt_deg')."""
     return float(catalogue()[section][key])
+
+
+def bounds(field: str, name: str, key: str) -> tuple[float, float]:
+    """The range (low, high) a calibration may fit entry `name`'s `key` within: its `<key>_range`
+    in the data file, e.g. bounds('servo', 'mg996r', 'full_torque_error_deg')."""
+    entry = spec(field, name)
+    span = entry.get(f"{key}_range")
+    if span is None:
+        raise ValueError(f"{CATEGORIES[field]}.{name}.{key}: the data file gives no range to fit it within; "
+                         f"add {key}_range = [low, high] with its source")
+    low, high = (float(v) for v in span)
+    return low, high
+
+
+def apply_overlay(overlay: dict, source: str) -> None:
+    """Writes overlay[table][name][key] = value over the data file for the rest of the process
+    (a calibration.toml's `[overlay]`; `source` names it in overlay_record). Every key must
+    already be a number in the data file, so a typo cannot add a number nobody reads.
+
+    Apply it before anything is simulated: numbers read inside compiled functions (unnamed
+    sections such as [cups]) are fixed when those compile."""
+    data = catalogue()
+    for table, entries in overlay.items():
+        for name, values in _mapping(table, entries).items():
+            entry = data.get(table, {}).get(name)
+            if not isinstance(entry, dict):
+                raise ValueError(f"{source}: overlay.{table}.{name} is not an entry of the data file")
+            for key, value in _mapping(f"{table}.{name}", values).items():
+                if not isinstance(entry.get(key), (int, float)) or isinstance(value, bool) \
+                        or not isinstance(value, (int, float)):
+                    raise ValueError(f"{source}: overlay.{table}.{name}.{key} must replace a number of the data "
+                                     f"file with a number")
+    for table, entries in overlay.items():
+        for name, values in entries.items():
+            data[table][name].update({k: float(v) for k, v in values.items()})
+    text = repr(sorted((t, n, sorted(v.items())) for t, e in overlay.items() for n, v in e.items()))
+    _APPLIED.append({"source": str(source), "sha256": hashlib.sha256(text.encode()).hexdigest()[:16],
+                     "overlay": overlay})
+
+
+def load_overlay(path) -> None:
+    """apply_overlay of a calibration file's `[overlay]` (`wallbot calibrate` writes it)."""
+    try:
+        with open(path, "rb") as f:
+            data = tomllib.load(f)
+    except tomllib.TOMLDecodeError as err:
+        raise ValueError(f"{path}: not valid TOML: {err}") from None
+    if not data.get("overlay"):
+        raise ValueError(f"{path}: no [overlay] to apply (a calibration whose fit did not reproduce the runs "
+                         "writes none: see its findings)")
+    apply_overlay(data["overlay"], str(path))
+
+
+def overlay_record() -> list[dict]:
+    """The overlays applied in this process (source, a digest of the values, the values): [] for
+    the data file as shipped."""
+    return list(_APPLIED)
+
+
+def reset() -> None:
+    """The data file as shipped again: every overlay dropped (a test that applied one)."""
+    catalogue.cache_clear()
+    _APPLIED.clear()
+
+
+@contextlib.contextmanager
+def extended(field: str, entries: dict[str, dict]) -> Iterator[None]:
+    """Adds entries (name -> entry) to `field`'s table while the block runs, then removes them:
+    candidate components of a calibration's batch, each a design may name."""
+    table = catalogue()[CATEGORIES[field]]
+    taken = sorted(set(entries) & set(table))
+    if taken:
+        raise ValueError(f"{field}: {taken[0]!r} is already an entry")
+    table.update(entries)
+    try:
+        yield
+    finally:
+        for name in entries:
+            table.pop(name, None)
+
+
+def _mapping(where: str, value) -> dict:
+    if not isinstance(value, dict):
+        raise ValueError(f"overlay.{where}: expected a table")
+    return value

@@ -312,7 +312,8 @@ def _claim(out: Path, config: SweepConfig, options: SearchOptions) -> None:
 
     def text(budget: int) -> str:
         search = {**asdict(options), "budget": budget}
-        return json.dumps({"config": config.to_dict(), "search": search}, indent=2) + "\n"
+        identity = {"config": config.to_dict(), "search": search, **tables.calibration_stamp()}
+        return json.dumps(identity, indent=2) + "\n"
 
     if stamp.exists():
         try:

@@ -109,7 +109,7 @@ def _per_s(count: int, seconds: float) -> float | None:
 def _claim(out: Path, config: SweepConfig) -> None:
     """Marks out as this config's folder, or refuses one that holds another sweep."""
     stamp = out / "config.json"
-    text = json.dumps(config.to_dict(), indent=2) + "\n"
+    text = json.dumps(config.to_dict() | tables.calibration_stamp(), indent=2) + "\n"
     if not stamp.exists():
         files.write_atomic(stamp, text)
     elif stamp.read_text() != text:

@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from wallbot_mjx.engines.fold import METRICS
+from wallbot_mjx.robot import components
 from wallbot_mjx.robot.design import FIELD_TYPES, Design
 from wallbot_mjx.study import files, mission, pareto
 
@@ -261,8 +262,17 @@ def write_manifest(out: Path, config: SweepConfig, timings: dict) -> None:
         "git_commit": _git_commit(),
         "device": f"{device.platform}: {device.device_kind} (x{jax.device_count()})",
         "timings": timings,
+        **calibration_stamp(),
     }
     files.write_atomic(out / "manifest.json", json.dumps(manifest, indent=2) + "\n")
+
+
+def calibration_stamp() -> dict:
+    """{"calibration": the overlays over the data file (components.overlay_record)} where any is
+    applied, else {}: a results folder's manifest and config.json carry it, so a run on calibrated
+    numbers never resumes, or is resumed by, one on others."""
+    record = components.overlay_record()
+    return {"calibration": record} if record else {}
 
 
 def _version(name: str) -> str | None:

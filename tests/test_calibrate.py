@@ -1,0 +1,197 @@
+"""`wallbot calibrate` (study/calibrate.py) against a synthetic truth, the measured-data format, the
+overlay over the data file, and the sweep that runs on it.
+
+The truth: the baseline simulated on MuJoCo C with a hidden value of an estimate drawn at random
+(seeded) inside the data file's range, sampled at 50 Hz with Gaussian noise of a stated size;
+the fit starts from the data file's value. benchmarks/calibration.py runs the same at scale (20
+draws of three estimates at two inclinations, a held-out third); this is its small version.
+"""
+
+import json
+import math
+import tomllib
+
+import numpy as np
+import pytest
+from mujoco import sysid
+
+from wallbot_mjx import cli, engines
+from wallbot_mjx.robot import components, spec
+from wallbot_mjx.robot.design import Design, Params
+from wallbot_mjx.study import calibrate, config, tables
+
+needs_toolbox = pytest.mark.skipif(not hasattr(sysid, "optimize"),
+                                   reason="mujoco.sysid's needs are not installed (pip install -e '.[calibrate]')")
+BASE = Design.baseline()
+NOISE = (5e-4, 0.05)  # a string potentiometer's 0.5 mm and a hall current sensor's 0.05 A, one sample
+DURATION_S = 6.0  # a warm-up gait cycle and half the next: enough to see the sag
+ENGINE = engines.get("mujoco_c")
+
+
+@pytest.fixture
+def data_file():
+    """The data file as shipped, restored afterwards: an overlay changes it for the process."""
+    yield components.catalogue()
+    components.reset()
+
+
+def stiffness_truth(seed: int = 28) -> float:
+    """A hidden full-torque error drawn uniformly inside the MG996R's range (seeded, not chosen)."""
+    low, high = components.bounds("servo", "mg996r", "full_torque_error_deg")
+    return float(np.random.default_rng(seed).uniform(low, high))
+
+
+def measured_run(design: Design, truth: float, tmp_path):
+    measured, _ = calibrate.synthesize(design, {"full_torque_error_deg": truth}, [("wall90", 90.0, 0.0)], DURATION_S,
+                                       NOISE, np.random.default_rng(1), ENGINE)
+    return calibrate.write_measured(tmp_path / "bench", measured)
+
+
+# --- the format and the overlay (no simulation) --------------------------------------------------
+
+def test_measured_runs_read_back_as_written(tmp_path):
+    t = np.linspace(0.0, 2.0, 101)
+    run = calibrate.Run("wall45", 45.0, 90.0, t, 0.004 * t, 3.0 + 0 * t, (calibrate.Event(1.5, "rear_left", "slip"),))
+    calibrate.write_measured(tmp_path, calibrate.Measured((run,), 5e-4, 0.05, 0.004))
+    back = calibrate.read_measured(tmp_path)
+    assert back.travel_noise_m == 5e-4 and back.current_noise_a == 0.05 and back.slip_seen_m == 0.004
+    (got,) = back.runs
+    assert got.name == "wall45" and got.inclination_deg == 45.0 and got.heading_deg == 90.0 and got.events == run.events
+    for key in ("time_s", "travel_m", "current_a"):  # CSV cells are exact: the numbers read back
+        np.testing.assert_array_equal(getattr(got, key), getattr(run, key))
+
+
+@pytest.mark.parametrize("edit, named", [
+    (lambda d: d / calibrate.RUNS_TOML, "runs.toml"),  # removed
+    (lambda d: d / calibrate.RUNS_TOML, "travel_noise_m"),
+    (lambda d: d / calibrate.RUNS_TOML, "wingspan"),
+    (lambda d: d / calibrate.RUNS_TOML, "cup"),
+    (lambda d: d / "wall90.csv", "time_s"),
+])
+def test_a_bad_measured_folder_is_a_one_line_error_naming_it(tmp_path, edit, named):
+    t = np.linspace(0.0, 2.0, 51)
+    calibrate.write_measured(tmp_path, calibrate.Measured((calibrate.Run("wall90", 90.0, 0.0, t, t, t),), 5e-4, 0.05))
+    path = edit(tmp_path)
+    text = path.read_text()
+    if named == "runs.toml":
+        path.unlink()
+    elif named == "travel_noise_m":
+        path.write_text(text.replace("travel_noise_m = 0.0005", "travel_noise_m = 0"))
+    elif named == "wingspan":
+        path.write_text("wingspan = 1\n" + text)
+    elif named == "cup":
+        path.write_text(text + '[[run.event]]\ntime_s = 1.0\ncup = "middle"\nkind = "slip"\n')
+    else:
+        lines = text.splitlines()
+        path.write_text("\n".join(lines[:3] + [lines[2]] + lines[3:]) + "\n")  # a time repeated
+    with pytest.raises(ValueError) as err:
+        calibrate.read_measured(tmp_path)
+    assert "\n" not in str(err.value) and named in str(err.value)
+
+
+def test_an_overlay_replaces_the_entries_every_engine_reads(data_file):
+    before = Params.from_designs(BASE)
+    overlay = {"servos": {"mg996r": {"full_torque_error_deg": 4.0}}, "surfaces": {"painted_wall": {"friction": 0.7}}}
+    components.apply_overlay(overlay, "cal.toml")
+    after = Params.from_designs(BASE)
+    stall = components.spec("servo", "mg996r")["stall_torque_nm"]
+    assert float(after.servo_kp_nm_rad) == pytest.approx(stall / math.radians(4.0), rel=1e-6)  # float32 Params
+    assert float(after.friction) == pytest.approx(0.7, rel=1e-6) and float(before.friction) == pytest.approx(0.6)
+    assert tables.calibration_stamp()["calibration"][0]["overlay"] == overlay
+    for bad, named in ((({"servos": {"mg99": {"mass_kg": 1.0}}}), "mg99"),
+                       (({"servos": {"mg996r": {"wingspan": 1.0}}}), "wingspan"),
+                       (({"servos": {"mg996r": {"mass_kg": "heavy"}}}), "mass_kg")):
+        with pytest.raises(ValueError, match=named):
+            components.apply_overlay(bad, "cal.toml")
+
+
+@needs_toolbox
+def test_the_modifiers_write_into_the_mjspec_what_the_engines_build():
+    """A candidate's numbers reach MuJoCo two ways: the sysid Parameter's modifier writes them into
+    the run's MjSpec, the engines build the candidate design (its own data-file entries). Compiled
+    by MuJoCo, both give the same actuator gains and pair friction (float32 Params: 1e-6)."""
+    names = ["full_torque_error_deg", "friction"]
+    values = np.array([[8.5, 0.52]])
+    params = calibrate.parameters(BASE, names)
+    params.update_from_vector(values[0])
+    modified = sysid.apply_param_modifiers(params, spec.mujoco_c_spec(BASE, 90.0))
+    with calibrate.candidates(BASE, names, values) as (design,):
+        built = spec.mujoco_c_spec(design, 90.0).compile()
+    for field in ("actuator_gainprm", "actuator_biasprm", "pair_friction"):
+        np.testing.assert_allclose(getattr(modified, field), getattr(built, field), rtol=1e-6, atol=1e-9)
+    assert not np.allclose(modified.actuator_gainprm, spec.mujoco_c_spec(BASE, 90.0).compile().actuator_gainprm)
+
+
+def test_each_estimate_has_a_range_around_its_value_in_the_data_file():
+    for name, knob in calibrate.KNOBS.items():
+        for entry in components.choices(knob.field):
+            if knob.key not in components.spec(knob.field, entry):
+                continue
+            low, high = components.bounds(knob.field, entry, knob.key)
+            assert low < components.spec(knob.field, entry)[knob.key] < high, (name, entry)
+
+
+# --- against a synthetic truth ---------------------------------------------------------------------
+
+@needs_toolbox
+def test_calibrate_recovers_a_hidden_stiffness_within_its_interval(tmp_path):
+    """One run at 90 deg, the stiffness alone: the 95 % interval holds the hidden value, which the
+    data file's estimate (6 deg) is far from, and the verdict is that the fit reproduces the run."""
+    truth = stiffness_truth()
+    bench = measured_run(BASE, truth, tmp_path)
+    out = tmp_path / "cal"
+    assert cli.main(["calibrate", str(bench), "--fit", "full_torque_error_deg", "--out", str(out)]) == 0
+    written = tomllib.loads((out / "calibration.toml").read_text())
+    fit = written["fit"]["full_torque_error_deg"]
+    low, high = fit["interval_95"]
+    assert fit["identified"] and low <= truth <= high, (truth, fit)
+    assert not low <= fit["nominal"] <= high  # the run moved the estimate off the data file's value
+    assert written["calibration"]["reproduces"]
+    assert written["overlay"]["servos"]["mg996r"]["full_torque_error_deg"] == fit["value"]
+    assert "Findings" in (out / "report.html").read_text()
+
+
+@needs_toolbox
+def test_a_run_no_estimate_explains_gets_a_verdict_not_a_fit(tmp_path):
+    """The bench robot strides 60 mm a cycle where the design says 40: no stiffness in its range
+    makes the baseline climb that fast, and the calibration says so instead of fitting."""
+    measured, _ = calibrate.synthesize(BASE.replace(stride_m=0.06), {"full_torque_error_deg": 6.0},
+                                       [("wall90", 90.0, 0.0)], DURATION_S, NOISE, np.random.default_rng(2), ENGINE)
+    cal = calibrate.calibrate(BASE, measured, ["full_torque_error_deg"], ENGINE, calibrate.FitOptions(max_iters=4))
+    assert not cal.reproduces and cal.overlay == {}
+    assert cal.findings[0].startswith("the model cannot reproduce run wall90: residual")
+
+
+# --- a sweep on the calibrated numbers ----------------------------------------------------------------
+
+SMALL = {"name": "calibrated", "samples": 4, "sampler": "sobol", "inclinations_deg": [90], "duration_s": 6.0,
+         "chunk_size": 4, "design": {"stride_m": [0.03, 0.06], "servo": ["mg996r", "ds3218"]}}
+
+
+def test_a_sweep_runs_on_a_calibration_records_it_and_shows_the_front_it_moves(tmp_path, data_file):
+    """A calibration file's overlay (softer MG996R servos) runs the sweep on its numbers; the
+    manifest and config.json record it, so the plain sweep's folder refuses it; front_shift of the
+    plain folder on the calibrated numbers finds the calibrated sweep's front."""
+    path = tmp_path / "small.toml"
+    path.write_text("\n".join(f"{k} = {json.dumps(v)}" for k, v in SMALL.items() if k != "design")
+                    + "\n[design]\n" + "\n".join(f"{k} = {json.dumps(v)}" for k, v in SMALL["design"].items()) + "\n")
+    plain, calibrated = tmp_path / "plain", tmp_path / "calibrated"
+    assert cli.main(["sweep", str(path), "--out", str(plain), "--engine", "mujoco_c"]) == 0
+    overlay = tmp_path / "calibration.toml"
+    overlay.write_text('[overlay.servos.mg996r]\nfull_torque_error_deg = 11.0\n')
+    assert cli.main(["sweep", str(path), "--out", str(calibrated), "--engine", "mujoco_c",
+                     "--calibration", str(overlay)]) == 0
+    manifest = json.loads((calibrated / "manifest.json").read_text())
+    assert manifest["calibration"][0]["overlay"] == {"servos": {"mg996r": {"full_torque_error_deg": 11.0}}}
+    assert "calibration" not in json.loads((plain / "manifest.json").read_text())
+    assert cli.main(["sweep", str(path), "--out", str(plain), "--engine", "mujoco_c"]) == 2  # another sweep now
+    shift = calibrate.front_shift(plain, ENGINE)
+    front = {int(r["design_id"]) for r in tables.read_csv(calibrated / "pareto.csv")}
+    assert set(shift.stay) | set(shift.join) == front
+    old = {int(r["design_id"]) for r in tables.read_csv(plain / "pareto.csv")}
+    assert set(shift.stay) | set(shift.leave) == old
+    rows = {int(r["design_id"]): r for r in tables.read_csv(calibrated / "designs.csv")}
+    soft = [d for d in shift.table if d["servo"] == "mg996r"]
+    assert soft and all(float(rows[d["design_id"]]["climb_speed_m_s"]) == pytest.approx(d["climb_speed_m_s"])
+                        for d in soft)
+    assert config.load(path).name == "calibrated"
