@@ -18,13 +18,14 @@ from mujoco import sysid
 from wallbot_mjx import cli, engines
 from wallbot_mjx.robot import components, spec
 from wallbot_mjx.robot.design import Design, Params
-from wallbot_mjx.study import calibrate, config, tables
+from wallbot_mjx.study import calibrate, search, tables
 
 needs_toolbox = pytest.mark.skipif(not hasattr(sysid, "optimize"),
                                    reason="mujoco.sysid's needs are not installed (pip install -e '.[calibrate]')")
 BASE = Design.baseline()
 NOISE = (5e-4, 0.05)  # a string potentiometer's 0.5 mm and a hall current sensor's 0.05 A, one sample
-DURATION_S = 6.0  # a warm-up gait cycle and half the next: enough to see the sag
+DURATION_S = 4.0  # one gait cycle: each leg's move, and the sag after it
+FAST = ["--jitter-runs", "4", "--max-iters", "8"]  # the suite's budget; the benchmark runs the defaults
 ENGINE = engines.get("mujoco_c")
 
 
@@ -41,10 +42,12 @@ def stiffness_truth(seed: int = 28) -> float:
     return float(np.random.default_rng(seed).uniform(low, high))
 
 
-def measured_run(design: Design, truth: float, tmp_path):
-    measured, _ = calibrate.synthesize(design, {"full_torque_error_deg": truth}, [("wall90", 90.0, 0.0)], DURATION_S,
-                                       NOISE, np.random.default_rng(1), ENGINE)
-    return calibrate.write_measured(tmp_path / "bench", measured)
+def measured_run(design: Design, truth: float, inclination_deg: float, tmp_path):
+    """A synthetic bench folder: one climb of `design` with the hidden stiffness `truth`."""
+    measured, metrics = calibrate.synthesize(design, {"full_torque_error_deg": truth},
+                                             [("wall", inclination_deg, 0.0)], DURATION_S, NOISE,
+                                             np.random.default_rng(1), ENGINE)
+    return calibrate.write_measured(tmp_path / "bench", measured), metrics
 
 
 # --- the format and the overlay (no simulation) --------------------------------------------------
@@ -135,12 +138,14 @@ def test_each_estimate_has_a_range_around_its_value_in_the_data_file():
 
 @needs_toolbox
 def test_calibrate_recovers_a_hidden_stiffness_within_its_interval(tmp_path):
-    """One run at 90 deg, the stiffness alone: the 95 % interval holds the hidden value, which the
-    data file's estimate (6 deg) is far from, and the verdict is that the fit reproduces the run."""
+    """One climb at 45 deg (where the robot stays on the wall over the whole range), the stiffness
+    alone: the 95 % interval holds the hidden value, which the data file's estimate (6 deg) is far
+    from, and the verdict is that the fit reproduces the run."""
     truth = stiffness_truth()
-    bench = measured_run(BASE, truth, tmp_path)
+    bench, metrics = measured_run(BASE, truth, 45.0, tmp_path)
+    assert not metrics["fell"][0] and not metrics["peeled"][0]
     out = tmp_path / "cal"
-    assert cli.main(["calibrate", str(bench), "--fit", "full_torque_error_deg", "--out", str(out)]) == 0
+    assert cli.main(["calibrate", str(bench), "--fit", "full_torque_error_deg", "--out", str(out), *FAST]) == 0
     written = tomllib.loads((out / "calibration.toml").read_text())
     fit = written["fit"]["full_torque_error_deg"]
     low, high = fit["interval_95"]
@@ -154,17 +159,19 @@ def test_calibrate_recovers_a_hidden_stiffness_within_its_interval(tmp_path):
 @needs_toolbox
 def test_a_run_no_estimate_explains_gets_a_verdict_not_a_fit(tmp_path):
     """The bench robot strides 60 mm a cycle where the design says 40: no stiffness in its range
-    makes the baseline climb that fast, and the calibration says so instead of fitting."""
-    measured, _ = calibrate.synthesize(BASE.replace(stride_m=0.06), {"full_torque_error_deg": 6.0},
-                                       [("wall90", 90.0, 0.0)], DURATION_S, NOISE, np.random.default_rng(2), ENGINE)
-    cal = calibrate.calibrate(BASE, measured, ["full_torque_error_deg"], ENGINE, calibrate.FitOptions(max_iters=4))
-    assert not cal.reproduces and cal.overlay == {}
-    assert cal.findings[0].startswith("the model cannot reproduce run wall90: residual")
+    makes the baseline climb that fast, and the calibration says so instead of fitting (exit 1,
+    no overlay)."""
+    bench, _ = measured_run(BASE.replace(stride_m=0.06), 6.0, 45.0, tmp_path)
+    out = tmp_path / "cal"
+    assert cli.main(["calibrate", str(bench), "--fit", "full_torque_error_deg", "--out", str(out), *FAST]) == 1
+    written = tomllib.loads((out / "calibration.toml").read_text())
+    assert not written["calibration"]["reproduces"] and "overlay" not in written
+    assert written["calibration"]["findings"][0].startswith("the model cannot reproduce run wall: residual")
 
 
 # --- a sweep on the calibrated numbers ----------------------------------------------------------------
 
-SMALL = {"name": "calibrated", "samples": 4, "sampler": "sobol", "inclinations_deg": [90], "duration_s": 6.0,
+SMALL = {"name": "calibrated", "samples": 4, "sampler": "sobol", "inclinations_deg": [90], "duration_s": 8.0,
          "chunk_size": 4, "design": {"stride_m": [0.03, 0.06], "servo": ["mg996r", "ds3218"]}}
 
 
@@ -184,8 +191,9 @@ def test_a_sweep_runs_on_a_calibration_records_it_and_shows_the_front_it_moves(t
     manifest = json.loads((calibrated / "manifest.json").read_text())
     assert manifest["calibration"][0]["overlay"] == {"servos": {"mg996r": {"full_torque_error_deg": 11.0}}}
     assert "calibration" not in json.loads((plain / "manifest.json").read_text())
-    assert cli.main(["sweep", str(path), "--out", str(plain), "--engine", "mujoco_c"]) == 2  # another sweep now
-    shift = calibrate.front_shift(plain, ENGINE)
+    # The calibration stays in force in this process: the plain sweep's folder refuses the run.
+    assert cli.main(["sweep", str(path), "--out", str(plain), "--engine", "mujoco_c"]) == 2
+    shift = calibrate.front_shift(plain, search.config_of(plain), ENGINE)
     front = {int(r["design_id"]) for r in tables.read_csv(calibrated / "pareto.csv")}
     assert set(shift.stay) | set(shift.join) == front
     old = {int(r["design_id"]) for r in tables.read_csv(plain / "pareto.csv")}
@@ -194,4 +202,3 @@ def test_a_sweep_runs_on_a_calibration_records_it_and_shows_the_front_it_moves(t
     soft = [d for d in shift.table if d["servo"] == "mg996r"]
     assert soft and all(float(rows[d["design_id"]]["climb_speed_m_s"]) == pytest.approx(d["climb_speed_m_s"])
                         for d in soft)
-    assert config.load(path).name == "calibrated"

@@ -52,6 +52,20 @@ def add_engine_argument(parser) -> None:
                              "MuJoCo C where JAX runs on the CPU (the fastest there)")
 
 
+def add_calibration_argument(parser) -> None:
+    """--calibration, shared by the commands that simulate."""
+    parser.add_argument("--calibration", type=Path, metavar="CALIBRATION_TOML",
+                        help="run on the numbers `wallbot calibrate` fitted (its [overlay] over data/components.toml)")
+
+
+def apply_calibration(path: Path | None) -> None:
+    """A calibration's overlay over the data file, before anything is simulated."""
+    if path is not None:
+        from wallbot_mjx.robot import components
+
+        components.load_overlay(path)
+
+
 def _persistent_compile_cache() -> None:
     """A second run with the same shapes reuses the first one's XLA programs (compiles of
     30-60 s on a CPU). WALLBOT_JAX_CACHE names the folder; an empty value turns it off."""

@@ -1,6 +1,5 @@
 """`wallbot calibrate MEASURED_DIR --design DESIGN.toml --fit full_torque_error_deg friction ...`: fit the
-model's estimates to a prototype's measured climbs; and `--calibration`, which sweep, search and
-simulate take to run on the fitted numbers."""
+model's estimates to a prototype's measured climbs (docs/calibration.md)."""
 
 from __future__ import annotations
 
@@ -8,14 +7,14 @@ from pathlib import Path
 
 from wallbot_mjx import engines
 from wallbot_mjx.cli import add_engine_argument
+from wallbot_mjx.export import calibration
 from wallbot_mjx.robot import components
 from wallbot_mjx.robot.design import Design
+from wallbot_mjx.study import calibrate, search
 from wallbot_mjx.study.tables import text_table
 
 
 def add_arguments(parser) -> None:
-    from wallbot_mjx.study import calibrate
-
     parser.add_argument("measured", type=Path, help=f"folder of measured runs ({calibrate.RUNS_TOML} and its CSV "
                                                     "files; docs/calibration.md)")
     parser.add_argument("--design", type=Path, help="the prototype's design TOML (default: the baseline)")
@@ -26,44 +25,32 @@ def add_arguments(parser) -> None:
                              "front designs stay on the front and which leave it")
     parser.add_argument("--bin", type=float, default=calibrate.BIN_S, help="seconds a comparison bin spans")
     parser.add_argument("--max-iters", type=int, default=calibrate.FitOptions().max_iters)
+    parser.add_argument("--jitter-runs", type=int, default=calibrate.JITTER_REPLICAS,
+                        help="runs that measure the model's own jitter, at the start and at the fit")
     parser.add_argument("--out", type=Path, help="folder for calibration.toml and report.html "
                                                  "(default: results/calibration-<MEASURED_DIR's name>/)")
     add_engine_argument(parser)
     parser.set_defaults(engine="mujoco_c")  # traces come from MuJoCo C and MJX-JAX (not yet from Warp)
 
 
-def add_calibration_argument(parser) -> None:
-    """--calibration, shared by the commands that simulate."""
-    parser.add_argument("--calibration", type=Path, metavar="CALIBRATION_TOML",
-                        help="run on the numbers `wallbot calibrate` fitted (its [overlay] over data/components.toml)")
-
-
-def apply_calibration(path: Path | None) -> None:
-    """The calibration's overlay over the data file, before anything is simulated."""
-    if path is not None:
-        components.load_overlay(path)
-
-
 def main(args) -> int:
-    # The toolbox loads for this command only: sweep, search and simulate import this module too.
-    from wallbot_mjx.export import calibration
-    from wallbot_mjx.study import calibrate
-
     calibrate.require_toolbox()
     design = Design.from_toml(args.design) if args.design else Design.baseline()
     measured = calibrate.read_measured(args.measured)
-    if not args.bin > 0 or args.max_iters < 1:
-        raise ValueError("--bin must be > 0 s and --max-iters >= 1")
+    if not args.bin > 0 or args.max_iters < 1 or args.jitter_runs < 2:
+        raise ValueError("--bin must be > 0 s, --max-iters >= 1 and --jitter-runs >= 2")
     evaluate = engines.choose(args.engine)
     out = args.out or Path("results") / f"calibration-{args.measured.resolve().name}"
     out.mkdir(parents=True, exist_ok=True)
     with open(out / "optimiser.log", "w") as log:
-        cal = calibrate.calibrate(design, measured, args.fit, evaluate, calibrate.FitOptions(args.bin, args.max_iters, log))
+        options = calibrate.FitOptions(args.bin, args.max_iters, log, args.jitter_runs)
+        cal = calibrate.calibrate(design, measured, args.fit, evaluate, options)
     front = None
     if args.front is not None and cal.reproduces:
         components.apply_overlay(cal.overlay, str(out / calibration.CALIBRATION_TOML))
-        front = calibrate.front_shift(args.front, evaluate)
-        calibrate.write_front(out, front)
+        config = search.config_of(args.front)
+        front = calibrate.front_shift(args.front, config, evaluate)
+        calibrate.write_front(out, front, config)
     path = calibration.write(out, cal, args.measured, args.engine, front)
     print(text_table(["estimate", "entry", "nominal", "fitted", "95 % +-", "low", "high", "identified"],
                      [[e.name, e.entry, e.nominal, e.value, e.half_width, e.low, e.high, e.identified]

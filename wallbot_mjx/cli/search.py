@@ -5,8 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from wallbot_mjx import engines
-from wallbot_mjx.cli import add_engine_argument
-from wallbot_mjx.cli.calibrate import add_calibration_argument, apply_calibration
+from wallbot_mjx.cli import add_calibration_argument, add_engine_argument, apply_calibration
 from wallbot_mjx.study import config as sweep_config
 from wallbot_mjx.study.search import DEFAULT_METHODS, METHOD_NAMES, SearchOptions, run_search
 

@@ -6,7 +6,7 @@ import json
 from pathlib import Path
 
 from wallbot_mjx import engines
-from wallbot_mjx.cli.calibrate import add_calibration_argument, apply_calibration
+from wallbot_mjx.cli import add_calibration_argument, apply_calibration
 from wallbot_mjx.engines import fold
 from wallbot_mjx.engines.fold import RunConfig
 from wallbot_mjx.engines.mjx import simulate

@@ -73,6 +73,16 @@ class Accumulator(NamedTuple):
     cleared_s: jnp.ndarray  # when its rear cups had cleared it; inf before
 
 
+class Trace(NamedTuple):
+    """An engine's rows every cfg.trace_every steps (the step after each of them): the fold's inputs, outputs."""
+
+    time_s: jnp.ndarray  # (n,)
+    body_pos: jnp.ndarray  # (n, 3)
+    power_w: jnp.ndarray  # (n,)
+    vacuum: jnp.ndarray  # (n, 4)
+    attached: jnp.ndarray  # (n, 4)
+
+
 class Observation(NamedTuple):
     """What one physics step leaves behind, as `accumulate` reads it. The MJX step makes one
     from mjx.Data; mujoco_c.py stacks them from a MuJoCo C recording."""

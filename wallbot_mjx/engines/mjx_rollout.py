@@ -15,20 +15,10 @@ import numpy as np
 from mujoco import mjx
 
 from wallbot_mjx.engines import fold, mjx_private
-from wallbot_mjx.engines.fold import Observation, RunConfig
+from wallbot_mjx.engines.fold import Observation, RunConfig, Trace
 from wallbot_mjx.robot import adhesion, gait, ik
 from wallbot_mjx.robot.design import Params
 from wallbot_mjx.robot.spec import TIMESTEP_S, Index, gravity
-
-
-class Trace(NamedTuple):
-    """Rows every `trace_every` steps."""
-
-    time_s: jnp.ndarray  # (n,)
-    body_pos: jnp.ndarray  # (n, 3)
-    power_w: jnp.ndarray  # (n,)
-    vacuum: jnp.ndarray  # (n, 4)
-    attached: jnp.ndarray  # (n, 4)
 
 
 class State(NamedTuple):

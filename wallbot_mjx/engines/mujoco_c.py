@@ -32,8 +32,7 @@ import numpy as np
 from mujoco import rollout as mj_rollout
 
 from wallbot_mjx.engines import fold
-from wallbot_mjx.engines.fold import RunConfig
-from wallbot_mjx.engines.mjx_rollout import Trace
+from wallbot_mjx.engines.fold import RunConfig, Trace
 from wallbot_mjx.engines.open_loop import OpenLoop, open_loop
 from wallbot_mjx.robot import adhesion, gait, ik, spec
 from wallbot_mjx.robot.design import Design, Params
@@ -186,7 +185,7 @@ def simulate_batch(designs: list[Design], inclinations_deg, cfg: RunConfig = Run
                    threads: int | None = None):
     """The engine: every design at every inclination on `threads` (default: every core this process
     may run on, so that sweeps run side by side under taskset each get their own): (metrics dict of
-    numpy arrays (n_designs, n_inclinations), trace or None): with cfg.trace_every, mjx_rollout.Trace
+    numpy arrays (n_designs, n_inclinations), trace or None): with cfg.trace_every, fold.Trace
     rows as the MJX engine's, leaves (n_designs, n_inclinations, n_rows, ...)."""
     designs = list(designs)
     angles = np.asarray(inclinations_deg, np.float32).reshape(-1)  # as simulate_batch passes them

@@ -7,11 +7,14 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from wallbot_mjx.study import files
-from wallbot_mjx.study.calibrate import Calibration, FrontShift
+
+if TYPE_CHECKING:  # for annotations: a calibration is read by field, never built here
+    from wallbot_mjx.study.calibrate import Calibration, FrontShift
 
 CALIBRATION_TOML = "calibration.toml"
 REPORT_HTML = "report.html"

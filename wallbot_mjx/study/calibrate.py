@@ -35,7 +35,7 @@ from wallbot_mjx.engines.fold import RunConfig
 from wallbot_mjx.engines.open_loop import open_loop
 from wallbot_mjx.robot import components, ik, spec
 from wallbot_mjx.robot.design import FIELD_TYPES, Design, Params
-from wallbot_mjx.study import files, pareto, search, tables
+from wallbot_mjx.study import files, pareto, sweep, tables
 
 RUNS_TOML = "runs.toml"
 COLUMNS = ("time_s", "travel_m", "current_a")  # a run's CSV
@@ -417,7 +417,7 @@ class Jitter(NamedTuple):
     """The model's own scatter in one run: a change of the estimates too small to act (JITTER_STEP of
     their ranges) moves its contacts' events a little, so its travel wanders like a random walk
     (each step shifts every later bin) and its current scatters bin to bin. Per bin, measured
-    from JITTER_REPLICAS such runs."""
+    from JITTER_REPLICAS such runs (jitter)."""
 
     travel_step_var: float  # m^2 added to the travel's variance each bin
     current_var: float  # A^2
@@ -439,10 +439,11 @@ JITTER_STEP = 1e-3  # of each estimate's range: its physics moves the runs < 0.1
 JITTER_REPLICAS = 8
 
 
-def jitter(rollouts: Rollouts, x: np.ndarray, low: np.ndarray, high: np.ndarray, bins: list[Bins]) -> list[Jitter]:
-    """Each run's Jitter at the estimates x, from JITTER_REPLICAS runs a JITTER_STEP apart (one engine call)."""
+def jitter(rollouts: Rollouts, x: np.ndarray, low: np.ndarray, high: np.ndarray, bins: list[Bins],
+           replicas: int = JITTER_REPLICAS) -> list[Jitter]:
+    """Each run's Jitter at the estimates x, from `replicas` runs a JITTER_STEP apart (one engine call)."""
     rng = np.random.default_rng(0)
-    columns = x + JITTER_STEP * (high - low) * rng.uniform(-1.0, 1.0, (JITTER_REPLICAS, len(x)))
+    columns = x + JITTER_STEP * (high - low) * rng.uniform(-1.0, 1.0, (replicas, len(x)))
     out = rollouts.outcome(columns)
     scatter = []
     for k, b in enumerate(bins):
@@ -595,6 +596,7 @@ class FitOptions(NamedTuple):
     bin_s: float = BIN_S
     max_iters: int = 15
     log: object = None  # where the optimiser's iterations are printed (a file); None: nowhere
+    replicas: int = JITTER_REPLICAS  # runs that measure the model's jitter, at the start and at the fit
 
 
 def calibrate(design: Design, measured: Measured, names: list[str], evaluate, options: FitOptions = FitOptions()
@@ -616,19 +618,19 @@ def calibrate(design: Design, measured: Measured, names: list[str], evaluate, op
     rollouts = Rollouts(design, measured.runs, names, evaluate, duration)
     bins = [run_bins(r, measured, duration, options.bin_s) for r in measured.runs]
     low, high = initial.get_bounds()
-    residual = Residual(bins, jitter(rollouts, initial.as_vector(), low, high, bins))
+    residual = Residual(bins, jitter(rollouts, initial.as_vector(), low, high, bins, options.replicas))
     residual_fn = sysid.build_residual_fn(models_sequences=seqs, custom_rollout=rollouts, modify_residual=residual,
                                           resample_true=False, n_threads=1)
-    # mu_factor 10 (mujoco.minimize's is 10^0.1): where the model's jitter roughens the objective
-    # a rejected step is retried a few times, not dozens.
+    # The columns scaled to unit norm ('jac'), the regulariser in 1e-3..1e4 by factors of 10
+    # (mujoco.minimize's: 1e-6..1e8 by 10^0.1): where the model's jitter roughens the objective,
+    # a rejected step is retried a few times, not dozens, each retry one engine call.
     fitted, result = sysid.optimize(
         initial, residual_fn, optimizer="mujoco", verbose=False, max_iters=options.max_iters,
-        jacobian=Jacobian(residual_fn, initial.copy(), rollouts, low, high), x_scale=high - low, xtol=1e-4,
-        mu_factor=10.0,
-        output=options.log or io.StringIO())
+        jacobian=Jacobian(residual_fn, initial.copy(), rollouts, low, high), x_scale="jac", xtol=1e-4,
+        mu_min=1e-3, mu_max=1e4, mu_factor=10.0, output=options.log or io.StringIO())
     # The intervals and the verdict whiten with the jitter where the fit ended (it grows where the robot sags more).
     x = fitted.as_vector()
-    residual.use(jitter(rollouts, x, low, high, bins))
+    residual.use(jitter(rollouts, x, low, high, bins, options.replicas))
     res_star, pred_star, _ = residual_fn(x, fitted, return_pred_all=True)
     jacobian = Jacobian(residual_fn, fitted.copy(), rollouts, low, high)
     jac = jacobian(x, np.concatenate(res_star))
@@ -867,24 +869,26 @@ def _ids(ids: list[int]) -> str:
     return ", ".join(map(str, ids)) or "none"
 
 
-def front_shift(folder, evaluate) -> FrontShift:
-    """Re-runs every design of a results folder (designs.csv, with its config.json) on the numbers
-    in force (apply the overlay first) and compares the front with the folder's pareto.csv."""
+def front_shift(folder, config, evaluate) -> FrontShift:
+    """Re-runs every design of a results folder (designs.csv; `config`, its config.json:
+    search.config_of) on the numbers in force (apply the overlay first) and compares the front
+    with the folder's."""
     folder = Path(folder)
-    config = search.config_of(folder)
     before = [tables.typed(r) for r in tables.read_csv(folder / "designs.csv")]
-    points = [{f: d[f] for f in FIELD_TYPES} for d in before]
-    rows = [tables.typed(r) for r in search.evaluate_variants(points, np.zeros((0, 6)), config, evaluate)]
-    ids = [d["design_id"] for d in before]
+    candidates = [sweep.candidate({f: d[f] for f in FIELD_TYPES}, config.mission) for d in before]
+    shape = min(config.chunk_size, len(candidates))
+    rows = [r for start in range(0, len(candidates), shape)
+            for r in sweep.chunk_rows(range(start, min(start + shape, len(candidates))), candidates, config, evaluate,
+                                      shape)]
+    rows = [tables.typed({k: tables.csv_cell(v) for k, v in r.items()}) for r in rows]  # as the folder's were read
     for r in rows:
-        r["design_id"] = ids[r["design_id"]]
+        r["design_id"] = before[r["design_id"]]["design_id"]
     table = tables.designs(rows, config)
     old = {d["design_id"] for d in before if d["pareto_rank"] == 0}
     new = {d["design_id"] for d in pareto.front(table, config.objectives)}
     return FrontShift(str(folder), sorted(old & new), sorted(old - new), sorted(new - old), table)
 
 
-def write_front(out_dir, shift: FrontShift) -> None:
-    """The calibrated table beside calibration.toml: designs.csv of the folder's designs re-run."""
-    columns = tables.columns(search.config_of(shift.folder))[1]
-    files.write_atomic(Path(out_dir) / "designs.csv", tables.to_csv(shift.table, columns))
+def write_front(out_dir, shift: FrontShift, config) -> None:
+    """The re-run folder's designs.csv beside calibration.toml."""
+    files.write_atomic(Path(out_dir) / "designs.csv", tables.to_csv(shift.table, tables.columns(config)[1]))

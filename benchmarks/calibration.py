@@ -1,0 +1,126 @@
+"""Does `wallbot calibrate` recover hidden values of the model's estimates, with honest intervals?
+
+Each draw: hidden values of full_torque_error_deg, friction and lip_gap_um drawn uniformly inside
+their data-file ranges (one numpy generator, seeded, draw after draw); the baseline simulated with
+them on MuJoCo C at 45 and 90 deg for 8 s, sampled at 50 Hz with Gaussian noise of 0.5 mm on the
+travel and 0.05 A on the current (a string potentiometer's and a hall current sensor's, one
+sample). A draw whose robot falls or peels in a fitted run or at the held-out 60 deg is drawn
+again (a builder measures climbs that finish; the count is kept). Then `calibrate` from the data
+file's values, each 95 % interval checked against the hidden value, and the held-out climb at 60
+deg predicted on the fitted values (the overlay) against the hidden model's climb speed and
+mean power, beside the data file's values' prediction.
+
+    nice python benchmarks/calibration.py --draws 20 --out benchmarks/results/calibration.json
+
+The JSON is rewritten after every draw (draws, then the summary the docs quote).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+import wallbot_mjx  # noqa: F401  (CPU-safe XLA flags before JAX starts)
+from wallbot_mjx import engines
+from wallbot_mjx.robot.design import Design
+from wallbot_mjx.study import calibrate
+
+ESTIMATES = ("full_torque_error_deg", "friction", "lip_gap_um")
+FITTED = (("wall45", 45.0, 0.0), ("wall90", 90.0, 0.0))
+HELD_OUT = ("held_out60", 60.0, 0.0)
+DURATION_S = 8.0  # a warm-up gait cycle and one measured cycle of the baseline (4 s)
+NOISE = (5e-4, 0.05)
+SAMPLE_HZ = 50.0
+WITHIN = 0.03  # the issue's bar for the held-out prediction
+KEYS = ("climb_speed_m_s", "mean_power_w")
+
+
+def draw(rng: np.random.Generator, design: Design) -> dict[str, float]:
+    return {name: float(rng.uniform(*calibrate.KNOBS[name].bounds(design))) for name in ESTIMATES}
+
+
+def predict(design: Design, values: dict[str, float], evaluate) -> dict[str, float]:
+    """The held-out climb's metrics with the estimates at `values`."""
+    placeholder = np.zeros(1)
+    run = calibrate.Run(HELD_OUT[0], HELD_OUT[1], HELD_OUT[2], placeholder, placeholder, placeholder)
+    out = calibrate.simulate(design, list(values), np.array([list(values.values())]), (run,), DURATION_S, evaluate)
+    return {k: float(out.metrics[k][0, 0]) for k in (*KEYS, "fell", "peeled")}
+
+
+def one(design: Design, truth: dict[str, float], measured, evaluate) -> dict:
+    started = time.perf_counter()
+    cal = calibrate.calibrate(design, measured, list(ESTIMATES), evaluate)
+    seconds = time.perf_counter() - started
+    fitted = {e.name: e.value for e in cal.estimates}
+    nominal = {e.name: e.nominal for e in cal.estimates}
+    truth_60, fit_60, nominal_60 = (predict(design, v, evaluate) for v in (truth, fitted, nominal))
+    error = lambda got: {k: abs(got[k] / truth_60[k] - 1.0) for k in KEYS}  # noqa: E731
+    return {
+        "truth": truth, "fitted": fitted, "interval_95": {e.name: list(e.interval) for e in cal.estimates},
+        "identified": {e.name: e.identified for e in cal.estimates},
+        "covered": {e.name: bool(e.interval[0] <= truth[e.name] <= e.interval[1]) for e in cal.estimates},
+        "correlation": np.round(cal.correlation, 3).tolist(), "reproduces": cal.reproduces,
+        "runs": {r.name: [round(r.travel_rms, 3), round(r.current_rms, 3)] for r in cal.runs},
+        "held_out_truth": truth_60, "held_out_fitted": fit_60, "held_out_nominal": nominal_60,
+        "held_out_error": error(fit_60), "held_out_error_nominal": error(nominal_60),
+        "findings": list(cal.findings), "fit_s": round(seconds, 1), "engine_calls": cal.toolbox["engine_calls"]}
+
+
+def summary(draws: list[dict], rejected: int) -> dict:
+    pairs = [(d, n) for d in draws for n in ESTIMATES]
+    identified = [(d, n) for d, n in pairs if d["identified"][n]]
+    rate = lambda sel: round(sum(d["covered"][n] for d, n in sel) / len(sel), 3) if sel else None  # noqa: E731
+    within = [all(d["held_out_error"][k] <= WITHIN for k in KEYS) for d in draws]
+    errors = {k: np.array([d["held_out_error"][k] for d in draws]) for k in KEYS}
+    nominal = {k: np.array([d["held_out_error_nominal"][k] for d in draws]) for k in KEYS}
+    pct = lambda a: {"median": round(100 * float(np.median(a)), 2), "p95": round(100 * float(np.percentile(a, 95)), 2),  # noqa: E731
+                     "max": round(100 * float(a.max()), 2)}
+    return {
+        "draws": len(draws), "rejected_draws": rejected, "reproduced": sum(d["reproduces"] for d in draws),
+        "coverage_identified": rate(identified), "identified_pairs": len(identified),
+        "coverage_all_with_ranges": rate(pairs),
+        "coverage_by_estimate": {n: rate([(d, m) for d, m in identified if m == n]) for n in ESTIMATES},
+        "identified_by_estimate": {n: sum(d["identified"][n] for d in draws) for n in ESTIMATES},
+        "held_out_within_3pct": sum(within), "held_out_error_pct": {k: pct(errors[k]) for k in KEYS},
+        "held_out_error_pct_nominal": {k: pct(nominal[k]) for k in KEYS},
+        "fit_s_median": float(np.median([d["fit_s"] for d in draws])),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--draws", type=int, default=20)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--engine", default="mujoco_c")
+    parser.add_argument("--out", type=Path, default=Path("benchmarks/results/calibration.json"))
+    args = parser.parse_args()
+    evaluate = engines.choose(args.engine)
+    design = Design.baseline()
+    rng = np.random.default_rng(args.seed)
+    draws, rejected = [], 0
+    setup = {"estimates": ESTIMATES, "fitted_runs": FITTED, "held_out": HELD_OUT, "duration_s": DURATION_S,
+             "noise_travel_m_current_a": NOISE, "sample_hz": SAMPLE_HZ, "seed": args.seed, "engine": args.engine}
+    while len(draws) < args.draws:
+        truth = draw(rng, design)
+        measured, metrics = calibrate.synthesize(design, truth, list(FITTED), DURATION_S, NOISE, rng, evaluate,
+                                                 SAMPLE_HZ)
+        off = bool(np.any(metrics["fell"]) or np.any(metrics["peeled"]))
+        if off or (lambda m: m["fell"] or m["peeled"])(predict(design, truth, evaluate)):
+            rejected += 1
+            print(f"draw {truth}: falls or peels, drawn again", flush=True)
+            continue
+        draws.append(one(design, truth, measured, evaluate))
+        d = draws[-1]
+        print(f"draw {len(draws)}: truth {truth} fitted {d['fitted']} covered {d['covered']} identified "
+              f"{d['identified']} held-out error {d['held_out_error']} ({d['fit_s']} s)", flush=True)
+        args.out.write_text(json.dumps({"setup": setup, "summary": summary(draws, rejected), "draws": draws},
+                                       indent=1) + "\n")
+    print(json.dumps(summary(draws, rejected), indent=1))
+
+
+if __name__ == "__main__":
+    main()
