@@ -64,6 +64,10 @@ def apply_calibration(path: Path | None) -> None:
         from wallbot_mjx.robot import components
 
         components.load_overlay(path)
+        replaced = components.overlay_record()[-1]["overlay"]
+        print(f"on the calibrated numbers of {path}: " + ", ".join(
+            f"{table}.{name}.{key} = {value:g}" for table, entries in replaced.items()
+            for name, values in entries.items() for key, value in values.items()))
 
 
 def _persistent_compile_cache() -> None:

@@ -96,13 +96,18 @@ def apply_overlay(overlay: dict, source: str) -> None:
                      "overlay": overlay})
 
 
-def load_overlay(path) -> None:
-    """apply_overlay of a calibration file's `[overlay]` (`wallbot calibrate` writes it)."""
+def read_toml(path) -> dict:
+    """A TOML file's tables, or a one-line ValueError naming the file."""
     try:
         with open(path, "rb") as f:
-            data = tomllib.load(f)
+            return tomllib.load(f)
     except tomllib.TOMLDecodeError as err:
         raise ValueError(f"{path}: not valid TOML: {err}") from None
+
+
+def load_overlay(path) -> None:
+    """apply_overlay of a calibration file's `[overlay]` (`wallbot calibrate` writes it)."""
+    data = read_toml(path)
     if not data.get("overlay"):
         raise ValueError(f"{path}: no [overlay] to apply (a calibration whose fit did not reproduce the runs "
                          "writes none: see its findings)")

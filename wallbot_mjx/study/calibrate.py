@@ -21,15 +21,16 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import functools
 import io
 import math
-import tomllib
 from pathlib import Path
 from typing import Callable, NamedTuple
 
 import mujoco
 import numpy as np
 from mujoco import sysid  # without its names where its needs (the `calibrate` extra) are missing
+from scipy.stats import qmc
 
 from wallbot_mjx.engines.fold import RunConfig
 from wallbot_mjx.engines.open_loop import open_loop
@@ -46,7 +47,9 @@ SIGNALS = {"travel_m": (0, "body travel along the heading (m)"), "current_a": (1
 START_S = 0.5  # the fit compares the runs from here: the robot is set on the wall and gravity ramped in by then
 BIN_S = 0.25  # the runs are compared as means over bins this long (the model's contacts jitter step to step)
 FD_FRACTION = 0.1  # finite-difference step, of each estimate's range: its signal must stand above the model's jitter
-REPRODUCE_RMS = 3.0  # a run whose residual RMS exceeds this many times the stated noise is not reproduced
+REPRODUCE_RMS = 2.5  # a run whose travel or current residual RMS exceeds this many times the expected noise
+# is not reproduced: a fit that explains a run has ~1 (0.4-1.8 in benchmarks/calibration.py's draws)
+RESTARTS = 2  # more starts, spread over the ranges, where the first fit leaves a run unexplained
 CORRELATED = 0.9  # |correlation| of two estimates above which the data cannot separate them
 CANDIDATE_INCLINATIONS_DEG = (0.0, 30.0, 45.0, 60.0, 90.0, 135.0, 180.0)  # extra runs tried for a suggestion
 
@@ -94,10 +97,7 @@ def read_measured(folder) -> Measured:
     path = Path(folder) / RUNS_TOML
     if not path.exists():
         raise ValueError(f"{folder}: no {RUNS_TOML} (the measured runs' index; docs/calibration.md)")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as err:
-        raise ValueError(f"{path}: not valid TOML: {err}") from None
+    data = components.read_toml(path)
     known = {"travel_noise_m", "current_noise_a", "slip_seen_m", "run"}
     unknown = sorted(set(data) - known)
     if unknown:
@@ -555,8 +555,8 @@ class RunFit(NamedTuple):
     events: tuple[str, ...]  # what the run's cups did that the fitted model does not, and vice versa
 
     @property
-    def rms(self) -> float:
-        return math.hypot(self.travel_rms, self.current_rms) / math.sqrt(2)
+    def worst(self) -> float:
+        return max(self.travel_rms, self.current_rms)
 
 
 class Suggestion(NamedTuple):
@@ -621,21 +621,24 @@ def calibrate(design: Design, measured: Measured, names: list[str], evaluate, op
     residual = Residual(bins, jitter(rollouts, initial.as_vector(), low, high, bins, options.replicas))
     residual_fn = sysid.build_residual_fn(models_sequences=seqs, custom_rollout=rollouts, modify_residual=residual,
                                           resample_true=False, n_threads=1)
-    # The columns scaled to unit norm ('jac'), the regulariser in 1e-3..1e4 by factors of 10
-    # (mujoco.minimize's: 1e-6..1e8 by 10^0.1): where the model's jitter roughens the objective,
-    # a rejected step is retried a few times, not dozens, each retry one engine call.
-    fitted, result = sysid.optimize(
-        initial, residual_fn, optimizer="mujoco", verbose=False, max_iters=options.max_iters,
-        jacobian=Jacobian(residual_fn, initial.copy(), rollouts, low, high), x_scale="jac", xtol=1e-4,
-        mu_min=1e-3, mu_max=1e4, mu_factor=10.0, output=options.log or io.StringIO())
+    fit = functools.partial(_optimize, residual_fn=residual_fn, rollouts=rollouts, options=options)
+    fitted, result = fit(initial)
+    # A fit that leaves a run unexplained may have stopped on a ridge (near a cliff the objective
+    # folds): it starts again from spread points of the ranges, and the best fit is kept.
+    if not all(_reproduced(residual, k, r) for k, r in enumerate(residual_fn(fitted.as_vector(), fitted)[0])):
+        for start in qmc.Sobol(len(names), seed=0).random(RESTARTS):
+            again = initial.copy()
+            again.update_from_vector(low + start * (high - low))
+            tried = fit(again)
+            if tried[1].extras["objective"][-1] < result.extras["objective"][-1]:
+                fitted, result = tried
     # The intervals and the verdict whiten with the jitter where the fit ended (it grows where the robot sags more).
     x = fitted.as_vector()
     residual.use(jitter(rollouts, x, low, high, bins, options.replicas))
     res_star, pred_star, _ = residual_fn(x, fitted, return_pred_all=True)
-    jacobian = Jacobian(residual_fn, fitted.copy(), rollouts, low, high)
-    jac = jacobian(x, np.concatenate(res_star))
+    jac, steps = gentler(Jacobian(residual_fn, fitted.copy(), rollouts, low, high), x, np.concatenate(res_star))
     _, pred_nominal, records = residual_fn(initial.as_vector(), initial, return_pred_all=True)
-    covariance, half, identified = intervals(res_star, jac, jacobian.steps, residual, low, high)
+    covariance, half, identified = intervals(res_star, jac, steps, residual, low, high)
     estimates = tuple(Estimate(n, KNOBS[n].entry(design), float(x0), float(x), float(h), float(lo), float(hi), bool(i))
                       for n, x0, x, h, lo, hi, i in zip(names, initial.as_vector(), fitted.as_vector(), half, low, high,
                                                         identified))
@@ -643,7 +646,7 @@ def calibrate(design: Design, measured: Measured, names: list[str], evaluate, op
     metrics = rollouts.outcome(fitted.as_vector()[None]).metrics
     runs = tuple(RunFit(r.name, *residual.split(k, res_star[k]), _event_mismatches(r, metrics, k, measured))
                  for k, r in enumerate(measured.runs))
-    reproduces = all(r.rms <= REPRODUCE_RMS for r in runs)
+    reproduces = all(r.worst <= REPRODUCE_RMS for r in runs)
     suggestions = ()
     if reproduces and (_pairs(estimates, correlation) or not all(e.identified for e in estimates)):
         suggestions = suggest(design, measured, estimates, jac, res_star, residual, evaluate, duration, options.bin_s)
@@ -652,6 +655,33 @@ def calibrate(design: Design, measured: Measured, names: list[str], evaluate, op
                    measured=[r[0] for r in records], engine_calls=rollouts.engine_calls)
     findings = _findings(estimates, correlation, runs, suggestions, reproduces)
     return Calibration(design, estimates, correlation, runs, suggestions, reproduces, findings, toolbox)
+
+
+def _optimize(initial, *, residual_fn, rollouts: Rollouts, options: FitOptions):
+    """sysid.optimize (mujoco.minimize's Levenberg-Marquardt) from `initial`'s values."""
+    low, high = initial.get_bounds()
+    # The columns scaled to unit norm ('jac'), the regulariser in 1e-3..1e4 by factors of 10
+    # (mujoco.minimize's: 1e-6..1e8 by 10^0.1): where the model's jitter roughens the objective,
+    # a rejected step is retried a few times, not dozens, each retry one engine call.
+    return sysid.optimize(
+        initial, residual_fn, optimizer="mujoco", verbose=False, max_iters=options.max_iters,
+        jacobian=Jacobian(residual_fn, initial.copy(), rollouts, low, high), x_scale="jac", xtol=1e-4,
+        mu_min=1e-3, mu_max=1e4, mu_factor=10.0, output=options.log or io.StringIO())
+
+
+def _reproduced(residual: Residual, k: int, res: np.ndarray) -> bool:
+    return max(residual.split(k, res)) <= REPRODUCE_RMS
+
+
+def gentler(jacobian: Jacobian, x: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(J (n, p), steps (p,)) for the intervals: each column the gentler of the forward and the
+    backward difference. A slope that changes across the fit measures a kink or a cliff on one
+    side (the robot slides back, or all but falls); the gentler side bounds what the runs tell."""
+    forward = jacobian(x, r)
+    ahead = jacobian.steps
+    backward = jacobian(x, r, back=True)
+    pick = np.linalg.norm(backward, axis=0) < np.linalg.norm(forward, axis=0)
+    return np.where(pick, backward, forward), np.where(pick, jacobian.steps, ahead)
 
 
 def fd_steps(x: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
@@ -668,9 +698,14 @@ class Jacobian:
         self.residual_fn, self.params, self.rollouts, self.low, self.high = residual_fn, params, rollouts, low, high
         self.steps = None
 
-    def __call__(self, x: np.ndarray, r: np.ndarray) -> np.ndarray:
+    def __call__(self, x: np.ndarray, r: np.ndarray, back: bool = False) -> np.ndarray:
+        """Forward differences at x (n,) or (n, 1), residual r; `back`: toward the nearer bound
+        instead (as far as it allows: a step shorter than a quarter is taken forward)."""
         x = np.asarray(x, float).reshape(-1, 1)
         steps = fd_steps(x, self.low, self.high)
+        if back:
+            room = np.clip(x[:, 0] - steps, self.low, self.high) - x[:, 0]
+            steps = np.where(np.abs(room) >= 0.25 * np.abs(steps), room, steps)
         base = self.rollouts.verdicts(x.T)
         jac = np.empty((len(np.ravel(r)), len(steps)))
         redo = np.arange(len(steps))
@@ -812,15 +847,15 @@ def suggest(design: Design, measured: Measured, estimates, jac: np.ndarray, res_
 
 def _findings(estimates, correlation, runs, suggestions, reproduces: bool) -> tuple[str, ...]:
     """The verdict and what the fit can and cannot tell, one sentence each, most important first."""
-    worst = max(runs, key=lambda r: r.rms)
+    worst = max(runs, key=lambda r: r.worst)
     out = [] if not reproduces else [
         f"the fit reproduces every run within {REPRODUCE_RMS:g}x the expected noise, the sensors' and the model's "
-        f"own jitter (largest residual {worst.rms:.2f}x, run {worst.name})"]
+        f"own jitter (largest residual RMS {worst.worst:.2f}x, run {worst.name})"]
     for r in runs:
-        if r.rms > REPRODUCE_RMS:
-            out.append(f"the model cannot reproduce run {r.name}: residual {r.rms:.1f}x the expected noise (travel "
-                       f"{r.travel_rms:.1f}x, current {r.current_rms:.1f}x) at the best fit within the data file's "
-                       "ranges")
+        if r.worst > REPRODUCE_RMS:
+            out.append(f"the model cannot reproduce run {r.name}: residual RMS {r.worst:.1f}x the expected noise "
+                       f"(travel {r.travel_rms:.1f}x, current {r.current_rms:.1f}x) at the best fit within the data "
+                       "file's ranges")
     if not reproduces:
         out.append("no overlay is written: a fit that does not reproduce the runs would move the estimates to "
                    "wrong values; check the design file, the runs' inclination and heading, the sensors' noise")

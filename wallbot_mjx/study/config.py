@@ -49,7 +49,6 @@ from __future__ import annotations
 
 import math
 import re
-import tomllib
 from dataclasses import asdict, dataclass, field
 
 from wallbot_mjx.robot import components
@@ -168,11 +167,7 @@ _REQUIRED = ("name", "samples", "sampler", "duration_s", "design")
 
 def load(path) -> SweepConfig:
     """Reads and validates a sweep file; errors name the file and the key."""
-    try:
-        with open(path, "rb") as f:
-            data = tomllib.load(f)
-    except tomllib.TOMLDecodeError as err:
-        raise ValueError(f"{path}: not valid TOML: {err}") from None
+    data = components.read_toml(path)
     try:
         return parse(data)
     except ValueError as err:
