@@ -9,8 +9,9 @@ it, whose modifier writes it into the run's MjSpec. `calibrate` fits them by Lev
 (`sysid.optimize`, mujoco.minimize) through the toolbox's hooks: its custom rollout (`Rollouts`)
 runs every run of every candidate the optimiser asks for in one engine call, each candidate a
 design naming its own copy of the data-file entries (components.extended); its modify_residual
-(`Residual`) compares the runs binned in time, in units of the stated sensor noise. The 95 %
-intervals are the toolbox's (`sysid.calculate_intervals`); the verdict says whether the fit
+(`Residual`) compares the runs binned in time, whitened by the sensors' stated noise and the
+model's own jitter (`jitter`). The 95 % intervals are the toolbox's (`sysid.calculate_intervals`)
+on what the runs tell beyond that jitter (`intervals`); the verdict says whether the fit
 reproduces every run, which estimates the data cannot separate and what would separate them
 (`Calibration.findings`); `front_shift` re-runs a results folder on the calibrated numbers.
 export/calibration.py writes calibration.toml (the fitted values as an overlay of the data file,
@@ -43,7 +44,7 @@ COLUMNS = ("time_s", "travel_m", "current_a")  # a run's CSV
 CUPS = ("front_right", "front_left", "rear_left", "rear_right")  # the model's legs 0-3
 EVENTS = ("slip", "peel")
 RUN_NUMERIC = "calibration_run"  # the run's index, carried by its MjSpec (the rollout hook reads it)
-SIGNALS = {"travel_m": (0, "body travel along the heading (m)"), "current_a": (1, "supply current (A)")}
+SIGNALS = ("travel_m", "current_a")  # a run's two signals, as the measured TimeSeries' columns
 START_S = 0.5  # the fit compares the runs from here: the robot is set on the wall and gravity ramped in by then
 BIN_S = 0.25  # the runs are compared as means over bins this long (the model's contacts jitter step to step)
 FD_FRACTION = 0.1  # finite-difference step, of each estimate's range: its signal must stand above the model's jitter
@@ -372,7 +373,7 @@ class Rollouts:
 
 
 def _mapping() -> dict:
-    return {name: (sysid.SignalType.MjSensor, np.array([column])) for name, (column, _) in SIGNALS.items()}
+    return {name: (sysid.SignalType.MjSensor, np.array([column])) for column, name in enumerate(SIGNALS)}
 
 
 class Bins(NamedTuple):
@@ -405,9 +406,9 @@ def run_bins(run: Run, measured: Measured, duration_s: float, bin_s: float) -> B
     """The bins of `run` from START_S to its last sample within the simulated duration."""
     end = min(float(run.time_s[-1]), duration_s)
     edges = START_S + bin_s * np.arange(int(np.floor((end - START_S) / bin_s + 1e-9)) + 1)
-    means, counts = bin_means(edges, run.time_s, np.stack([run.travel_m, run.current_a], 1))
-    keep = np.concatenate([counts > 0, [True]])
-    edges, means, counts = edges[keep], means[counts > 0], counts[counts > 0]
+    values = np.stack([run.travel_m, run.current_a], 1)
+    edges = edges[np.concatenate([bin_means(edges, run.time_s, values)[1] > 0, [True]])]  # an empty bin joins the last
+    means, counts = bin_means(edges, run.time_s, values)
     sigma = np.array([measured.travel_noise_m, measured.current_noise_a]) / np.sqrt(counts)[:, None]
     means[:, 0] -= means[0, 0]
     return Bins(edges, 0.5 * (edges[1:] + edges[:-1]), means, sigma)
