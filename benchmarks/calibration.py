@@ -4,11 +4,11 @@ Each draw: hidden values of full_torque_error_deg, friction and lip_gap_um drawn
 their data-file ranges (one numpy generator, seeded, draw after draw); the baseline simulated with
 them on MuJoCo C at 45 and 90 deg for 8 s, sampled at 50 Hz with Gaussian noise of 0.5 mm on the
 travel and 0.05 A on the current (a string potentiometer's and a hall current sensor's, one
-sample). A draw whose robot falls or peels in a fitted run or at the held-out 60 deg is drawn
-again (a builder measures climbs that finish; the count is kept). Then `calibrate` from the data
-file's values, each 95 % interval checked against the hidden value, and the held-out climb at 60
-deg predicted on the fitted values (the overlay) against the hidden model's climb speed and
-mean power, beside the data file's values' prediction.
+sample). A draw whose robot does not climb (falls, peels or slides down the wall) in a fitted run
+or at the held-out 60 deg is drawn again (a builder calibrates with climbs; the count is kept).
+Then `calibrate` from the data file's values, each 95 % interval checked against the hidden value,
+and the held-out climb at 60 deg predicted on the fitted values (the overlay) against the hidden
+model's climb speed and mean power, beside the data file's values' prediction.
 
     nice python benchmarks/calibration.py --draws 20 --out benchmarks/results/calibration.json
 
@@ -51,6 +51,11 @@ def predict(design: Design, values: dict[str, float], evaluate) -> dict[str, flo
     return {k: float(out.metrics[k][0, 0]) for k in (*KEYS, "fell", "peeled")}
 
 
+def climbs(metrics: dict) -> bool:
+    """The robot climbed: on the wall, no cup peeled, it went up."""
+    return not (np.any(metrics["fell"]) or np.any(metrics["peeled"])) and bool(np.all(metrics["climb_speed_m_s"] > 0))
+
+
 def one(design: Design, truth: dict[str, float], measured, evaluate) -> dict:
     started = time.perf_counter()
     cal = calibrate.calibrate(design, measured, list(ESTIMATES), evaluate)
@@ -59,6 +64,7 @@ def one(design: Design, truth: dict[str, float], measured, evaluate) -> dict:
     nominal = {e.name: e.nominal for e in cal.estimates}
     truth_60, fit_60, nominal_60 = (predict(design, v, evaluate) for v in (truth, fitted, nominal))
     error = lambda got: {k: abs(got[k] / truth_60[k] - 1.0) for k in KEYS}  # noqa: E731
+    # mm/s: near a stall 3 % is a few um/s
     return {
         "truth": truth, "fitted": fitted, "interval_95": {e.name: list(e.interval) for e in cal.estimates},
         "identified": {e.name: e.identified for e in cal.estimates},
@@ -67,6 +73,7 @@ def one(design: Design, truth: dict[str, float], measured, evaluate) -> dict:
         "runs": {r.name: [round(r.travel_rms, 3), round(r.current_rms, 3)] for r in cal.runs},
         "held_out_truth": truth_60, "held_out_fitted": fit_60, "held_out_nominal": nominal_60,
         "held_out_error": error(fit_60), "held_out_error_nominal": error(nominal_60),
+        "held_out_speed_error_mm_s": 1e3 * abs(fit_60["climb_speed_m_s"] - truth_60["climb_speed_m_s"]),
         "findings": list(cal.findings), "fit_s": round(seconds, 1), "engine_calls": cal.toolbox["engine_calls"]}
 
 
@@ -77,16 +84,20 @@ def summary(draws: list[dict], rejected: int) -> dict:
     within = [all(d["held_out_error"][k] <= WITHIN for k in KEYS) for d in draws]
     errors = {k: np.array([d["held_out_error"][k] for d in draws]) for k in KEYS}
     nominal = {k: np.array([d["held_out_error_nominal"][k] for d in draws]) for k in KEYS}
-    pct = lambda a: {"median": round(100 * float(np.median(a)), 2), "p95": round(100 * float(np.percentile(a, 95)), 2),  # noqa: E731
-                     "max": round(100 * float(a.max()), 2)}
+    spread = lambda a: {"median": round(float(np.median(a)), 3),  # noqa: E731
+                        "p95": round(float(np.percentile(a, 95)), 3), "max": round(float(np.max(a)), 3)}
     return {
         "draws": len(draws), "rejected_draws": rejected, "reproduced": sum(d["reproduces"] for d in draws),
         "coverage_identified": rate(identified), "identified_pairs": len(identified),
         "coverage_all_with_ranges": rate(pairs),
         "coverage_by_estimate": {n: rate([(d, m) for d, m in identified if m == n]) for n in ESTIMATES},
         "identified_by_estimate": {n: sum(d["identified"][n] for d in draws) for n in ESTIMATES},
-        "held_out_within_3pct": sum(within), "held_out_error_pct": {k: pct(errors[k]) for k in KEYS},
-        "held_out_error_pct_nominal": {k: pct(nominal[k]) for k in KEYS},
+        "held_out_within_3pct": sum(within), "held_out_error_pct": {k: spread(100 * errors[k]) for k in KEYS},
+        "held_out_error_pct_nominal": {k: spread(100 * nominal[k]) for k in KEYS},
+        "held_out_speed_error_mm_s": spread([d["held_out_speed_error_mm_s"] for d in draws]),
+        "held_out_misses": [{"truth_speed_mm_s": round(1e3 * d["held_out_truth"]["climb_speed_m_s"], 3),
+                             "error_pct": {k: round(100 * v, 2) for k, v in d["held_out_error"].items()}}
+                            for d, ok in zip(draws, within) if not ok],
         "fit_s_median": float(np.median([d["fit_s"] for d in draws])),
     }
 
@@ -108,10 +119,9 @@ def main() -> None:
         truth = draw(rng, design)
         measured, metrics = calibrate.synthesize(design, truth, list(FITTED), DURATION_S, NOISE, rng, evaluate,
                                                  SAMPLE_HZ)
-        off = bool(np.any(metrics["fell"]) or np.any(metrics["peeled"]))
-        if off or (lambda m: m["fell"] or m["peeled"])(predict(design, truth, evaluate)):
+        if not (climbs(metrics) and climbs(predict(design, truth, evaluate))):
             rejected += 1
-            print(f"draw {truth}: falls or peels, drawn again", flush=True)
+            print(f"draw {truth}: does not climb, drawn again", flush=True)
             continue
         draws.append(one(design, truth, measured, evaluate))
         d = draws[-1]

@@ -50,7 +50,7 @@ BIN_S = 0.25  # the runs are compared as means over bins this long (the model's 
 FD_FRACTION = 0.1  # finite-difference step, of each estimate's range: its signal must stand above the model's jitter
 REPRODUCE_RMS = 2.5  # a run whose travel or current residual RMS exceeds this many times the expected noise
 # is not reproduced: a fit that explains a run has ~1 (0.4-1.8 in benchmarks/calibration.py's draws)
-RESTARTS = 2  # more starts, spread over the ranges, where the first fit leaves a run unexplained
+SCAN, RESTARTS = 16, 2  # where the first fit leaves a run unexplained: points tried, fits started again
 CORRELATED = 0.9  # |correlation| of two estimates above which the data cannot separate them
 CANDIDATE_INCLINATIONS_DEG = (0.0, 30.0, 45.0, 60.0, 90.0, 135.0, 180.0)  # extra runs tried for a suggestion
 
@@ -625,11 +625,14 @@ def calibrate(design: Design, measured: Measured, names: list[str], evaluate, op
     fit = functools.partial(_optimize, residual_fn=residual_fn, rollouts=rollouts, options=options)
     fitted, result = fit(initial)
     # A fit that leaves a run unexplained may have stopped on a ridge (near a cliff the objective
-    # folds): it starts again from spread points of the ranges, and the best fit is kept.
+    # folds): SCAN spread points of the ranges are tried in one engine call, the fit starts again
+    # from the RESTARTS best of them, and the best fit is kept.
     if not all(_reproduced(residual, k, r) for k, r in enumerate(residual_fn(fitted.as_vector(), fitted)[0])):
-        for start in qmc.Sobol(len(names), seed=0).random(RESTARTS):
+        spread = low + qmc.Sobol(len(names), seed=0).random(SCAN) * (high - low)
+        cost = (np.concatenate(residual_fn(spread.T, initial.copy())[0]) ** 2).sum(axis=0)
+        for start in spread[np.argsort(cost)[:RESTARTS]]:
             again = initial.copy()
-            again.update_from_vector(low + start * (high - low))
+            again.update_from_vector(start)
             tried = fit(again)
             if tried[1].extras["objective"][-1] < result.extras["objective"][-1]:
                 fitted, result = tried
