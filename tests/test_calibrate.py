@@ -163,7 +163,9 @@ def test_a_run_no_estimate_explains_gets_a_verdict_not_a_fit(tmp_path):
     no overlay)."""
     bench, _ = measured_run(BASE.replace(stride_m=0.06), 6.0, 45.0, tmp_path)
     out = tmp_path / "cal"
-    assert cli.main(["calibrate", str(bench), "--fit", "full_torque_error_deg", "--out", str(out), *FAST]) == 1
+    # No restarts here (the suite's budget): benchmarks/calibration.py runs them.
+    assert cli.main(["calibrate", str(bench), "--fit", "full_torque_error_deg", "--out", str(out), *FAST,
+                     "--restarts", "0"]) == 1
     written = tomllib.loads((out / "calibration.toml").read_text())
     assert not written["calibration"]["reproduces"] and "overlay" not in written
     assert written["calibration"]["findings"][0].startswith("the model cannot reproduce run wall: residual")

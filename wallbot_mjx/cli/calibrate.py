@@ -24,9 +24,13 @@ def add_arguments(parser) -> None:
                         help="a sweep's or search's folder whose designs to re-run on the fitted numbers: which "
                              "front designs stay on the front and which leave it")
     parser.add_argument("--bin", type=float, default=calibrate.BIN_S, help="seconds a comparison bin spans")
-    parser.add_argument("--max-iters", type=int, default=calibrate.FitOptions().max_iters)
+    parser.add_argument("--max-iters", type=int, default=calibrate.FitOptions().max_iters,
+                        help="Levenberg-Marquardt iterations at most (each one engine call for its Jacobian)")
     parser.add_argument("--jitter-runs", type=int, default=calibrate.JITTER_REPLICAS,
                         help="runs that measure the model's own jitter, at the start and at the fit")
+    parser.add_argument("--restarts", type=int, default=calibrate.RESTARTS,
+                        help="fits started again, from the best of spread points, where the first leaves a run "
+                             "unexplained")
     parser.add_argument("--out", type=Path, help="folder for calibration.toml and report.html "
                                                  "(default: results/calibration-<MEASURED_DIR's name>/)")
     add_engine_argument(parser)
@@ -37,13 +41,13 @@ def main(args) -> int:
     calibrate.require_toolbox()
     design = Design.from_toml(args.design) if args.design else Design.baseline()
     measured = calibrate.read_measured(args.measured)
-    if not args.bin > 0 or args.max_iters < 1 or args.jitter_runs < 2:
-        raise ValueError("--bin must be > 0 s, --max-iters >= 1 and --jitter-runs >= 2")
+    if not args.bin > 0 or args.max_iters < 1 or args.jitter_runs < 2 or args.restarts < 0:
+        raise ValueError("--bin must be > 0 s, --max-iters >= 1, --jitter-runs >= 2 and --restarts >= 0")
     evaluate = engines.choose(args.engine)
     out = args.out or Path("results") / f"calibration-{args.measured.resolve().name}"
     out.mkdir(parents=True, exist_ok=True)
     with open(out / "optimiser.log", "w") as log:
-        options = calibrate.FitOptions(args.bin, args.max_iters, log, args.jitter_runs)
+        options = calibrate.FitOptions(args.bin, args.max_iters, log, args.jitter_runs, args.restarts)
         cal = calibrate.calibrate(design, measured, args.fit, evaluate, options)
     front = None
     if args.front is not None and cal.reproduces:

@@ -44,12 +44,13 @@ def calibration_toml(cal: Calibration, measured_dir, engine: str, front: FrontSh
              f"reproduces = {str(cal.reproduces).lower()}",
              "findings = [\n" + "".join(f"    {q(f)},\n" for f in cal.findings) + "]", ""]
     for r in cal.runs:
-        lines += [f"[runs.{q(r.name)}]  # residual RMS over the stated noise",
+        lines += [f"[runs.{q(r.name)}]  # residual RMS over the expected noise (the sensors' and the model's jitter)",
                   f"travel_rms = {_number(r.travel_rms)}", f"current_rms = {_number(r.current_rms)}", ""]
     for e in cal.estimates:
         lines += [f"[fit.{e.name}]", f"entry = {q(e.entry)}", f"nominal = {_number(e.nominal)}",
                   f"value = {_number(e.value)}",
-                  "interval_95 = [{}, {}]  # its range where the runs leave it open".format(*map(_number, e.interval)),
+                  "interval_95 = [{}, {}]".format(*map(_number, e.interval))
+                  + ("" if e.identified else "  # its range: the runs leave it open"),
                   f"range = [{_number(e.low)}, {_number(e.high)}]", f"identified = {str(e.identified).lower()}", ""]
     for table, entries in cal.overlay.items():
         for name, values in entries.items():

@@ -598,6 +598,7 @@ class FitOptions(NamedTuple):
     max_iters: int = 15
     log: object = None  # where the optimiser's iterations are printed (a file); None: nowhere
     replicas: int = JITTER_REPLICAS  # runs that measure the model's jitter, at the start and at the fit
+    restarts: int = RESTARTS  # fits started again where the first leaves a run unexplained
 
 
 def calibrate(design: Design, measured: Measured, names: list[str], evaluate, options: FitOptions = FitOptions()
@@ -626,11 +627,12 @@ def calibrate(design: Design, measured: Measured, names: list[str], evaluate, op
     fitted, result = fit(initial)
     # A fit that leaves a run unexplained may have stopped on a ridge (near a cliff the objective
     # folds): SCAN spread points of the ranges are tried in one engine call, the fit starts again
-    # from the RESTARTS best of them, and the best fit is kept.
-    if not all(_reproduced(residual, k, r) for k, r in enumerate(residual_fn(fitted.as_vector(), fitted)[0])):
+    # from the best `options.restarts` of them, and the best fit is kept.
+    if options.restarts and not all(_reproduced(residual, k, r)
+                                    for k, r in enumerate(residual_fn(fitted.as_vector(), fitted)[0])):
         spread = low + qmc.Sobol(len(names), seed=0).random(SCAN) * (high - low)
         cost = (np.concatenate(residual_fn(spread.T, initial.copy())[0]) ** 2).sum(axis=0)
-        for start in spread[np.argsort(cost)[:RESTARTS]]:
+        for start in spread[np.argsort(cost)[:options.restarts]]:
             again = initial.copy()
             again.update_from_vector(start)
             tried = fit(again)
