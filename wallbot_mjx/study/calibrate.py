@@ -561,11 +561,12 @@ class RunFit(NamedTuple):
 
 
 class Suggestion(NamedTuple):
-    """An extra run and what it would leave of the estimates' correlation and intervals."""
+    """An extra climb and what the runs with it would pin down (suggest)."""
 
     inclination_deg: float
-    max_correlation: float
-    half_widths: tuple[float, ...]
+    pinned: tuple[str, ...]  # the estimates it would leave pinned down
+    max_correlation: float  # the largest |correlation| among them
+    half_widths: tuple[float, ...]  # 95 %, of every estimate
 
 
 class Calibration(NamedTuple):
@@ -757,11 +758,18 @@ def intervals(res_star: list[np.ndarray], jac: np.ndarray, step: np.ndarray, res
         low, high: the estimates' ranges (p,)."""
     g = (1.0 + np.eye(len(step))) / np.outer(step, step)
     s2 = _variance(res_star, len(step))
+    # The optimiser steps with the Jacobian as measured, noise and all: its stationary point moves
+    # by (J^T J)^-1 E^T r, E the columns' jitter.
     moved = sum(float(r @ w @ r) for r, w in zip(res_star, residual.whitened_jitter))
-    cov = posterior(information(jac, step, residual.whitened_jitter), s2, low, high, moved * g)
+    steered = np.linalg.pinv(jac.T @ jac, hermitian=True)
+    cov = posterior(information(jac, step, residual.whitened_jitter), s2, low, high) + steered @ (moved * g) @ steered
     covariance, half = sysid.calculate_intervals(res_star, np.linalg.cholesky(s2 * np.linalg.inv(cov)).T)
-    identified = np.sqrt(np.diag(cov)) < 0.5 * (high - low) / np.sqrt(12.0)
-    return covariance, np.where(identified, half, np.inf), identified
+    return covariance, np.where(pinned(cov, low, high), half, np.inf), pinned(cov, low, high)
+
+
+def pinned(cov: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """(p,) the runs at least halve each estimate's spread over its range (sd range / sqrt 12)."""
+    return np.sqrt(np.diag(cov)) < 0.5 * (high - low) / np.sqrt(12.0)
 
 
 def _variance(res_star: list[np.ndarray], p: int) -> float:
@@ -770,14 +778,11 @@ def _variance(res_star: list[np.ndarray], p: int) -> float:
     return float(final @ final) / max(final.size - p, 1)
 
 
-def posterior(info: np.ndarray, s2: float, low: np.ndarray, high: np.ndarray, moved: np.ndarray | None = None
-              ) -> np.ndarray:
+def posterior(info: np.ndarray, s2: float, low: np.ndarray, high: np.ndarray) -> np.ndarray:
     """(p, p) covariance of the estimates from the runs' information `info` (its negative part,
-    noise, dropped), the residual variance s2 and the ranges as a uniform prior; `moved`: the
-    variance the jitter adds to where the fit stops (intervals)."""
+    noise, dropped), the residual variance s2 and the ranges as a uniform prior."""
     lam, vec = np.linalg.eigh(info)
-    gain = np.linalg.inv(vec @ np.diag(np.clip(lam, 0.0, None)) @ vec.T + s2 * np.diag(12.0 / (high - low) ** 2))
-    return s2 * gain + (0.0 if moved is None else gain @ moved @ gain)
+    return s2 * np.linalg.inv(vec @ np.diag(np.clip(lam, 0.0, None)) @ vec.T + s2 * np.diag(12.0 / (high - low) ** 2))
 
 
 def _correlation(covariance: np.ndarray) -> np.ndarray:
@@ -845,10 +850,13 @@ def suggest(design: Design, measured: Measured, estimates, jac: np.ndarray, res_
                                                                                1))[0]) for c in range(len(x) + 1)])
         rows = np.linalg.solve(chol, (feats[1:] - feats[0]).T) / step
         cov = posterior(fit + information(rows, step, [whitened]), s2, low, high)
-        off = float(np.abs(_correlation(cov) - np.eye(len(x))).max()) if len(x) > 1 else 0.0
-        widths = tuple(float(w) for w in 1.96 * np.sqrt(np.diag(cov)))
-        suggestions.append(Suggestion(run.inclination_deg, off, widths))
-    return tuple(sorted(suggestions, key=lambda s: s.max_correlation))
+        keep = pinned(cov, low, high)
+        off = np.abs(_correlation(cov) - np.eye(len(x)))[np.ix_(keep, keep)]
+        suggestions.append(Suggestion(run.inclination_deg, tuple(e.name for e, k in zip(estimates, keep) if k),
+                                      float(off.max()) if off.size else 0.0,
+                                      tuple(float(w) for w in 1.96 * np.sqrt(np.diag(cov)))))
+    # Most estimates pinned down, then the least correlated.
+    return tuple(sorted(suggestions, key=lambda s: (-len(s.pinned), s.max_correlation)))
 
 
 def _findings(estimates, correlation, runs, suggestions, reproduces: bool) -> tuple[str, ...]:
@@ -868,7 +876,7 @@ def _findings(estimates, correlation, runs, suggestions, reproduces: bool) -> tu
     for r in runs:
         out += [f"run {r.name}: {e}" for e in r.events]
     for e in estimates:
-        if e.at_bound:
+        if e.at_bound and e.identified:  # one the runs leave open ends anywhere, a bound too
             out.append(f"{e.name} ended at the edge of its range [{e.low:g}, {e.high:g}]: the data want a value "
                        f"beyond it")
     for i, j in _pairs(estimates, correlation):
@@ -881,10 +889,17 @@ def _findings(estimates, correlation, runs, suggestions, reproduces: bool) -> tu
                        f"[{e.low:g}, {e.high:g}]): measure it directly: {KNOBS[e.name].measure}")
     if suggestions:
         best = suggestions[0]
-        widths = ", ".join(f"{e.name} +-{w:.3g}" for e, w in zip(estimates, best.half_widths))
-        verb = "would separate them best" if best.max_correlation <= CORRELATED else "would help most, but not enough,"
-        out.append(f"of the climbs tried at other angles, one at {best.inclination_deg:g} deg {verb}: largest "
-                   f"correlation {best.max_correlation:.2f}, 95 % intervals {widths}")
+        now = {e.name for e in estimates if e.identified}
+        gained = [n for n in best.pinned if n not in now]
+        widths = ", ".join(f"{e.name} +-{w:.3g}" for e, w in zip(estimates, best.half_widths) if e.name in best.pinned)
+        if gained or best.max_correlation < max((abs(correlation[i, j]) for i, j in _pairs(estimates, correlation)),
+                                                default=0.0):
+            out.append(f"of the climbs tried at other angles, one at {best.inclination_deg:g} deg would help most: "
+                       f"with it the runs would pin down {', '.join(best.pinned) or 'none'} (95 % {widths or '-'}; "
+                       f"largest correlation {best.max_correlation:.2f})")
+        else:
+            out.append("no climb at the other angles tried (" + ", ".join(f"{a:g}" for a in CANDIDATE_INCLINATIONS_DEG)
+                       + " deg) would pin down more: the bench tests above would")
     return tuple(out)
 
 
