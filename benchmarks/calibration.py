@@ -77,6 +77,13 @@ def one(design: Design, truth: dict[str, float], measured, evaluate) -> dict:
         "findings": list(cal.findings), "fit_s": round(seconds, 1), "engine_calls": cal.toolbox["engine_calls"]}
 
 
+def spread(values) -> dict:
+    """Median, 95th percentile and largest of `values`; NaN (a model fell at the held-out angle): infinite."""
+    a = np.nan_to_num(np.asarray(values, float), nan=np.inf)
+    return {"median": round(float(np.median(a)), 3), "p95": round(float(np.percentile(a, 95)), 3),
+            "max": round(float(np.max(a)), 3)}
+
+
 def summary(draws: list[dict], rejected: int) -> dict:
     pairs = [(d, n) for d in draws for n in ESTIMATES]
     identified = [(d, n) for d, n in pairs if d["identified"][n]]
@@ -84,8 +91,6 @@ def summary(draws: list[dict], rejected: int) -> dict:
     within = [all(d["held_out_error"][k] <= WITHIN for k in KEYS) for d in draws]
     errors = {k: np.array([d["held_out_error"][k] for d in draws]) for k in KEYS}
     nominal = {k: np.array([d["held_out_error_nominal"][k] for d in draws]) for k in KEYS}
-    spread = lambda a: {"median": round(float(np.median(a)), 3),  # noqa: E731
-                        "p95": round(float(np.percentile(a, 95)), 3), "max": round(float(np.max(a)), 3)}
     return {
         "draws": len(draws), "rejected_draws": rejected, "reproduced": sum(d["reproduces"] for d in draws),
         "coverage_identified": rate(identified), "identified_pairs": len(identified),

@@ -18,7 +18,8 @@ from mujoco import sysid
 from wallbot_mjx import cli, engines
 from wallbot_mjx.robot import components, spec
 from wallbot_mjx.robot.design import Design, Params
-from wallbot_mjx.study import calibrate, search, tables
+from wallbot_mjx.study import calibrate, tables
+from wallbot_mjx.study import config as sweep_config
 
 needs_toolbox = pytest.mark.skipif(not hasattr(sysid, "optimize"),
                                    reason="mujoco.sysid's needs are not installed (pip install -e '.[calibrate]')")
@@ -187,20 +188,21 @@ def test_a_sweep_runs_on_a_calibration_records_it_and_shows_the_front_it_moves(t
     plain, calibrated = tmp_path / "plain", tmp_path / "calibrated"
     assert cli.main(["sweep", str(path), "--out", str(plain), "--engine", "mujoco_c"]) == 0
     overlay = tmp_path / "calibration.toml"
-    overlay.write_text('[overlay.servos.mg996r]\nfull_torque_error_deg = 11.0\n')
+    overlay.write_text('[overlay.servos.mg996r]\nfull_torque_error_deg = 8.0\n')
     assert cli.main(["sweep", str(path), "--out", str(calibrated), "--engine", "mujoco_c",
                      "--calibration", str(overlay)]) == 0
     manifest = json.loads((calibrated / "manifest.json").read_text())
-    assert manifest["calibration"][0]["overlay"] == {"servos": {"mg996r": {"full_torque_error_deg": 11.0}}}
+    assert manifest["calibration"][0]["overlay"] == {"servos": {"mg996r": {"full_torque_error_deg": 8.0}}}
     assert "calibration" not in json.loads((plain / "manifest.json").read_text())
     # The calibration stays in force in this process: the plain sweep's folder refuses the run.
     assert cli.main(["sweep", str(path), "--out", str(plain), "--engine", "mujoco_c"]) == 2
-    shift = calibrate.front_shift(plain, search.config_of(plain), ENGINE)
+    shift = calibrate.front_shift(plain, sweep_config.of_folder(plain), ENGINE)
     front = {int(r["design_id"]) for r in tables.read_csv(calibrated / "pareto.csv")}
     assert set(shift.stay) | set(shift.join) == front
     old = {int(r["design_id"]) for r in tables.read_csv(plain / "pareto.csv")}
     assert set(shift.stay) | set(shift.leave) == old
-    rows = {int(r["design_id"]): r for r in tables.read_csv(calibrated / "designs.csv")}
+    rows = {int(r["design_id"]): tables.typed(r) for r in tables.read_csv(calibrated / "designs.csv")}
     soft = [d for d in shift.table if d["servo"] == "mg996r"]
-    assert soft and all(float(rows[d["design_id"]]["climb_speed_m_s"]) == pytest.approx(d["climb_speed_m_s"])
+    # The same engine on the same numbers: equal to the CSV's digits (None where the run fell).
+    assert soft and all(rows[d["design_id"]]["climb_speed_m_s"] == pytest.approx(d["climb_speed_m_s"], nan_ok=True)
                         for d in soft)

@@ -11,7 +11,7 @@ import pytest
 
 from wallbot_mjx import cli
 from wallbot_mjx.export.report import render
-from wallbot_mjx.study import es, optimisers, pareto, robust, sampling, search, tables
+from wallbot_mjx.study import es, optimisers, pareto, robust, sampling, search, sweep, tables
 from wallbot_mjx.study.config import parse
 
 from test_sweep import fake_evaluate, final_files
@@ -20,7 +20,7 @@ PEERS_FIGURES = Path(__file__).parents[1] / "benchmarks" / "results" / "search_p
 
 CONFIG = parse({
     "name": "search-test", "samples": 8, "sampler": "sobol", "seed": 3, "inclinations_deg": [0, 90],
-    "duration_s": 1.0, "chunk_size": 16,
+    "duration_s": 12.0, "chunk_size": 16,
     "design": {"stride_m": [0.02, 0.06], "period_s": [3.0, 6.0], "cup_diameter_m": [0.02, 0.05],
                "material": ["aluminium_6061", "carbon_fibre"]},
 })
@@ -106,6 +106,33 @@ def test_a_killed_search_resumes_to_the_same_files(method, tmp_path, monkeypatch
     assert final_files(tmp_path / "killed") == final_files(tmp_path / "whole")
 
 
+def _with_cell(text: str, column: str, value: str) -> str:
+    """CSV text with the first row's cell of `column` set to `value`."""
+    header, first, *rest = text.splitlines(keepends=True)
+    cells = first.rstrip("\r\n").split(",")
+    cells[header.rstrip("\r\n").split(",").index(column)] = value
+    return header + ",".join(cells) + first[len(first.rstrip("\r\n")):] + "".join(rest)
+
+
+@pytest.mark.parametrize("damage", ["cut mid-row", "cut at a row", "not a number", "other columns"])
+def test_a_damaged_generation_file_is_simulated_again(damage, searched, tmp_path):
+    """A generation file changed on disk is warned about by name and simulated again; the search
+    ends on the undisturbed search's files."""
+    copy = tmp_path / "copy"
+    shutil.copytree(searched[0], copy)
+    path = copy / "generations" / "generation_00002.csv"
+    text = path.read_text()
+    lines = text.splitlines(keepends=True)
+    damaged = {"cut mid-row": text[: len(text) - len(lines[-1]) // 2],
+               "cut at a row": "".join(lines[:-1]),
+               "not a number": _with_cell(text, "climb_speed_m_s", "oops"),
+               "other columns": text.replace("variant", "variety", 1)}[damage]
+    path.write_text(damaged)
+    with pytest.warns(sweep.DamagedChunkWarning, match="generation_00002.csv"):
+        run(copy)
+    assert final_files(copy) == final_files(searched[0])
+
+
 @pytest.mark.parametrize("method", ["es", "tpe-es"])
 def test_a_larger_budget_goes_on_to_the_files_of_a_search_of_that_budget(method, tmp_path, monkeypatch):
     monkeypatch.setattr(search, "TPE_ES_HANDOVER", 23)
@@ -159,7 +186,7 @@ def test_tpe_es_asks_as_tpe_then_starts_es_on_every_design_told(tmp_path, monkey
 @pytest.mark.parametrize("method", ["es", "tpe-es"])
 def test_a_design_space_without_numeric_ranges_is_refused_before_any_simulation(method, tmp_path):
     choices_only = parse({"name": "choices", "samples": 4, "sampler": "sobol", "seed": 0, "inclinations_deg": [90],
-                          "duration_s": 1.0, "chunk_size": 4,
+                          "duration_s": 8.0, "chunk_size": 4,
                           "design": {"material": ["aluminium_6061", "carbon_fibre"]}})
     calls = []
     with pytest.raises(ValueError, match="at least one numeric range"):
@@ -180,6 +207,20 @@ def test_the_default_is_the_benchmarks_best_method():
         robust_budget = b * (1 + robust.PERTURBED_VARIANTS)  # the same designs, each with its variants
         assert search.SearchOptions(budget=robust_budget, robust=True).method == search.default_method(b)
         assert means[search.default_method(b)] == max(means.values()), (b, means)
+
+
+@pytest.mark.parametrize("name", ["nsga2", "pymoo-nsga2"])
+def test_a_library_backed_method_refuses_an_older_state(name):
+    """Optuna and pymoo mutate their own state: going on from an older state must raise, not ask
+    from the library's newer one."""
+    points = sampling.points(CONFIG)
+    row = lambda k: {"climb_speed_m_s": 0.01 * k, "mean_power_w": 20.0 + k, "feasible": True, "finite": True}  # noqa: E731
+    chosen = search.method(search.SearchOptions(method=name, budget=70))
+    first = chosen.init(optimisers.Problem(CONFIG, points, [row(k) for k in range(len(points))], 4, CONFIG.seed))
+    second, asked = chosen.ask(first)
+    chosen.tell(second, [row(k) for k in range(len(asked))])
+    with pytest.raises(optimisers.StaleState):
+        chosen.ask(first)
 
 
 def test_the_es_elite_never_worsens():

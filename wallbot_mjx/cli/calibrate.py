@@ -10,7 +10,8 @@ from wallbot_mjx.cli import add_engine_argument
 from wallbot_mjx.export import calibration
 from wallbot_mjx.robot import components
 from wallbot_mjx.robot.design import Design
-from wallbot_mjx.study import calibrate, search
+from wallbot_mjx.study import calibrate
+from wallbot_mjx.study import config as sweep_config
 from wallbot_mjx.study.tables import text_table
 
 
@@ -52,7 +53,7 @@ def main(args) -> int:
     front = None
     if args.front is not None and cal.reproduces:
         components.apply_overlay(cal.overlay, str(out / calibration.CALIBRATION_TOML))
-        config = search.config_of(args.front)
+        config = sweep_config.of_folder(args.front)
         front = calibrate.front_shift(args.front, config, evaluate)
         calibrate.write_front(out, front, config)
     path = calibration.write(out, cal, args.measured, args.engine, front)

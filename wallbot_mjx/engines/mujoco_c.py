@@ -26,13 +26,12 @@ import os
 from typing import Iterator, NamedTuple
 
 import jax
-import jax.numpy as jnp
 import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
 
 from wallbot_mjx.engines import fold
-from wallbot_mjx.engines.fold import RunConfig, Trace
+from wallbot_mjx.engines.fold import RunConfig
 from wallbot_mjx.engines.open_loop import OpenLoop, open_loop
 from wallbot_mjx.robot import adhesion, gait, ik, spec
 from wallbot_mjx.robot.design import Design, Params
@@ -172,8 +171,10 @@ def roll(runner: mj_rollout.Rollout, models: list[mujoco.MjModel], states: np.nd
 
 @functools.cache
 def _metrics_batch(cfg: RunConfig):
-    """jit of (params (B,), start faces (B, 4, 3), observations (B, n, ...)) -> (metrics (B,), trace or None)."""
-    return jax.jit(jax.vmap(lambda p, faces, steps: recorded_run(p, cfg, faces, steps)))
+    """jit of (params (B,), start faces (B, 4, 3), observations (B, n, ...)) -> (metrics (B,), trace
+    (B, rows, ...) or None)."""
+    return jax.jit(jax.vmap(lambda p, faces, steps: fold.fold_steps(p, cfg, faces, steps)),
+                   compiler_options=fold.HOST_COMPILE)
 
 
 def _pad(tree, size: int):
@@ -185,8 +186,8 @@ def simulate_batch(designs: list[Design], inclinations_deg, cfg: RunConfig = Run
                    threads: int | None = None):
     """The engine: every design at every inclination on `threads` (default: every core this process
     may run on, so that sweeps run side by side under taskset each get their own): (metrics dict of
-    numpy arrays (n_designs, n_inclinations), trace or None): with cfg.trace_every, fold.Trace
-    rows as the MJX engine's, leaves (n_designs, n_inclinations, n_rows, ...)."""
+    numpy arrays (n_designs, n_inclinations), fold.Trace with leaves (n_designs, n_inclinations,
+    rows, ...), or None without cfg.trace_every)."""
     designs = list(designs)
     angles = np.asarray(inclinations_deg, np.float32).reshape(-1)  # as simulate_batch passes them
     # A chunk's runs share their MjData, so their models one layout: an obstacle adds geometry.
@@ -201,13 +202,13 @@ def simulate_batch(designs: list[Design], inclinations_deg, cfg: RunConfig = Run
     position = {d: i for i, d in enumerate(unique)}
     rows = np.array([position[d] for d in designs], int)
     metrics, traces = zip(*parts)
-    join = lambda *chunks: np.concatenate(chunks)[rows]  # noqa: E731
-    return jax.tree.map(join, *metrics), (jax.tree.map(join, *traces) if cfg.trace_every else None)
+    trace = jax.tree.map(lambda *each: np.concatenate(each)[rows], *traces) if cfg.trace_every else None
+    return {k: np.concatenate([part[k] for part in metrics])[rows] for k in metrics[0]}, trace
 
 
 def _chunk(runner: mj_rollout.Rollout, designs: list[Design], angles: np.ndarray, cfg: RunConfig, size: int):
-    """(metrics (n_designs, n_angles), trace or None) of designs at angles (k,), their metrics in a
-    batch padded to `size` designs."""
+    """(metrics (n_designs, n_angles), trace (n_designs, n_angles, rows, ...) or None) of designs at
+    angles (k,), their metrics in a batch padded to `size` designs."""
     k = len(angles)
     params = [Params.from_designs(d) for d in designs]
     tables = [open_loop(p, cfg.n_steps, cfg.hold) for p in params]
@@ -226,8 +227,12 @@ def _chunk(runner: mj_rollout.Rollout, designs: list[Design], angles: np.ndarray
     observed = [observations(params[j], tables[j], recording(m, first[i], states[i], sensordata[i]), vacuum[i])
                 for i, (m, j) in enumerate(zip(models, runs))]
     stacked = jax.tree.map(lambda *each: np.stack(each), *observed)
-    out = _metrics_batch(cfg)(*_pad((run_params, *stacked), size * k))
-    return jax.tree.map(lambda v: np.asarray(v)[: len(models)].reshape(len(designs), k, *v.shape[1:]), out)
+    out, trace = _metrics_batch(cfg)(*_pad((run_params, *stacked), size * k))
+
+    def mine(v):  # the padded runs dropped, (designs x angles, ...) -> (designs, angles, ...)
+        return np.asarray(v)[: len(models)].reshape(len(designs), k, *np.shape(v)[1:])
+
+    return {key: mine(v) for key, v in out.items()}, (None if trace is None else jax.tree.map(mine, trace))
 
 
 def closed_loop(runner: mj_rollout.Rollout, models: list[mujoco.MjModel], start: np.ndarray, control: np.ndarray,
@@ -270,7 +275,7 @@ def closed_loop(runner: mj_rollout.Rollout, models: list[mujoco.MjModel], start:
     return states, sensordata, vacuum
 
 
-@jax.jit
+@functools.partial(jax.jit, compiler_options=fold.HOST_COMPILE)
 def _servo_steps(params: Params, times, torso_xy):
     """Runs (R,): the servo targets (R, k, 16) at `times` (k,) of the gait with foothold feedback
     from the body's measured place torso_xy (R, 2), as the MJX rollout computes them."""
@@ -283,13 +288,13 @@ def _servo_steps(params: Params, times, torso_xy):
     return jax.vmap(one)(params, torso_xy)
 
 
-@jax.jit
+@functools.partial(jax.jit, compiler_options=fold.HOST_COMPILE)
 def _sealed(params: Params, faces, axis_cos):
     """Runs (R,): whether each cup seals, (R, 4), from its face (R, 4, 3) on the design's wall (fold.sealed_on_wall)."""
     return jax.vmap(fold.sealed_on_wall)(params, faces, axis_cos)
 
 
-@jax.jit
+@functools.partial(jax.jit, compiler_options=fold.HOST_COMPILE)
 def _vacuum_steps(params: Params, vacuum, valve_open, is_sealed):
     """Runs (R,): vacuum (R, 4) stepped through valve_open (R, k, 4) with the seal is_sealed (R, 4)
     held: (vacuum during each step (R, k, 4), after them (R, 4))."""
@@ -351,22 +356,9 @@ def observations(p: Params, table: OpenLoop, rec: Recording, vacuum: np.ndarray 
     return as_rollout(rec.face_pos[0]), jax.tree.map(as_rollout, steps)
 
 
-@functools.partial(jax.jit, static_argnums=1)
-def recorded_run(p: Params, cfg: RunConfig, faces, steps: fold.Observation) -> tuple[dict, Trace | None]:
-    """fold.summarize of one run from observations(), the same fold.accumulate as the MJX rollout,
-    and with cfg.trace_every its Trace rows, as the MJX rollout's (the step after every trace_every)."""
-    def step(acc, obs):
-        acc, attached, watts = fold.accumulate(p, cfg, acc, obs)
-        return acc, (obs.t + spec.TIMESTEP_S, obs.torso_pos, watts, obs.vacuum, attached) if cfg.trace_every else None
-
-    first = fold.initial_accumulator(faces, jnp.ones(ik.N_LEGS, bool))
-    acc, rows = jax.lax.scan(step, first, steps)
-    every = slice(cfg.trace_every - 1, None, cfg.trace_every)
-    return fold.summarize(p, acc, *fold.window(p, cfg)), (Trace(*(r[every] for r in rows)) if cfg.trace_every else None)
-
-
+@functools.partial(jax.jit, static_argnums=1, compiler_options=fold.HOST_COMPILE)
 def recorded_metrics(p: Params, cfg: RunConfig, faces, steps: fold.Observation) -> dict:
-    """fold.summarize of one run from observations() (recorded_run's metrics)."""
-    return recorded_run(p, cfg, faces, steps)[0]
+    """fold.summarize of one run from observations(): the same fold.accumulate as the MJX rollout."""
+    return fold.fold_steps(p, cfg._replace(trace_every=0), faces, steps)[0]
 
 

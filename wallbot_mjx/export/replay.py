@@ -9,7 +9,6 @@ window, power model and checks): the state is recorded after each step
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import NamedTuple
 
@@ -37,19 +36,22 @@ class Export(NamedTuple):
         return mujoco_c.start(self.model, self.ctrl[0, spec.index(self.model).servo_actuators])
 
 
+REPLAY_ENGINE = "replay: plain MuJoCo C of scene.xml and gait.csv"  # the `engine` of a replay's records
+
+
 def load(folder) -> Export:
+    """An export folder; ValueError naming what is missing if the folder is not one."""
     folder = Path(folder)
+    missing = [name for name in (layout.SCENE_XML, layout.ROBOT_XML, layout.GAIT_CSV, layout.DESIGN_TOML)
+               if not (folder / name).is_file()]
+    if missing:
+        raise ValueError(f"{folder}: not an export folder of `wallbot export` (no {', '.join(missing)})")
     m = mujoco.MjModel.from_xml_path(str(folder / layout.SCENE_XML))
     names, ctrl, gravity_scale = layout.read_gait(folder / layout.GAIT_CSV)
     expected = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, i) for i in range(m.nu)]
     if names != expected:
         raise ValueError(f"{folder / layout.GAIT_CSV}: columns {names} are not the model's actuators {expected}")
     return Export(m, Design.from_toml(folder / layout.DESIGN_TOML), ctrl, gravity_scale)
-
-
-def inclination_of(m: mujoco.MjModel) -> float:
-    """The climb angle of a scene's gravity (inverse of spec.gravity)."""
-    return round(math.degrees(math.atan2(-m.opt.gravity[1], -m.opt.gravity[2])), 4)  # to_xml keeps 6 digits
 
 
 def record(run: Export, inclination_deg: float) -> mujoco_c.Recording:
@@ -65,9 +67,9 @@ def replay_folder(folder, inclination_deg: float | None = None) -> list[dict]:
     """The MuJoCo C run of an export folder as metrics.json records (one row); by default at
     the scene's own inclination."""
     run = load(folder)
-    angle = inclination_of(run.model) if inclination_deg is None else inclination_deg
+    angle = spec.inclination_of(run.model) if inclination_deg is None else inclination_deg
     p = Params.from_designs(run.design)
     table = open_loop(p, len(run.ctrl))
     cfg = RunConfig(duration_s=len(table.time_s) * spec.TIMESTEP_S)
     values = mujoco_c.recorded_metrics(p, cfg, *mujoco_c.observations(p, table, record(run, angle)))
-    return fold.records({k: np.asarray(v)[None] for k, v in values.items()}, [angle], run.design)
+    return fold.records({k: np.asarray(v)[None] for k, v in values.items()}, [angle], run.design, REPLAY_ENGINE)

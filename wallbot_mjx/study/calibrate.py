@@ -758,11 +758,8 @@ def intervals(res_star: list[np.ndarray], jac: np.ndarray, step: np.ndarray, res
         low, high: the estimates' ranges (p,)."""
     g = (1.0 + np.eye(len(step))) / np.outer(step, step)
     s2 = _variance(res_star, len(step))
-    # The optimiser steps with the Jacobian as measured, noise and all: its stationary point moves
-    # by (J^T J)^-1 E^T r, E the columns' jitter.
     moved = sum(float(r @ w @ r) for r, w in zip(res_star, residual.whitened_jitter))
-    steered = np.linalg.pinv(jac.T @ jac, hermitian=True)
-    cov = posterior(information(jac, step, residual.whitened_jitter), s2, low, high) + steered @ (moved * g) @ steered
+    cov = posterior(information(jac, step, residual.whitened_jitter), s2, low, high, moved * g)
     covariance, half = sysid.calculate_intervals(res_star, np.linalg.cholesky(s2 * np.linalg.inv(cov)).T)
     return covariance, np.where(pinned(cov, low, high), half, np.inf), pinned(cov, low, high)
 
@@ -778,11 +775,15 @@ def _variance(res_star: list[np.ndarray], p: int) -> float:
     return float(final @ final) / max(final.size - p, 1)
 
 
-def posterior(info: np.ndarray, s2: float, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+def posterior(info: np.ndarray, s2: float, low: np.ndarray, high: np.ndarray, moved: np.ndarray | None = None
+              ) -> np.ndarray:
     """(p, p) covariance of the estimates from the runs' information `info` (its negative part,
-    noise, dropped), the residual variance s2 and the ranges as a uniform prior."""
+    noise, dropped), the residual variance s2 and the ranges as a uniform prior; `moved`: the
+    variance the jitter adds to where the fit stops (intervals), through the same gain, so that
+    the ranges bound it along what the runs leave open."""
     lam, vec = np.linalg.eigh(info)
-    return s2 * np.linalg.inv(vec @ np.diag(np.clip(lam, 0.0, None)) @ vec.T + s2 * np.diag(12.0 / (high - low) ** 2))
+    gain = np.linalg.inv(vec @ np.diag(np.clip(lam, 0.0, None)) @ vec.T + s2 * np.diag(12.0 / (high - low) ** 2))
+    return s2 * gain + (0.0 if moved is None else gain @ moved @ gain)
 
 
 def _correlation(covariance: np.ndarray) -> np.ndarray:
@@ -927,7 +928,7 @@ def _ids(ids: list[int]) -> str:
 
 def front_shift(folder, config, evaluate) -> FrontShift:
     """Re-runs every design of a results folder (designs.csv; `config`, its config.json:
-    search.config_of) on the numbers in force (apply the overlay first) and compares the front
+    config.of_folder) on the numbers in force (apply the overlay first) and compares the front
     with the folder's."""
     folder = Path(folder)
     before = [tables.typed(r) for r in tables.read_csv(folder / "designs.csv")]

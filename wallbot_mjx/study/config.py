@@ -42,18 +42,26 @@ The defaults of the constraints are these values, each from the data file's sour
 applies (README, "Limits from practice").
 
 Everything is checked before anything runs: an unknown key, a value of the wrong type,
-a range with min >= max or an unknown choice is a ValueError whose one line names the key.
+a range with min >= max or an unknown choice is a ValueError whose one line names the key (`parse`),
+and so is a duration too short to measure one gait cycle after the warm-up (`check_duration`,
+which the sweep and the search run first).
 """
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import math
+import operator
 import re
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import NamedTuple
+
+import tomllib
 
 from wallbot_mjx.robot import components
 from wallbot_mjx.robot.design import CATEGORICAL_FIELDS, FIELD_TYPES, Design
-from wallbot_mjx.robot.spec import TIMESTEP_S
 from wallbot_mjx.study import mission as missions
 
 SAMPLERS = ("grid", "random", "sobol", "lhs")
@@ -69,6 +77,25 @@ OBJECTIVES = {"climb_speed_m_s": "max", "mean_power_w": "min"}  # the default pa
 # then buys range).
 SECOND_OBJECTIVES = {"mean_power_w": "min", "climb_height_per_charge_m": "max"}
 _SAFETY = components.catalogue()["safety_factors"]
+
+
+class Limit(NamedTuple):
+    """One numeric constraint: the metric, its comparison with the limit (<, <= or >=), the name a reason uses."""
+
+    metric: str
+    sense: str
+    limit: float
+    name: str
+
+    def holds(self, value: float) -> bool:
+        return {"<": operator.lt, "<=": operator.le, ">=": operator.ge}[self.sense](value, self.limit)
+
+    def headroom(self, value: float) -> float:
+        """How far inside the limit `value` is, as a share of the limit (< 0 outside; inf for a limit of 0)."""
+        if self.limit == 0:
+            return math.inf if self.holds(value) else -math.inf
+        share = value / self.limit - 1.0
+        return share if self.sense == ">=" else -share
 
 
 @dataclass(frozen=True)
@@ -91,8 +118,27 @@ class Constraints:
     battery_current_ratio_at_most: float = 1.0
     climb_height_per_charge_at_least_m: float = 0.0  # a mission requirement; 0: none
 
+    def limits(self) -> list[Limit]:
+        """The numeric limits a feasible row keeps (the flags aside: fall, peel, reach)."""
+        out = [Limit("peak_torque_ratio", "<", self.peak_torque_ratio_below, "stalled"),
+               Limit("min_adhesion_margin", ">=", self.adhesion_margin_at_least, "adhesion margin"),
+               Limit("min_shear_margin", ">=", self.shear_margin_at_least, "shear margin"),
+               Limit("min_pull_off_margin", ">=", self.pull_off_margin_at_least, "pull-off margin"),
+               Limit("rms_torque_ratio", "<=", self.rms_torque_ratio_at_most, "servo rms torque"),
+               Limit("time_above_continuous_s", "<=", self.time_above_continuous_at_most_s, "servo time above rating"),
+               Limit("regulator_peak_ratio", "<=", self.regulator_peak_ratio_at_most, "regulator peak current"),
+               Limit("regulator_continuous_ratio", "<=", self.regulator_continuous_ratio_at_most,
+                     "regulator continuous current"),
+               Limit("battery_current_ratio", "<=", self.battery_current_ratio_at_most, "battery current")]
+        if self.climb_height_per_charge_at_least_m > 0:
+            out.append(Limit("climb_height_per_charge_m", ">=", self.climb_height_per_charge_at_least_m,
+                             "climb height per charge"))
+        return out
+
     def violations(self, row: dict) -> list[str]:
-        """Names of the constraints that one simulated row (metric -> value) breaks."""
+        """Names of the constraints that one simulated row (metric -> value) breaks. A run that fell or
+        measured nothing has no rates or margins (None or NaN): its reason says so once, not once per
+        undefined limit; elsewhere an undefined value breaks its constraint."""
         broken = []
         if not row["finite"]:
             broken.append("not finite")
@@ -100,31 +146,18 @@ class Constraints:
             broken.append("not measured")
         if self.no_fall and row["fell"]:
             broken.append("fell")
+        explained = bool(broken)
         if self.no_peel and row["peeled"]:
             broken.append("peeled")
         if self.reachable and not row["reachable"]:
             broken.append("unreachable")
-        if not row["peak_torque_ratio"] < self.peak_torque_ratio_below:
-            broken.append("stalled")
-        if not row["min_adhesion_margin"] >= self.adhesion_margin_at_least:
-            broken.append("adhesion margin")
-        if not row["min_shear_margin"] >= self.shear_margin_at_least:
-            broken.append("shear margin")
-        if not row["min_pull_off_margin"] >= self.pull_off_margin_at_least:
-            broken.append("pull-off margin")
-        if not row["rms_torque_ratio"] <= self.rms_torque_ratio_at_most:
-            broken.append("servo rms torque")
-        if not row["time_above_continuous_s"] <= self.time_above_continuous_at_most_s:
-            broken.append("servo time above rating")
-        if not row["regulator_peak_ratio"] <= self.regulator_peak_ratio_at_most:
-            broken.append("regulator peak current")
-        if not row["regulator_continuous_ratio"] <= self.regulator_continuous_ratio_at_most:
-            broken.append("regulator continuous current")
-        if not row["battery_current_ratio"] <= self.battery_current_ratio_at_most:
-            broken.append("battery current")
-        if self.climb_height_per_charge_at_least_m > 0 and not (
-                row["climb_height_per_charge_m"] >= self.climb_height_per_charge_at_least_m):
-            broken.append("climb height per charge")
+        for limit in self.limits():
+            value = row[limit.metric]
+            if value is None or math.isnan(value):
+                if not explained:
+                    broken.append(limit.name)
+            elif not limit.holds(value):
+                broken.append(limit.name)
         return broken
 
 
@@ -194,12 +227,12 @@ def parse(data: dict) -> SweepConfig:
                          "categorical field a list of choices")
     _check_designs(ranges, fixed, legs)
     default_objectives = missions.OBJECTIVES if legs else OBJECTIVES
-    return SweepConfig(
+    config = SweepConfig(
         name=name,
         samples=int(_number("samples", data["samples"], low=2, high=MAX_SAMPLES, integer=True)),
         sampler=_one_of("sampler", data["sampler"], SAMPLERS),
         inclinations_deg=angles,
-        duration_s=_number("duration_s", data["duration_s"], low=TIMESTEP_S, high=MAX_DURATION_S),
+        duration_s=_number("duration_s", data["duration_s"], low=0.0, high=MAX_DURATION_S, open_low=True),
         ranges=ranges, choices=choices, fixed=fixed,
         seed=int(_number("seed", data.get("seed", 0), low=0, integer=True)),
         chunk_size=int(_number("chunk_size", data.get("chunk_size", 16), low=1, high=MAX_CHUNK, integer=True)),
@@ -208,6 +241,24 @@ def parse(data: dict) -> SweepConfig:
         constraints=_constraints(_table("constraints", data.get("constraints", {}))),
         mission=legs,
     )
+    return config
+
+
+def of_folder(folder) -> SweepConfig:
+    """The config a results folder of `wallbot sweep` or `wallbot search` was made with (config.json)."""
+    stamp = Path(folder) / "config.json"
+    if not stamp.exists():
+        raise ValueError(f"{folder}: no config.json; not a results folder of wallbot sweep or search")
+    data = json.loads(stamp.read_text())
+    if "search" in data:  # a search's stamp holds its config and its options
+        data = data["config"]
+    known = {f.name for f in dataclasses.fields(SweepConfig)}
+    return dataclasses.replace(
+        SweepConfig(**{k: v for k, v in data.items() if k in known}),
+        inclinations_deg=tuple(data["inclinations_deg"]),
+        ranges={k: tuple(v) for k, v in data["ranges"].items()},
+        choices={k: tuple(v) for k, v in data["choices"].items()},
+        constraints=Constraints(**data["constraints"]))
 
 
 def _inclinations(inclinations) -> tuple[float, ...]:
@@ -268,6 +319,21 @@ def _check_designs(ranges: dict, fixed: dict, legs=()) -> None:
                 base.replace(**{key: value})
             except ValueError as err:
                 raise ValueError(f"design.{key}: range {end} {value!r}: {err}") from None
+
+
+def check_duration(config: SweepConfig) -> None:
+    """ValueError unless duration_s measures a whole gait cycle after the warm-up for the fixed design,
+    for each end of each range and each choice with it, and on each mission leg (fold.check_duration:
+    its one line names the shortest duration that does); a sampled design slower still gets rows
+    "not measured". Run by run_sweep and run_search before anything is simulated, not by `parse`:
+    it starts JAX, which a multi-host sweep must initialise first (engines/distributed.py)."""
+    from wallbot_mjx.engines import fold
+
+    base = Design.from_dict(config.fixed)
+    designs = [base, *(base.replace(**{key: end}) for key, ends in config.ranges.items() for end in ends),
+               *(base.replace(**{key: name}) for key, names in config.choices.items() for name in names),
+               *(leg.design(base) for leg in config.mission)]
+    fold.check_duration(designs, fold.RunConfig(duration_s=config.duration_s), "duration_s")
 
 
 def _range(where: str, value: list, integer: bool) -> tuple:

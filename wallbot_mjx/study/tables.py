@@ -2,7 +2,8 @@
 
 results.csv  design_id, inclination_deg, every Design field, every metric, feasible, reason
 designs.csv  design_id, every Design field, each metric aggregated over the inclinations
-             (config.aggregate), feasible, pareto_rank (0 = the front; empty if infeasible), reason
+             (config.aggregate; margins, limits and peaks at their worst angle: WORST_ALWAYS),
+             feasible, pareto_rank (0 = the front; empty if infeasible), reason
 pareto.csv   the rows of designs.csv with pareto_rank 0, fastest first
 manifest.json config, seed, package versions, git commit, device, timings
 
@@ -24,6 +25,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from wallbot_mjx.engines import fold
 from wallbot_mjx.engines.fold import METRICS
 from wallbot_mjx.robot import components
 from wallbot_mjx.robot.design import FIELD_TYPES, Design
@@ -33,9 +35,10 @@ if TYPE_CHECKING:  # for annotations: a config is read by field, never built her
     from wallbot_mjx.study.config import Constraints, SweepConfig
 
 # How each metric combines over inclinations. With aggregate = "worst", a metric where
-# "higher" is worse takes its maximum and one where "lower" is worse its minimum; flags are
-# flags whatever the aggregate ("true": set if set at any angle, "false": set only if set at
-# every angle); None: a property of the design, equal at every angle, averaged.
+# "higher" is worse takes its maximum and one where "lower" is worse its minimum; "first" is a
+# time, the earliest whatever the aggregate; flags are flags whatever the aggregate ("true": set
+# if set at any angle, "false": set only if set at every angle, None where none is set or unset);
+# None: a property of the design, equal at every angle, averaged.
 WORSE = {
     "climb_speed_m_s": "lower",
     "speed_m_s": "lower",
@@ -51,6 +54,7 @@ WORSE = {
     "cost_of_transport": "higher",
     "slip_m": "higher",
     "fell": "true",
+    "fell_at_s": "first",
     "peeled": "true",
     "min_attached_cups": "lower",
     "peak_torque_ratio": "higher",
@@ -75,10 +79,18 @@ WORSE = {
     "reachable": "false",
     "finite": "false",
     "crossed": "false",
+    "obstacle_reached_s": "higher",
     "crossing_time_s": "higher",
     "crossing_delay_s": "higher",
 }
 FLAGS = tuple(m for m, worse in WORSE.items() if worse in ("true", "false"))
+# Margins, limits and peaks: over the angles, the worst angle's, whatever the aggregate. A mean of
+# minimum margins is a margin no angle has (the baseline's payload would read 1.71 kg where 90 deg
+# allows 0.25 kg).
+WORST_ALWAYS = ("slip_m", "min_attached_cups", "peak_torque_ratio", "min_adhesion_margin", "min_shear_margin",
+                "min_pull_off_margin", "rms_torque_ratio", "time_above_continuous_s", "servo_current_peak_a",
+                "regulator_peak_ratio", "regulator_continuous_ratio", "battery_current_peak_a",
+                "battery_current_ratio", "max_payload_kg", "crossing_time_s", "crossing_delay_s")
 
 RESULT_COLUMNS = ("design_id", "inclination_deg", *FIELD_TYPES, *METRICS, "feasible", "reason")
 DESIGN_COLUMNS = ("design_id", *FIELD_TYPES, *METRICS, "feasible", "pareto_rank", "reason")
@@ -106,10 +118,16 @@ def result_rows(design_id: int, point: dict, inclinations, metrics: dict | None,
             row.update({m: None for m in METRICS}, feasible=False, reason=INVALID + invalid)
         else:
             row.update({m: metrics[m][i] for m in METRICS})
+            row["crossed"] = fold.crossed_state(row["crossed"], row["obstacle_reached_s"], point["obstacle"])
             broken = constraints.violations(row)
             row.update(feasible=not broken, reason="; ".join(broken))
         rows.append(row)
     return rows
+
+
+def is_simulated(row: dict) -> bool:
+    """Whether a row of results.csv or designs.csv was simulated (one that failed validation has no metrics)."""
+    return row["finite"] is not None
 
 
 def typed(row: dict) -> dict:
@@ -139,7 +157,7 @@ def designs(rows: list[dict], config: SweepConfig) -> list[dict]:
     table = [_design(design_id, group, config.aggregate) for design_id, group in by_design.items()]
     if config.mission:
         for d, group in zip(table, by_design.values()):
-            simulated = group[0]["finite"] is not None
+            simulated = is_simulated(group[0])
             d.update(mission.totals(group) if simulated else dict.fromkeys(mission.MISSION_METRICS))
     return rank(table, config)
 
@@ -158,10 +176,10 @@ def rank(table: list[dict], config: SweepConfig) -> list[dict]:
 
 def _design(design_id: int, rows: list[dict], how: str) -> dict:
     out = {"design_id": design_id, **{f: rows[0][f] for f in FIELD_TYPES}}
-    simulated = rows[0]["finite"] is not None
+    simulated = is_simulated(rows[0])
     for metric, worse in WORSE.items():
         values = [r[metric] for r in rows]
-        out[metric] = aggregate(values, worse, how) if simulated else None
+        out[metric] = aggregate(values, worse, "worst" if metric in WORST_ALWAYS else how) if simulated else None
     out["feasible"] = all(r["feasible"] for r in rows)
     out["pareto_rank"] = None
     out["reason"] = _reason(rows) if simulated else rows[0]["reason"]
@@ -170,10 +188,11 @@ def _design(design_id: int, rows: list[dict], how: str) -> dict:
 
 def aggregate(values: list, worse: str | None, how: str):
     """One metric's values combined as WORSE[metric] (`worse`) and the aggregate `how` say."""
-    if worse == "true":
-        return any(values)
-    if worse == "false":
-        return all(values)
+    if worse in ("true", "false"):
+        known = [v for v in values if v is not None]  # None: `crossed` where the obstacle was not reached
+        return (any(known) if worse == "true" else all(known)) if known else None
+    if worse == "first":
+        return np.float32(np.min(values))
     if how == "worst" and worse is not None:
         return np.float32(np.max(values) if worse == "higher" else np.min(values))
     return np.float32(np.mean(values))
@@ -214,10 +233,10 @@ def csv_cell(value) -> str:
 
 
 def display(value) -> str:
-    """A cell for a person (terminal tables, Markdown reports): 4 significant digits; "—" for
-    no value (not simulated, or infinite as metrics.json writes it)."""
-    if value is None:
-        return "—"
+    """A cell for a person (terminal tables, Markdown reports): 4 significant digits; "–" for
+    no value (not simulated, undefined after a fall: None or NaN; infinite, as metrics.json writes it)."""
+    if value is None or (isinstance(value, (float, np.floating)) and not np.isfinite(value)):
+        return "–"
     if isinstance(value, (bool, np.bool_)):
         return "yes" if value else "no"
     if isinstance(value, (int, np.integer)):
@@ -251,7 +270,9 @@ def write_tables(out: Path, result_text_rows: list[dict], table: list[dict], con
 PACKAGES = ("wallbot_mjx", "jax", "jaxlib", "mujoco", "mujoco-mjx", "numpy", "scipy", "matplotlib")
 
 
-def write_manifest(out: Path, config: SweepConfig, timings: dict) -> None:
+def write_manifest(out: Path, config: SweepConfig, timings: dict, **sections) -> None:
+    """manifest.json: what made the folder (config, versions, commit, device), its timings and any
+    further `sections` (a sweep's: every chunk's record)."""
     import jax
 
     device = jax.devices()[0]
@@ -262,6 +283,7 @@ def write_manifest(out: Path, config: SweepConfig, timings: dict) -> None:
         "git_commit": _git_commit(),
         "device": f"{device.platform}: {device.device_kind} (x{jax.device_count()})",
         "timings": timings,
+        **sections,
         **calibration_stamp(),
     }
     files.write_atomic(out / "manifest.json", json.dumps(manifest, indent=2) + "\n")
