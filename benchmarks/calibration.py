@@ -12,7 +12,8 @@ model's climb speed and mean power, beside the data file's values' prediction.
 
     nice python benchmarks/calibration.py --draws 20 --out benchmarks/results/calibration.json
 
-The JSON is rewritten after every draw (draws, then the summary the docs quote).
+The JSON is rewritten after every draw (draws, the summary the docs quote, the generator's
+state): `--resume` continues a run that was stopped, with the draws it would have made.
 """
 
 from __future__ import annotations
@@ -113,6 +114,8 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--engine", default="mujoco_c")
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/calibration.json"))
+    parser.add_argument("--resume", action="store_true",
+                        help="continue the run in --out: its draws, rejected draws and the generator's state")
     args = parser.parse_args()
     evaluate = engines.choose(args.engine)
     design = Design.baseline()
@@ -120,6 +123,12 @@ def main() -> None:
     draws, rejected = [], 0
     setup = {"estimates": ESTIMATES, "fitted_runs": FITTED, "held_out": HELD_OUT, "duration_s": DURATION_S,
              "noise_travel_m_current_a": NOISE, "sample_hz": SAMPLE_HZ, "seed": args.seed, "engine": args.engine}
+    if args.resume:
+        done = json.loads(args.out.read_text())
+        if json.loads(json.dumps(setup)) != done["setup"]:
+            raise SystemExit(f"{args.out}: another setup ({done['setup']}); run without --resume")
+        draws, rejected = done["draws"], done["summary"]["rejected_draws"]
+        rng.bit_generator.state = done["rng_state"]
     while len(draws) < args.draws:
         truth = draw(rng, design)
         measured, metrics = calibrate.synthesize(design, truth, list(FITTED), DURATION_S, NOISE, rng, evaluate,
@@ -132,8 +141,8 @@ def main() -> None:
         d = draws[-1]
         print(f"draw {len(draws)}: truth {truth} fitted {d['fitted']} covered {d['covered']} identified "
               f"{d['identified']} held-out error {d['held_out_error']} ({d['fit_s']} s)", flush=True)
-        args.out.write_text(json.dumps({"setup": setup, "summary": summary(draws, rejected), "draws": draws},
-                                       indent=1) + "\n")
+        args.out.write_text(json.dumps({"setup": setup, "summary": summary(draws, rejected), "draws": draws,
+                                        "rng_state": rng.bit_generator.state}, indent=1) + "\n")
     print(json.dumps(summary(draws, rejected), indent=1))
 
 

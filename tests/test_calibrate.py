@@ -9,10 +9,10 @@ draws of three estimates at two inclinations, a held-out third); this is its sma
 
 import json
 import math
-import tomllib
 
 import numpy as np
 import pytest
+import tomllib
 from mujoco import sysid
 
 from wallbot_mjx import cli, engines
@@ -164,9 +164,10 @@ def test_a_run_no_estimate_explains_gets_a_verdict_not_a_fit(tmp_path):
     no overlay)."""
     bench, _ = measured_run(BASE.replace(stride_m=0.06), 6.0, 45.0, tmp_path)
     out = tmp_path / "cal"
-    # No restarts here (the suite's budget): benchmarks/calibration.py runs them.
-    assert cli.main(["calibrate", str(bench), "--fit", "full_torque_error_deg", "--out", str(out), *FAST,
-                     "--restarts", "0"]) == 1
+    # No restarts and the least budget (the suite's): 2 iterations leave it at 26x the noise, 8 at 13x
+    # (measured); benchmarks/calibration.py runs restarts.
+    assert cli.main(["calibrate", str(bench), "--fit", "full_torque_error_deg", "--out", str(out),
+                     "--jitter-runs", "2", "--max-iters", "2", "--restarts", "0"]) == 1
     written = tomllib.loads((out / "calibration.toml").read_text())
     assert not written["calibration"]["reproduces"] and "overlay" not in written
     assert written["calibration"]["findings"][0].startswith("the model cannot reproduce run wall: residual")
@@ -206,3 +207,41 @@ def test_a_sweep_runs_on_a_calibration_records_it_and_shows_the_front_it_moves(t
     # The same engine on the same numbers: equal to the CSV's digits (None where the run fell).
     assert soft and all(rows[d["design_id"]]["climb_speed_m_s"] == pytest.approx(d["climb_speed_m_s"], nan_ok=True)
                         for d in soft)
+
+
+# --- what the data can and cannot tell (no simulation) -------------------------------------------
+
+def linear_fit(jac: np.ndarray, rng: np.random.Generator):
+    """A linear model y = J x + noise fitted by scipy's curve_fit (the reference): its estimate,
+    its covariance, and the residual variance per degree of freedom."""
+    from scipy.optimize import curve_fit
+
+    truth = np.array([1.0, -0.5])
+    y = jac @ truth + rng.normal(0.0, 1.0, len(jac))
+    x, cov = curve_fit(lambda j, *p: j @ np.array(p), jac, y, p0=np.zeros(2))
+    res = y - jac @ x
+    return x, cov, float(res @ res) / (len(y) - 2)
+
+
+def test_the_covariance_is_the_least_squares_one_and_names_what_the_runs_cannot_separate():
+    """posterior(), given ranges far wider than the data's spread, is scipy curve_fit's covariance
+    of a linear model; where two estimates move the signal the same way (stiffness and friction
+    from speed alone: nearly collinear columns) their correlation exceeds CORRELATED, the findings
+    say the runs cannot separate them and name a bench test for each estimate they leave open."""
+    rng = np.random.default_rng(0)
+    t = np.linspace(0.0, 1.0, 200)
+    wide = np.array([-1e6, -1e6]), np.array([1e6, 1e6])  # a prior variance of 3e11
+    for columns in (np.stack([t, 1.0 - t], 1), np.stack([t, 1.02 * t + 0.01], 1)):
+        _, reference, s2 = linear_fit(columns, rng)
+        # the prior moves the covariance by its variance ratio, < 1e-9 (collinear: 225 / 3e11): 1e-6
+        np.testing.assert_allclose(calibrate.posterior(columns.T @ columns, s2, *wide), reference, rtol=1e-6)
+    correlation = calibrate._correlation(reference)
+    assert abs(correlation[0, 1]) > calibrate.CORRELATED
+    cov = calibrate.posterior(columns.T @ columns, s2, np.array([3.0, 0.45]), np.array([12.0, 0.85]))
+    open_ = ~calibrate.pinned(cov, np.array([3.0, 0.45]), np.array([12.0, 0.85]))
+    estimates = tuple(calibrate.Estimate(n, "", 0.0, 0.0, np.inf, lo, hi, not o) for n, lo, hi, o in
+                      zip(("full_torque_error_deg", "friction"), (3.0, 0.45), (12.0, 0.85), open_))
+    findings = calibrate._findings(estimates, correlation, (calibrate.RunFit("wall", 1.0, 1.0, ()),), (), True)
+    assert any("cannot separate full_torque_error_deg from friction" in f for f in findings)
+    assert open_.any() and all(any(f"{e.name} is not pinned down" in f and calibrate.KNOBS[e.name].measure in f
+                                   for f in findings) for e, o in zip(estimates, open_) if o)

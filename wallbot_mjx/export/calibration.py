@@ -107,6 +107,6 @@ def report(cal: Calibration, front: FrontShift | None = None):
     extras = t["result"].get("extras", {})
     if extras.get("objective"):
         rb.add_section(OptimizationTrace("Optimiser", extras["objective"], extras["candidate"],
-                                         bounds=fitted.get_bounds(), param_names=fitted.get_non_frozen_parameter_names(),
-                                         anchor="opt"))
+                                         bounds=fitted.get_bounds(),
+                                         param_names=fitted.get_non_frozen_parameter_names(), anchor="opt"))
     return rb

@@ -12,9 +12,10 @@ from __future__ import annotations
 import contextlib
 import functools
 import hashlib
-import tomllib
 from pathlib import Path
 from typing import Iterator
+
+import tomllib
 
 DATA_FILE = Path(__file__).parent.parent / "data" / "components.toml"
 

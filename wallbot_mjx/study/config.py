@@ -58,8 +58,6 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import NamedTuple
 
-import tomllib
-
 from wallbot_mjx.robot import components
 from wallbot_mjx.robot.design import CATEGORICAL_FIELDS, FIELD_TYPES, Design
 from wallbot_mjx.study import mission as missions
