@@ -443,18 +443,23 @@ JITTER_REPLICAS = 8
 def jitter(rollouts: Rollouts, x: np.ndarray, low: np.ndarray, high: np.ndarray, bins: list[Bins],
            replicas: int = JITTER_REPLICAS) -> list[Jitter]:
     """Each run's Jitter at the estimates x, from `replicas` runs a JITTER_STEP apart (one engine call)."""
-    rng = np.random.default_rng(0)
-    columns = x + JITTER_STEP * (high - low) * rng.uniform(-1.0, 1.0, (replicas, len(x)))
+    columns = jitter_columns(x, low, high, replicas)
     out = rollouts.outcome(columns)
-    scatter = []
-    for k, b in enumerate(bins):
-        feats = np.stack([b.features(bin_means(b.edges, out.time_s, np.stack([out.travel_m[c, k], out.current_a[c, k]],
-                                                                                1))[0]) for c in range(len(columns))])
-        travel, current = b.split(feats)
-        steps = np.diff(np.concatenate([np.zeros((len(columns), 1)), travel], 1), axis=1)
-        scatter.append(Jitter(float(np.var(steps, axis=0, ddof=1).mean()),
-                              float(np.var(current, axis=0, ddof=1).mean())))
-    return scatter
+    return [run_jitter(out, k, b, range(len(columns))) for k, b in enumerate(bins)]
+
+
+def jitter_columns(x: np.ndarray, low: np.ndarray, high: np.ndarray, replicas: int) -> np.ndarray:
+    """(replicas, p) estimates a JITTER_STEP of their ranges about x (seeded)."""
+    return x + JITTER_STEP * (high - low) * np.random.default_rng(0).uniform(-1.0, 1.0, (replicas, len(x)))
+
+
+def run_jitter(out: Outcome, k: int, b: Bins, rows) -> Jitter:
+    """Run k's Jitter over the candidates `rows` of `out` (jitter_columns)."""
+    feats = np.stack([b.features(bin_means(b.edges, out.time_s, np.stack([out.travel_m[c, k], out.current_a[c, k]],
+                                                                            1))[0]) for c in rows])
+    travel, current = b.split(feats)
+    steps = np.diff(np.concatenate([np.zeros((len(feats), 1)), travel], 1), axis=1)
+    return Jitter(float(np.var(steps, axis=0, ddof=1).mean()), float(np.var(current, axis=0, ddof=1).mean()))
 
 
 def whitening(b: Bins, j: Jitter) -> tuple[np.ndarray, np.ndarray]:
@@ -656,7 +661,8 @@ def calibrate(design: Design, measured: Measured, names: list[str], evaluate, op
     reproduces = all(r.worst <= REPRODUCE_RMS for r in runs)
     suggestions = ()
     if reproduces and (_pairs(estimates, correlation) or not all(e.identified for e in estimates)):
-        suggestions = suggest(design, measured, estimates, jac, res_star, residual, evaluate, duration, options.bin_s)
+        suggestions = suggest(design, measured, estimates, (jac, steps), res_star, residual, evaluate, duration,
+                              options.bin_s, options.replicas)
     toolbox = dict(sequences=seqs, initial=initial, fitted=fitted, result=result, covariance=covariance,
                    predicted=[p[0] for p in pred_star], nominal=[p[0] for p in pred_nominal],
                    measured=[r[0] for r in records], engine_calls=rollouts.engine_calls)
@@ -696,6 +702,14 @@ def fd_steps(x: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
     return FD_FRACTION * (high - low) * np.where(np.ravel(x) > 0.5 * (low + high), -1.0, 1.0)
 
 
+def back_steps(x: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """fd_steps the other way, toward the nearer bound, as far as it allows (a step shorter than a
+    quarter of fd_steps' is taken forward instead)."""
+    ahead = fd_steps(x, low, high)
+    room = np.clip(np.ravel(x) - ahead, low, high) - np.ravel(x)
+    return np.where(np.abs(room) >= 0.25 * np.abs(ahead), room, ahead)
+
+
 class Jacobian:
     """mujoco.minimize's jacobian(x, r): forward differences (fd_steps), every column in one
     residual call (one engine call). A step that makes the robot fall or peel in a run where it did
@@ -709,10 +723,7 @@ class Jacobian:
         """Forward differences at x (n,) or (n, 1), residual r; `back`: toward the nearer bound
         instead (as far as it allows: a step shorter than a quarter is taken forward)."""
         x = np.asarray(x, float).reshape(-1, 1)
-        steps = fd_steps(x, self.low, self.high)
-        if back:
-            room = np.clip(x[:, 0] - steps, self.low, self.high) - x[:, 0]
-            steps = np.where(np.abs(room) >= 0.25 * np.abs(steps), room, steps)
+        steps = (back_steps if back else fd_steps)(x, self.low, self.high)
         base = self.rollouts.verdicts(x.T)
         jac = np.empty((len(np.ravel(r)), len(steps)))
         redo = np.arange(len(steps))
@@ -812,45 +823,52 @@ def _event_mismatches(run: Run, metrics: dict, k: int, measured: Measured) -> tu
     return tuple(out)
 
 
-def suggest(design: Design, measured: Measured, estimates, jac: np.ndarray, res_star, residual: Residual,
-            evaluate, duration_s: float, bin_s: float) -> tuple[Suggestion, ...]:
+def suggest(design: Design, measured: Measured, estimates, jac: tuple[np.ndarray, np.ndarray], res_star,
+            residual: Residual, evaluate, duration_s: float, bin_s: float, replicas: int = JITTER_REPLICAS
+            ) -> tuple[Suggestion, ...]:
     """Each extra climb (up-slope, at a CANDIDATE_INCLINATIONS_DEG not measured, where the robot
-    stays on the wall) simulated at the fitted values and their finite-difference steps, with the
-    measured runs' sample rate, noise and mean jitter: what its rows would leave of the
-    correlations and intervals. One engine call.
+    stays on the wall) simulated at the fitted values, a finite-difference step each way and
+    `replicas` jitter runs, with the measured runs' sample rate and noise: what its rows, the
+    gentler difference of each estimate as the intervals take them (gentler), whitened by its own
+    jitter, would leave of the correlations and intervals. One engine call.
 
     Args:
         design: the design.
         measured: the measured runs.
         estimates: the fit.
-        jac: the fit's whitened Jacobian (n, p).
+        jac: the fit's whitened Jacobian (n, p) and its steps (p,) (gentler).
         res_star: the fit's whitened residuals per run.
         residual: the fit's Residual (its jitter).
         evaluate: the engine.
         duration_s: the runs' length.
-        bin_s: the bins' length."""
+        bin_s: the bins' length.
+        replicas: the jitter runs at each angle."""
     angles = [a for a in CANDIDATE_INCLINATIONS_DEG if a not in {r.inclination_deg for r in measured.runs}]
     x = np.array([e.value for e in estimates])
     low, high = np.array([e.low for e in estimates]), np.array([e.high for e in estimates])
-    step = fd_steps(x, low, high)
+    ahead, back = fd_steps(x, low, high), back_steps(x, low, high)
     rate = min(len(r.time_s) / float(r.time_s[-1] - r.time_s[0]) for r in measured.runs)
     t = np.arange(0.0, duration_s, 1.0 / rate)
     extra = tuple(Run(f"extra_{a:g}", a, 0.0, t, t, t) for a in angles)
-    out = simulate(design, [e.name for e in estimates], np.vstack([x, x + np.diag(step)]), extra, duration_s, evaluate)
-    s2 = _variance(res_star, len(x))
-    fit = information(jac, step, residual.whitened_jitter)
-    typical = Jitter(*np.mean([list(j) for j in residual.scatter], axis=0))
+    p = len(x)
+    columns = np.vstack([x, x + np.diag(ahead), x + np.diag(back), jitter_columns(x, low, high, replicas)])
+    out = simulate(design, [e.name for e in estimates], columns, extra, duration_s, evaluate)
+    s2 = _variance(res_star, p)
+    fit = information(jac[0], jac[1], residual.whitened_jitter)
     climbs = ~(np.asarray(out.metrics["fell"], bool) | np.asarray(out.metrics["peeled"], bool)).any(axis=0)
     suggestions = []
     for k, run in enumerate(extra):
         if not climbs[k]:  # the robot falls or peels there at the fit or a step off it: no run to measure
             continue
         b = run_bins(run, measured, duration_s, bin_s)
-        chol, whitened = whitening(b, typical)
+        chol, whitened = whitening(b, run_jitter(out, k, b, range(2 * p + 1, len(columns))))
         feats = np.stack([b.features(bin_means(b.edges, out.time_s, np.stack([out.travel_m[c, k], out.current_a[c, k]],
-                                                                               1))[0]) for c in range(len(x) + 1)])
-        rows = np.linalg.solve(chol, (feats[1:] - feats[0]).T) / step
-        cov = posterior(fit + information(rows, step, [whitened]), s2, low, high)
+                                                                               1))[0]) for c in range(2 * p + 1)])
+        forward = np.linalg.solve(chol, (feats[1:p + 1] - feats[0]).T) / ahead
+        backward = np.linalg.solve(chol, (feats[p + 1:] - feats[0]).T) / back
+        pick = np.linalg.norm(backward, axis=0) < np.linalg.norm(forward, axis=0)
+        step = np.where(pick, back, ahead)
+        cov = posterior(fit + information(np.where(pick, backward, forward), step, [whitened]), s2, low, high)
         keep = pinned(cov, low, high)
         off = np.abs(_correlation(cov) - np.eye(len(x)))[np.ix_(keep, keep)]
         suggestions.append(Suggestion(run.inclination_deg, tuple(e.name for e, k in zip(estimates, keep) if k),
@@ -895,9 +913,10 @@ def _findings(estimates, correlation, runs, suggestions, reproduces: bool) -> tu
         widths = ", ".join(f"{e.name} +-{w:.3g}" for e, w in zip(estimates, best.half_widths) if e.name in best.pinned)
         if gained or best.max_correlation < max((abs(correlation[i, j]) for i, j in _pairs(estimates, correlation)),
                                                 default=0.0):
-            out.append(f"of the climbs tried at other angles, one at {best.inclination_deg:g} deg would help most: "
-                       f"with it the runs would pin down {', '.join(best.pinned) or 'none'} (95 % {widths or '-'}; "
-                       f"largest correlation {best.max_correlation:.2f})")
+            out.append(f"of the climbs tried at other angles, one at {best.inclination_deg:g} deg would help most, by "
+                       f"a linear prediction: with it the runs would pin down {', '.join(best.pinned) or 'none'} "
+                       f"(95 % {widths or '-'}; largest correlation {best.max_correlation:.2f}); a hint, which has "
+                       "promised more than the fit then gave (docs/calibration.md): the bench tests are sure")
         else:
             out.append("no climb at the other angles tried (" + ", ".join(f"{a:g}" for a in CANDIDATE_INCLINATIONS_DEG)
                        + " deg) would pin down more: the bench tests above would")
