@@ -36,6 +36,7 @@ COMMANDS = {  # name: (module, one line of help); one line per command
     "report": ("wallbot_mjx.cli.report", "write a Markdown design report for a results folder"),
     "explore": ("wallbot_mjx.cli.explore", "write a results folder's interactive explorer (HTML), --serve it live"),
     "bench": ("wallbot_mjx.cli.bench", "benchmark the engines against each other"),
+    "calibrate": ("wallbot_mjx.cli.calibrate", "fit the model's estimates to a prototype's measured climbs"),
 }
 
 
@@ -88,6 +89,24 @@ def add_cluster_argument(parser) -> None:
     parser.add_argument("--cluster", metavar="ADDRESS", default=os.environ.get("RAY_ADDRESS") or None,
                         help="run the chunks on a Ray cluster: auto (the one `ray start` runs here) or HEAD:6379 "
                              "(default: $RAY_ADDRESS, else on this machine); needs pip install -e '.[cluster]'")
+
+
+def add_calibration_argument(parser) -> None:
+    """--calibration, shared by the commands that simulate."""
+    parser.add_argument("--calibration", type=Path, metavar="CALIBRATION_TOML",
+                        help="run on the numbers `wallbot calibrate` fitted (its [overlay] over data/components.toml)")
+
+
+def apply_calibration(path: Path | None) -> None:
+    """A calibration's overlay over the data file, before anything is simulated."""
+    if path is not None:
+        from wallbot_mjx.robot import components
+
+        components.load_overlay(path)
+        replaced = components.overlay_record()[-1]["overlay"]
+        print(f"on the calibrated numbers of {path}: " + ", ".join(
+            f"{table}.{name}.{key} = {value:g}" for table, entries in replaced.items()
+            for name, values in entries.items() for key, value in values.items()))
 
 
 def _persistent_compile_cache() -> None:

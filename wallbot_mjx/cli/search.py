@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from wallbot_mjx.cli import add_cluster_argument, add_engine_argument
+from wallbot_mjx.cli import add_calibration_argument, add_cluster_argument, add_engine_argument, apply_calibration
 from wallbot_mjx.study import config as sweep_config
 from wallbot_mjx.study.search import DEFAULT_METHODS, METHOD_NAMES, SearchOptions, run_search
 
@@ -33,9 +33,11 @@ def add_arguments(parser) -> None:
                              "(run in the same batch), and re-evaluate the front at unseen angles (robustness.csv)")
     add_engine_argument(parser)
     add_cluster_argument(parser)
+    add_calibration_argument(parser)
 
 
 def main(args) -> int:
+    apply_calibration(args.calibration)
     config = sweep_config.load(args.config)
     from wallbot_mjx import engines
     from wallbot_mjx.study import cluster

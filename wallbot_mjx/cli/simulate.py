@@ -34,9 +34,11 @@ def add_arguments(parser):
     cli.add_engine_argument(parser)
     parser.add_argument("--out", type=Path, default=Path("results/simulate"),
                         help="folder for metrics.json, trace.npz and the plots")
+    cli.add_calibration_argument(parser)
 
 
 def main(args) -> int:
+    cli.apply_calibration(args.calibration)
     design = Design.from_toml(args.design) if args.design else Design.baseline()
     design = Design.from_dict(parse_overrides(args.set), base=design)
     if args.heading is not None:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from wallbot_mjx.cli import add_cluster_argument, add_engine_argument
+from wallbot_mjx.cli import add_calibration_argument, add_cluster_argument, add_engine_argument, apply_calibration
 from wallbot_mjx.study import config as sweep_config
 
 
@@ -16,9 +16,11 @@ def add_arguments(parser) -> None:
     parser.add_argument("--coordinator", help="HOST:PORT of process 0, reachable from every host")
     add_engine_argument(parser)
     add_cluster_argument(parser)
+    add_calibration_argument(parser)
 
 
 def main(args) -> int:
+    apply_calibration(args.calibration)
     config = sweep_config.load(args.config)
     if args.cluster and args.processes > 1:
         raise ValueError("--cluster: a Ray cluster spreads the chunks itself; leave out --processes")

@@ -58,8 +58,6 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import NamedTuple
 
-import tomllib
-
 from wallbot_mjx.robot import components
 from wallbot_mjx.robot.design import CATEGORICAL_FIELDS, FIELD_TYPES, Design
 from wallbot_mjx.study import mission as missions
@@ -200,11 +198,7 @@ _REQUIRED = ("name", "samples", "sampler", "duration_s", "design")
 
 def load(path) -> SweepConfig:
     """Reads and validates a sweep file; errors name the file and the key."""
-    try:
-        with open(path, "rb") as f:
-            data = tomllib.load(f)
-    except tomllib.TOMLDecodeError as err:
-        raise ValueError(f"{path}: not valid TOML: {err}") from None
+    data = components.read_toml(path)
     try:
         return parse(data)
     except ValueError as err:

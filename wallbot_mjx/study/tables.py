@@ -27,6 +27,7 @@ import numpy as np
 
 from wallbot_mjx.engines import fold
 from wallbot_mjx.engines.fold import METRICS
+from wallbot_mjx.robot import components
 from wallbot_mjx.robot.design import FIELD_TYPES, Design
 from wallbot_mjx.study import files, mission, pareto
 from wallbot_mjx.study.rows import is_simulated  # noqa: F401  (tables.is_simulated for the readers of tables)
@@ -279,8 +280,17 @@ def write_manifest(out: Path, config: SweepConfig, timings: dict, **sections) ->
         "device": f"{device.platform}: {device.device_kind} (x{jax.device_count()})",
         "timings": timings,
         **sections,
+        **calibration_stamp(),
     }
     files.write_atomic(out / "manifest.json", json.dumps(manifest, indent=2) + "\n")
+
+
+def calibration_stamp() -> dict:
+    """{"calibration": the overlays over the data file (components.overlay_record)} where any is
+    applied, else {}: a results folder's manifest and config.json carry it, so a run on calibrated
+    numbers never resumes, or is resumed by, one on others."""
+    record = components.overlay_record()
+    return {"calibration": record} if record else {}
 
 
 def _version(name: str) -> str | None:
