@@ -54,7 +54,7 @@ def documented_commands() -> list[tuple[str, list[str]]]:
         blocks = re.findall(r"```(?:bash|sh|console)?\n(.*?)```", text, re.S)
         inline = [" ".join(span.split()) for span in re.findall(r"(?<!`)`(wallbot [^`]+)`(?!`)", re.sub(r"```.*?```", "", text, flags=re.S))
                   if not TEMPLATE.search(span.replace("MUJOCO_GL", ""))
-                  and not all(word.startswith("-") for word in span.split()[2:])]  # `wallbot sweep --robust`: a name
+                  and span.split()[2:3] != [] and not span.split()[2].startswith("-")]  # `wallbot x --opt v`: an option named
         for block in [*blocks, "\n".join(inline)]:
             for line in block.replace("\\\n", " ").splitlines():
                 words = shlex.split(line, comments=True)
