@@ -13,6 +13,7 @@ STUDY = explorer.Study(
 
 
 def add_arguments(parser) -> None:
+    """Adds the explore command's arguments (folder, --out, --serve, --port) to its parser."""
     parser.add_argument("folder", help="a results folder of wallbot sweep or search (results/<name>/)")
     parser.add_argument("--out", help=f"HTML file (default: <folder>/{explorer.EXPLORER_HTML})")
     parser.add_argument("--serve", action="store_true",
@@ -22,6 +23,7 @@ def add_arguments(parser) -> None:
 
 
 def main(args) -> int:
+    """Writes the folder's explorer page, or serves it until Ctrl-C with --serve; returns the exit status."""
     if args.serve:
         if args.out:
             raise ValueError("--serve writes <folder>/explorer.html: leave out --out")

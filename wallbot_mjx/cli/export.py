@@ -9,6 +9,7 @@ from wallbot_mjx.robot.design import Design, parse_overrides
 
 
 def add_arguments(parser) -> None:
+    """Adds the export command's arguments (the design, --set, angle, duration, engine, --out) to its parser."""
     parser.add_argument("--design", metavar="TOML", help="a design TOML (default: the baseline)")
     parser.add_argument("--pareto", metavar="CSV", help="a pareto.csv of a sweep or search")
     parser.add_argument("--row", type=int, help="row of --pareto, 0 = fastest")
@@ -22,6 +23,7 @@ def add_arguments(parser) -> None:
 
 
 def main(args) -> int:
+    """Writes a design's export folder (MJCF, gait.csv, metrics.json's prediction); returns the exit status."""
     from wallbot_mjx.engines import fold
     from wallbot_mjx.export import layout, mjcf
 

@@ -8,6 +8,7 @@ from wallbot_mjx.cli import inclination, positive
 
 
 def add_arguments(parser) -> None:
+    """Adds the render command's arguments (folder, --out, angle, fps, speed, time, picture size) to its parser."""
     parser.add_argument("folder", help="an export folder (models/<name>/)")
     parser.add_argument("--out", required=True, help="climb.gif, climb.mp4 (ffmpeg) or frame.png")
     parser.add_argument("--inclination", type=inclination, help="climb angle, deg (default: the scene's gravity)")
@@ -19,6 +20,7 @@ def add_arguments(parser) -> None:
 
 
 def main(args) -> int:
+    """Renders an export folder's climb offscreen to a GIF, MP4 or PNG frame; returns the exit status."""
     import numpy as np
 
     from wallbot_mjx.export import replay

@@ -9,12 +9,14 @@ from wallbot_mjx.cli import inclination
 
 
 def add_arguments(parser) -> None:
+    """Adds the replay command's arguments (folder, --inclination, --out) to its parser."""
     parser.add_argument("folder", help="an export folder (models/<name>/)")
     parser.add_argument("--inclination", type=inclination, help="climb angle, deg (default: the scene's gravity)")
     parser.add_argument("--out", help="also write the records here as JSON (metrics.json's format)")
 
 
 def main(args) -> int:
+    """Replays an export in MuJoCo C, printing its metrics beside metrics.json's prediction; returns the exit code."""
     from wallbot_mjx.engines.fold import METRICS
     from wallbot_mjx.export import layout
     from wallbot_mjx.export.replay import replay_folder

@@ -8,6 +8,7 @@ from wallbot_mjx.cli import add_engine_argument, engine_name, starting
 
 
 def add_arguments(parser) -> None:
+    """Adds the report command's arguments (folder, --design, --out, --export, --robust, engine) to its parser."""
     from wallbot_mjx.study.robust import ROBUSTNESS_CSV
 
     parser.add_argument("folder", help="a results folder (results/<name>/)")
@@ -22,6 +23,7 @@ def add_arguments(parser) -> None:
 
 
 def main(args) -> int:
+    """Writes the Markdown report on one design, re-running the front first with --robust; returns the exit status."""
     from wallbot_mjx import engines
     from wallbot_mjx.export.report import REPORT_MD, render
     from wallbot_mjx.study import search

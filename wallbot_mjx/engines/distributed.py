@@ -20,12 +20,12 @@ AXIS = "designs"
 
 
 def local_mesh(devices=None) -> Mesh:
-    """A 1-D mesh over `devices` (default: every device of this process)."""
+    """Returns a 1-D mesh over `devices` (default: every device of this process)."""
     return Mesh(np.array(list(devices or jax.local_devices())), (AXIS,))
 
 
 def padded_size(n: int, mesh: Mesh) -> int:
-    """n rounded up to a multiple of the mesh's devices."""
+    """Returns n rounded up to a multiple of the mesh's devices."""
     k = mesh.devices.size
     return -(-n // k) * k
 
@@ -36,6 +36,7 @@ def shard_designs(tree, mesh: Mesh):
 
 
 def replicate(tree, mesh: Mesh):
+    """Puts every leaf whole on every device of the mesh."""
     return jax.device_put(tree, NamedSharding(mesh, PartitionSpec()))
 
 
@@ -50,5 +51,5 @@ def initialize(coordinator: str | None, processes: int, process_id: int) -> None
 
 
 def my_chunks(n_chunks: int) -> list[int]:
-    """The chunks this process computes: every process_count-th, starting at its index."""
+    """Returns the chunks this process computes: every process_count-th, starting at its index."""
     return list(range(jax.process_index(), n_chunks, jax.process_count()))

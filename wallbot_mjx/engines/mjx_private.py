@@ -22,34 +22,37 @@ __all__ = ["contact", "efc_force", "actuator_moment", "solve_m", "geom_rbound_hf
 
 
 def contact(d: mjx.Data):
-    """The JAX backend's contact table (ncon slots; dist, frame, geom, efc_address, ...)."""
+    """Returns the JAX backend's contact table (ncon slots; dist, frame, geom, efc_address, ...)."""
     return d._impl.contact
 
 
 def efc_force(d: mjx.Data) -> jax.Array:
-    """Constraint forces (nefc,), rows addressed by contact.efc_address."""
+    """Returns the constraint forces (nefc,), rows addressed by contact.efc_address."""
     return d._impl.efc_force
 
 
 def actuator_moment(d: mjx.Data) -> jax.Array:
-    """(nu, nv) actuator moment arms after mjx.transmission."""
+    """Returns the (nu, nv) actuator moment arms after mjx.transmission."""
     return d._impl.actuator_moment
 
 
 def geom_rbound_hfield(m: mjx.Model) -> jax.Array:
-    """A static field used by height fields alone: left at the template's for every design."""
+    """Returns a static field used by height fields alone: left at the template's for every design."""
     return m._impl.geom_rbound_hfield
 
 
 def with_geom_rbound_hfield(m: mjx.Model, value) -> mjx.Model:
+    """Returns the model with `value` in place of its geom_rbound_hfield."""
     return m.replace(_impl=m._impl.replace(geom_rbound_hfield=value))
 
 
 @contextlib.contextmanager
 def line_search_loop(loop) -> Iterator[None]:
-    """MJX's line search with `loop(cond_fun, body_fun, init_val, max_iter)` in place of its own
-    scan-shaped while loop, for programs traced inside the block (benchmarks/mjx_profile.py counts
-    the steps each robot's line search takes)."""
+    """Runs MJX's line search with `loop(cond_fun, body_fun, init_val, max_iter)` in place of its own.
+
+    Its own is a scan-shaped while loop; the swap holds for programs traced inside the block
+    (benchmarks/mjx_profile.py counts the steps each robot's line search takes).
+    """
     original, _solver._while_loop_scan = _solver._while_loop_scan, loop
     try:
         yield
@@ -61,12 +64,12 @@ def line_search_loop(loop) -> Iterator[None]:
 
 
 def solver_iterations(d: mjx.Data) -> jnp.ndarray:
-    """Newton iterations of the last step (one world)."""
+    """Returns the Newton iterations of the last step (one world)."""
     return d._impl.solver_niter.astype(jnp.int32)
 
 
 def overflow(d: mjx.Data) -> tuple[jnp.ndarray, jnp.ndarray]:
-    """(an iteration limit was hit, the buffer overflow bits) of MuJoCo Warp's overflow bitmask (one world)."""
+    """Splits MuJoCo Warp's overflow bitmask (one world) into (an iteration limit was hit, the buffer overflow bits)."""
     from mujoco.mjx.third_party.mujoco_warp import OverflowType
 
     limits = int(OverflowType.ITERATIONS | OverflowType.LS_ITERATIONS)
@@ -75,5 +78,8 @@ def overflow(d: mjx.Data) -> tuple[jnp.ndarray, jnp.ndarray]:
 
 
 def clear_overflow(d: mjx.Data) -> mjx.Data:
-    """MuJoCo Warp ORs into the bitmask and clears it on reset alone: cleared before a step, it tells that step's."""
+    """Returns the data with MuJoCo Warp's overflow bitmask cleared.
+
+    MuJoCo Warp ORs into the bitmask and clears it on reset alone: cleared before a step, it tells that step's.
+    """
     return d.replace(_impl=d._impl.replace(overflow=jnp.zeros_like(d._impl.overflow)))

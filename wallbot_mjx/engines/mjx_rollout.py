@@ -28,14 +28,28 @@ class State(NamedTuple):
 
 
 def gait_command(p: Params, t, cfg: RunConfig, torso_xy=None) -> gait.Command:
-    """The gait's command; torso_xy (2,), the body's measured place, feeds gait.command's footholds."""
+    """Returns the gait's command at time t.
+
+    Args:
+        p: the robot's parameters.
+        t: simulated time, s.
+        cfg: the run's settings (cfg.hold: the hold command in place of the gait).
+        torso_xy: the body's measured place (2,), m, which feeds gait.command's footholds; None: the planned place.
+    """
     if cfg.hold:
         return gait.hold_command(p, t)
     return gait.command(p, t, None if torso_xy is None else torso_xy - gait.planned_body_xy(p, t))
 
 
 def initial_state(mx: mjx.Model, p: Params, idx: Index, cfg: RunConfig) -> State:
-    """The robot at its t = 0 pose, cups on the wall at full vacuum (paper: powered up attached)."""
+    """Returns the robot at its t = 0 pose, cups on the wall at full vacuum (paper: powered up attached).
+
+    Args:
+        mx: the robot's compiled model.
+        p: the robot's parameters.
+        idx: static addresses into the model.
+        cfg: the run's settings.
+    """
     cmd = gait_command(p, 0.0, cfg)
     angles = ik.solve_legs(p, cmd.feet)
     qpos = mx.qpos0.at[:3].set(jnp.stack([0.0 * p.standoff_m, 0.0 * p.standoff_m, p.standoff_m]))
@@ -48,7 +62,20 @@ def initial_state(mx: mjx.Model, p: Params, idx: Index, cfg: RunConfig) -> State
 
 
 def step(mx: mjx.Model, p: Params, idx: Index, cfg: RunConfig, state: State, i) -> tuple[State, tuple]:
-    """One physics step at step index i; returns the new state and a trace row."""
+    """Advances one physics step at step index i; returns the new state and a trace row.
+
+    Args:
+        mx: the robot's compiled model, gravity set for the climb angle.
+        p: the robot's parameters.
+        idx: static addresses into the model.
+        cfg: the run's settings.
+        state: the state before the step.
+        i: the step index (time i * TIMESTEP_S).
+
+    Returns:
+        The new state, and the trace row (time after the step s, torso position (3,) m, power W,
+        cup vacuum (4,), attached).
+    """
     t = i * TIMESTEP_S
     d, vacuum, acc = state
     cmd = gait_command(p, t, cfg, d.xpos[idx.torso_body][:2])
@@ -77,12 +104,23 @@ def step(mx: mjx.Model, p: Params, idx: Index, cfg: RunConfig, state: State, i) 
 
 
 def inclined(mx: mjx.Model, inclination_deg) -> mjx.Model:
-    """The model with gravity for a climb angle (traceable)."""
+    """Returns the model with gravity for a climb angle (traceable)."""
     return mx.replace(opt=mx.opt.replace(gravity=gravity(inclination_deg).astype(mx.opt.gravity.dtype)))
 
 
 def rollout(mx: mjx.Model, p: Params, inclination_deg, idx: Index, cfg: RunConfig):
-    """Runs one robot at one inclination. Returns (metrics dict of scalars, Trace or None)."""
+    """Runs one robot at one inclination.
+
+    Args:
+        mx: the robot's compiled model.
+        p: the robot's parameters.
+        inclination_deg: the climb angle, deg (traceable).
+        idx: static addresses into the model.
+        cfg: the run's settings (steps, trace_every, hold).
+
+    Returns:
+        (metrics dict of scalars, Trace or None).
+    """
     mx = inclined(mx, inclination_deg)
     state = initial_state(mx, p, idx, cfg)
 
