@@ -80,7 +80,10 @@ class Unit(NamedTuple):
 
 
 def unit(name: str) -> Unit:
-    """The display label and unit of a field or metric: lengths in mm, speeds in mm/s, masses in kg, power in W."""
+    """Returns the display label and unit of a field or metric.
+
+    Lengths are in mm, speeds in mm/s, masses in kg, power in W.
+    """
     match = UNIT_OF.get(name) or next((u for u in UNITS if name.endswith(u[0])), None)
     if match is None:
         return Unit(name.replace("_", " "), "", 1.0)
@@ -101,8 +104,10 @@ class Constraint(NamedTuple):
 
 
 def constraints_of(config) -> list[Constraint]:
-    """The constraints config.constraints applies (Constraints.violations' order), and a mission's
-    "does not get through"."""
+    """Returns the constraints config.constraints applies (Constraints.violations' order).
+
+    A mission's "does not get through" comes with them.
+    """
     c = config.constraints
     out = [Constraint("not finite", "finite", "true", None), Constraint("not measured", "measured_s", "positive", None)]
     out += [Constraint(name, metric, sense, None) for on, name, metric, sense in (
@@ -127,9 +132,11 @@ def constraints_of(config) -> list[Constraint]:
 
 
 def margin(constraint: Constraint, values: np.ndarray) -> np.ndarray:
-    """How far values sit inside the limit, as a ratio: >= 1 within it ("below": > 1), < 1 beyond it,
-    (the limit over the value for an upper limit, the value over the limit for a lower one); a flag
-    or a finite/positive check gives inf (holds) or 0 (broken); NaN (not simulated) gives NaN."""
+    """Measures how far values sit inside the limit, as a ratio: >= 1 within it ("below": > 1), < 1 beyond.
+
+    The ratio is the limit over the value for an upper limit, the value over the limit for a lower one;
+    a flag or a finite/positive check gives inf (holds) or 0 (broken); NaN (not simulated) gives NaN.
+    """
     v = np.asarray(values, float)
     with np.errstate(divide="ignore", invalid="ignore"):
         if constraint.sense == "min":
@@ -143,7 +150,7 @@ def margin(constraint: Constraint, values: np.ndarray) -> np.ndarray:
 
 
 def broken(constraint: Constraint, values: np.ndarray) -> np.ndarray:
-    """Where values break the constraint (bool, values' shape), as Constraints.violations judges them."""
+    """Returns where values break the constraint (bool, values' shape), as Constraints.violations judges them."""
     m = margin(constraint, values)
     return ~(m > 1) if constraint.sense == "below" else ~(m >= 1)
 
@@ -171,7 +178,7 @@ class Folder(NamedTuple):
 
 
 def read(folder, study: Study) -> Folder:
-    """The folder's tables, from the finished run's CSV files or, while it runs, its partial files."""
+    """Reads the folder's tables, from the finished run's CSV files or, while it runs, its partial files."""
     folder = Path(folder)
     config = study.config_of(folder)
     # config.json holds a mission's legs as plain tables
@@ -307,8 +314,10 @@ def _per_design(folder: Folder) -> tuple[np.ndarray, int]:
 
 
 def constraint_margins(folder: Folder) -> tuple[list[Constraint], np.ndarray, np.ndarray]:
-    """The constraints, each design's worst margin over its angles (n_designs, n_constraints) and
-    the angle index where it is worst."""
+    """Returns the constraints, each design's worst margin over its angles and the angle where it is worst.
+
+    The margins are (n_designs, n_constraints).
+    """
     order, per = _per_design(folder)
     checks = constraints_of(folder.config)
     n = len(folder.designs["design_id"])
@@ -323,9 +332,12 @@ def constraint_margins(folder: Folder) -> tuple[list[Constraint], np.ndarray, np
 
 
 def binding(folder: Folder, checks: list[Constraint], worst: np.ndarray) -> np.ndarray:
-    """Each design's binding constraint: an infeasible design's hard failure (not finite, fell, ...)
-    or else the limit it breaks by most; a feasible design's nearest limit; the first reason's name
-    where the nominal rows break nothing (a robust search's perturbed variants) or the design is invalid."""
+    """Returns each design's binding constraint.
+
+    That is an infeasible design's hard failure (not finite, fell, ...) or else the limit it breaks by
+    most; a feasible design's nearest limit; the first reason's name where the nominal rows break
+    nothing (a robust search's perturbed variants) or the design is invalid.
+    """
     names = np.array([c.name for c in checks] or [""])
     hard = np.array([c.limit is None for c in checks], bool)
     below = np.array([c.sense == "below" for c in checks], bool)
@@ -353,7 +365,14 @@ def _detail_order(folder: Folder) -> np.ndarray:
 
 
 def detail(folder: Folder, worst: np.ndarray, at: np.ndarray, limit: int = DETAIL_LIMIT) -> Detail:
-    """Detail of the first `limit` designs of _detail_order."""
+    """Returns the per-angle detail of the first `limit` designs of _detail_order.
+
+    Args:
+        folder: the results folder, read.
+        worst: each design's worst margin per constraint (n_designs, n_constraints).
+        at: the angle index where each is worst (n_designs, n_constraints).
+        limit: how many designs get detail.
+    """
     order, per = _per_design(folder)
     n = len(folder.designs["design_id"])
     chosen = np.sort(_detail_order(folder)[:limit])
@@ -366,7 +385,10 @@ def detail(folder: Folder, worst: np.ndarray, at: np.ndarray, limit: int = DETAI
 
 
 def page_data(folder_path, folder: Folder) -> dict:
-    """Everything the page shows, JSON-ready: the designs' columns, the per-angle detail, the search's figures."""
+    """Gathers everything the page shows, JSON-ready.
+
+    That is the designs' columns, the per-angle detail and the search's figures.
+    """
     config, designs = folder.config, folder.designs
     n = len(designs["design_id"])
     checks, worst, at = constraint_margins(folder)
@@ -511,7 +533,7 @@ def _search_figures(folder: Folder) -> dict | None:
 
 
 def render_page(folder_path, folder: Folder) -> str:
-    """The explorer's HTML: the page template with plotly.js and the folder's data inlined."""
+    """Returns the explorer's HTML: the page template with plotly.js and the folder's data inlined."""
     try:  # an optional extra: say how to get it
         from plotly.io import json as plotly_json
         from plotly.offline import get_plotlyjs
@@ -564,8 +586,16 @@ class Server(NamedTuple):
 
 
 def serve(folder, study: Study, port: int = 8765, interval_s: float = 2.0) -> Server:
-    """Serves the folder on 127.0.0.1 (port 0: any free one) in a background thread, rewriting
-    explorer.html whenever the run writes more; the page polls /version and reloads."""
+    """Serves the folder on 127.0.0.1 in a background thread, rewriting explorer.html as the run writes more.
+
+    The page polls /version and reloads.
+
+    Args:
+        folder: the results folder.
+        study: the study's readers of a folder (see Study).
+        port: the port (0: any free one).
+        interval_s: how often the folder is checked for new results, s.
+    """
     folder = Path(folder)
     handler = type("Handler", (_Handler,), {})
     httpd = ThreadingHTTPServer(("127.0.0.1", port), functools.partial(handler, directory=str(folder)))

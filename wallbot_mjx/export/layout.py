@@ -24,7 +24,10 @@ TIME_COLUMN, GRAVITY_COLUMN = "time_s", "gravity_scale"
 
 
 def gait_csv(actuator_names: list[str], table: OpenLoop) -> str:
-    """time_s, every actuator's control (actuator order), gravity_scale; one row per physics step."""
+    """Returns gait.csv's text: time_s, every actuator's control (actuator order), gravity_scale.
+
+    One row per physics step.
+    """
     out = io.StringIO()
     out.write(",".join([TIME_COLUMN, *actuator_names, GRAVITY_COLUMN]) + "\n")
     rows = np.column_stack([table.ctrl, table.gravity_scale])
@@ -34,7 +37,7 @@ def gait_csv(actuator_names: list[str], table: OpenLoop) -> str:
 
 
 def read_gait(path) -> tuple[list[str], np.ndarray, np.ndarray]:
-    """gait.csv -> (actuator names, ctrl (n, nu), gravity_scale (n,))."""
+    """Reads gait.csv -> (actuator names, ctrl (n, nu), gravity_scale (n,))."""
     with open(path, newline="") as f:
         header = next(csv.reader(f))
     if header[0] != TIME_COLUMN or header[-1] != GRAVITY_COLUMN:
@@ -44,6 +47,7 @@ def read_gait(path) -> tuple[list[str], np.ndarray, np.ndarray]:
 
 
 def write(folder, contents: dict[str, str]) -> Path:
+    """Writes `contents` (file name -> text) into `folder`, creating it; returns the folder."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     for name, text in contents.items():

@@ -32,7 +32,7 @@ from wallbot_mjx.export.layout import (DESIGN_TOML, GAIT_CSV, METRICS_JSON, ROBO
 from wallbot_mjx.study import tables
 
 def scene_spec(design: Design, inclination_deg: float, table: OpenLoop) -> mujoco.MjSpec:
-    """The whole scene as one spec: the robot with its keyframe, the wall, lights."""
+    """Builds the whole scene as one spec: the robot with its keyframe, the wall, lights."""
     scene = spec.mujoco_c_spec(design, inclination_deg)
     start = mujoco_c.start(scene.compile(), table.servo[0])
     scene.add_key(name=START_KEY, qpos=start.qpos.tolist(), ctrl=table.ctrl[0].astype(np.float64).tolist())
@@ -86,7 +86,7 @@ def _minus(scene: ET.Element, robot: ET.Element) -> ET.Element:
 
 
 def mjcf(scene: mujoco.MjSpec) -> tuple[str, str]:
-    """(robot.xml, scene.xml) text of a scene_spec, both from MjSpec.to_xml."""
+    """Returns the (robot.xml, scene.xml) text of a scene_spec, both from MjSpec.to_xml."""
     robot_xml = _robot_spec(scene).to_xml()
     tree = _minus(ET.fromstring(scene.to_xml()), ET.fromstring(robot_xml))
     ET.indent(tree)
@@ -95,8 +95,17 @@ def mjcf(scene: mujoco.MjSpec) -> tuple[str, str]:
 
 def files(design: Design, inclination_deg: float = 90.0, duration_s: float = 12.0,
           engine: str = "mujoco_c") -> dict[str, str]:
-    """Every file of the export folder, name -> text, the prediction (metrics.json) from `engine`
-    (a name of engines.ENGINES); ValueError if the design is infeasible."""
+    """Builds every file of the export folder, name -> text.
+
+    Args:
+        design: the design to export.
+        inclination_deg: the climb angle of the scene and the prediction, deg.
+        duration_s: simulated seconds of gait.csv and the prediction.
+        engine: the engine of the prediction (metrics.json), a name of engines.ENGINES.
+
+    Raises:
+        ValueError: if the design is infeasible.
+    """
     cfg = RunConfig(duration_s=duration_s)
     fold.check_duration(design, cfg)
     if engine != "mujoco_c":
@@ -120,7 +129,7 @@ def files(design: Design, inclination_deg: float = 90.0, duration_s: float = 12.
 
 
 def choose(design_toml=None, pareto_csv=None, row=None) -> tuple[Design, str]:
-    """(design, default folder name) from a design TOML, a pareto.csv row, or the baseline."""
+    """Returns (design, default folder name) from a design TOML, a pareto.csv row, or the baseline."""
     if design_toml and pareto_csv:
         raise ValueError("give --design or --pareto, not both")
     if design_toml:

@@ -43,8 +43,11 @@ class View(NamedTuple):
 
 
 def view(m: mujoco.MjModel, d: mujoco.MjData, run: Export) -> View:
-    """The camera for the whole climb: aimed at the middle of the path the gait plans (its heading at
-    stride / cycle over the gait's length), far enough to hold the robot's reach and that path."""
+    """Returns the camera for the whole climb.
+
+    It is aimed at the middle of the path the gait plans (its heading at stride / cycle over the
+    gait's length), far enough to hold the robot's reach and that path.
+    """
     idx = spec.index(m)
     torso = d.xpos[idx.torso_body]
     robot = [g for g in range(m.ngeom) if m.geom_bodyid[g] != 0]  # every geom but the world's (wall, obstacle)
@@ -93,7 +96,7 @@ def _caption(image: np.ndarray, text: str) -> np.ndarray:
 
 
 def describe(inclination_deg: float) -> str:
-    """'90° wall' and the like: the climb angle as a designer names it."""
+    """Names the climb angle as a designer does: '90° wall' and the like."""
     kind = ("floor" if inclination_deg < 15 else "slope" if inclination_deg < 75 else "wall"
             if inclination_deg <= 105 else "overhang" if inclination_deg < 165 else "ceiling")
     return f"{inclination_deg:g}° {kind}"
@@ -101,7 +104,15 @@ def describe(inclination_deg: float) -> str:
 
 def frames(run: Export, times_s, width: int, height: int,
            inclination_deg: float | None = None) -> Iterator[np.ndarray]:
-    """RGB frames (height, width, 3) of the replayed climb at the given times (s, ascending)."""
+    """Renders RGB frames (height, width, 3) of the replayed climb at the given times (s, ascending).
+
+    Args:
+        run: the loaded export folder.
+        times_s: simulated times of the frames, s, ascending.
+        width: picture width, pixels.
+        height: picture height, pixels.
+        inclination_deg: the climb angle, deg (default: the scene's gravity).
+    """
     m = run.model
     angle = spec.inclination_of(m) if inclination_deg is None else inclination_deg
     d = run.start()
@@ -133,6 +144,7 @@ def frames(run: Export, times_s, width: int, height: int,
 
 
 def save(images, out: Path, fps: float) -> None:
+    """Writes `images` to `out` as a .png (the first), a .gif or an .mp4 (through ffmpeg) at `fps`."""
     if out.suffix == ".png":
         from PIL import Image
 
@@ -160,5 +172,6 @@ def save(images, out: Path, fps: float) -> None:
 
 
 def check_gl() -> None:
+    """Raises ValueError on POSIX where neither MUJOCO_GL nor DISPLAY is set: nothing to render with."""
     if not os.environ.get("MUJOCO_GL") and not os.environ.get("DISPLAY") and os.name == "posix":
         raise ValueError("no display: set MUJOCO_GL=egl (or osmesa) to render offscreen")

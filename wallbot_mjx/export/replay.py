@@ -32,7 +32,7 @@ class Export(NamedTuple):
     gravity_scale: np.ndarray  # (n,)
 
     def start(self) -> mujoco.MjData:
-        """The start state (mujoco_c.start; the scene's `start` keyframe holds the same)."""
+        """Returns the start state (mujoco_c.start; the scene's `start` keyframe holds the same)."""
         return mujoco_c.start(self.model, self.ctrl[0, spec.index(self.model).servo_actuators])
 
 
@@ -40,7 +40,7 @@ REPLAY_ENGINE = "replay: plain MuJoCo C of scene.xml and gait.csv"  # the `engin
 
 
 def load(folder) -> Export:
-    """An export folder; ValueError naming what is missing if the folder is not one."""
+    """Loads an export folder; ValueError naming what is missing if the folder is not one."""
     folder = Path(folder)
     missing = [name for name in (layout.SCENE_XML, layout.ROBOT_XML, layout.GAIT_CSV, layout.DESIGN_TOML)
                if not (folder / name).is_file()]
@@ -64,8 +64,10 @@ def record(run: Export, inclination_deg: float) -> mujoco_c.Recording:
 
 
 def replay_folder(folder, inclination_deg: float | None = None) -> list[dict]:
-    """The MuJoCo C run of an export folder as metrics.json records (one row); by default at
-    the scene's own inclination."""
+    """Runs an export folder in MuJoCo C, returning metrics.json records (one row).
+
+    By default it runs at the scene's own inclination.
+    """
     run = load(folder)
     angle = spec.inclination_of(run.model) if inclination_deg is None else inclination_deg
     p = Params.from_designs(run.design)

@@ -181,9 +181,15 @@ def _relative(path: Path, out: Path) -> str:
 
 
 def render(folder, design_id: int | None = None, out: Path | None = None, export: Path | None = None) -> str:
-    """The report's Markdown for design `design_id` (default: the fastest on the front); `export`: its
-    export folder (default: models/<folder name>_<design_id>, as `wallbot export --pareto` names it, if
-    it exists)."""
+    """Renders the report's Markdown for design `design_id`.
+
+    Args:
+        folder: the results folder of a sweep or search.
+        design_id: the design to report (default: the fastest on the front).
+        out: the Markdown file the report's links are relative to (default: <folder>/report.md).
+        export: the design's export folder (default: models/<folder name>_<design_id>, as
+            `wallbot export --pareto` names it, if it exists).
+    """
     folder = Path(folder)
     out = out or folder / REPORT_MD
     table = [tables.typed(r) for r in tables.read_csv(folder / "designs.csv")]
