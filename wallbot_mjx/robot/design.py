@@ -86,23 +86,27 @@ class Design:
 
     @classmethod
     def baseline(cls) -> "Design":
-        """The paper's robot as far as the paper tells: aluminium structure, hobby servos
-        (TowerPro MG996R, the usual Arduino-driven choice), two 12 V diaphragm pumps feeding
-        four cups through solenoid valves, a 3S LiPo. Link lengths and body size are read off
-        the proportions of the paper's Fig. 7-8 for a robot of ~0.4 m span; the cup is a 40 mm
-        flat cup. The paper gives no dimensions, so these are ours, as is the servos' supply:
-        one 6 V, 15 A step-down regulator (the paper names none; 16 servos need ~10-15 A)."""
+        """Returns the paper's robot as far as the paper tells.
+
+        That is an aluminium structure, hobby servos (TowerPro MG996R, the usual Arduino-driven choice),
+        two 12 V diaphragm pumps feeding four cups through solenoid valves, a 3S LiPo. Link lengths and
+        body size are read off the proportions of the paper's Fig. 7-8 for a robot of ~0.4 m span; the
+        cup is a 40 mm flat cup. The paper gives no dimensions, so these are ours, as is the servos'
+        supply: one 6 V, 15 A step-down regulator (the paper names none; 16 servos need ~10-15 A).
+        """
         return cls()
 
     def replace(self, **changes) -> "Design":
+        """Returns a copy with `changes` (field -> value) applied, validated."""
         return validate(dataclasses.replace(self, **changes))
 
     def to_dict(self) -> dict:
+        """Returns the design's fields as a dict, field -> value."""
         return dataclasses.asdict(self)
 
     @classmethod
     def from_dict(cls, values: dict, base: "Design | None" = None) -> "Design":
-        """A design from a mapping of field -> value over `base` (the baseline by default)."""
+        """Builds a design from a mapping of field -> value over `base` (the baseline by default)."""
         unknown = sorted(set(values) - set(FIELD_TYPES))
         if unknown:
             raise ValueError(f"unknown design field {unknown[0]!r}; known fields: {', '.join(FIELD_TYPES)}")
@@ -110,7 +114,7 @@ class Design:
         return validate(dataclasses.replace(base, **{k: _coerce(k, v) for k, v in values.items()}))
 
     def to_toml(self) -> str:
-        """The design as a TOML `[design]` table that `from_toml` reads back."""
+        """Returns the design as a TOML `[design]` table that `from_toml` reads back."""
         lines = ["[design]"]
         for key, value in self.to_dict().items():
             lines.append(f'{key} = "{value}"' if isinstance(value, str) else f"{key} = {value!r}")
@@ -118,6 +122,7 @@ class Design:
 
     @classmethod
     def from_toml(cls, path) -> "Design":
+        """Reads a design from a TOML file's `[design]` table (or its top level), over the baseline."""
         with open(path, "rb") as f:
             data = tomllib.load(f)
         return cls.from_dict(data.get("design", data))
@@ -189,8 +194,11 @@ def validate(design: Design) -> Design:
 
 
 def parse_overrides(pairs: list[str]) -> dict:
-    """['a1_m=0.08', 'material=carbon_fibre'] -> {'a1_m': '0.08', 'material': 'carbon_fibre'};
-    ValueError for a pair without '=' or a key given twice."""
+    """Parses `--set` key=value pairs into a mapping of field -> text.
+
+    ['a1_m=0.08', 'material=carbon_fibre'] -> {'a1_m': '0.08', 'material': 'carbon_fibre'}; ValueError for
+    a pair without '=' or a key given twice.
+    """
     out = {}
     for pair in pairs:
         key, sep, value = pair.partition("=")
@@ -278,7 +286,7 @@ class Params:
 
     @staticmethod
     def from_designs(designs: "Design | list[Design]") -> "Params":
-        """Params of one design (scalar leaves) or of a list (leaves of shape (n,))."""
+        """Builds the Params of one design (scalar leaves) or of a list (leaves of shape (n,))."""
         import jax.numpy as jnp
         import numpy as np
 

@@ -20,8 +20,11 @@ import numpy as np
 
 
 def capacity_n(effector: dict, surface: dict) -> tuple[float, float]:
-    """(F, mu) of a claw or magnet entry on a surface entry: its normal holding force (what it
-    carries pulled straight off the wall) and its friction (mu F is what it carries along it)."""
+    """Returns (F, mu) of a claw or magnet entry on a surface entry.
+
+    F is its normal holding force (what it carries pulled straight off the wall), mu its friction
+    (mu F is what it carries along it).
+    """
     if effector["holds_by"] == "spines":
         shear = effector["spines"] * surface["claw_spine_load_n"]
         if shear <= 0:
@@ -34,7 +37,7 @@ def capacity_n(effector: dict, surface: dict) -> tuple[float, float]:
 
 
 def numbers(effector: dict, surface: dict, lip_gap_over_ra: float) -> dict:
-    """The Params entries an effector on a surface sets (design._numbers merges them last)."""
+    """Returns the Params entries an effector on a surface sets (design._numbers merges them last)."""
     lip_gap_um = lip_gap_over_ra * surface["ra_um"]
     if effector["holds_by"] == "suction":
         return dict(suction=1.0, friction=surface["friction"], lip_gap_um=lip_gap_um, effector_hold_n=0.0,

@@ -25,11 +25,11 @@ OBSTACLE_KINDS = ("none", "step", "ridge", "crack")
 
 
 def hip_position(p: Params, leg: int) -> jnp.ndarray:
-    """Hip (M1 axis) of `leg` in the body frame, (3,)."""
+    """Returns the hip (M1 axis) of `leg` in the body frame, (3,)."""
     sx, sy = LEG_SIGNS[leg]
     return jnp.stack([sx * p.body_width_m / 2, sy * p.body_length_m / 2, 0.0 * p.body_width_m])
 
 
 def cup_area_m2(p: Params) -> jnp.ndarray:
-    """Nominal area of a cup's face."""
+    """Returns the nominal area of a cup's face."""
     return jnp.pi * (p.cup_diameter_m / 2) ** 2

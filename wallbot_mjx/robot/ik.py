@@ -38,7 +38,7 @@ def body_to_hip(leg: int, v: jnp.ndarray) -> jnp.ndarray:
 
 
 def wall_chain(p: Params, drop: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray, jnp.ndarray]:
-    """Eq. (3): theta3 for a vertical drop of `drop` from M3 to the tip of a4 at approach k.
+    """Solves Eq. (3): theta3 for a vertical drop of `drop` from M3 to the tip of a4 at approach k.
 
     Returns (theta3, in-plane reach of the a3-a4 chain, whether |sin theta3| <= 1).
     """
@@ -51,8 +51,11 @@ def wall_chain(p: Params, drop: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray, 
 
 
 def stance_feet(p: Params) -> jnp.ndarray:
-    """(4, 3) nominal footholds in the body frame: out along each leg's diagonal, on the wall,
-    at `reach_fraction` of the way from the shortest to the longest in-plane reach."""
+    """Returns the (4, 3) nominal footholds in the body frame.
+
+    They lie out along each leg's diagonal, on the wall, at `reach_fraction` of the way from the
+    shortest to the longest in-plane reach.
+    """
     _, reach34, _ = wall_chain(p, p.standoff_m - p.cup_height_m)
     l2 = p.a2_m + reach34
     rho = jnp.abs(l2 - p.a1_m) + p.reach_fraction * (p.a1_m + l2 - jnp.abs(l2 - p.a1_m))
@@ -64,10 +67,11 @@ def stance_feet(p: Params) -> jnp.ndarray:
 
 
 def solve_legs(p: Params, feet: jnp.ndarray) -> LegAngles:
-    """IK of all legs for body-frame cup targets (4, 3): angles (4, 4), reachable (4,).
+    """Solves the IK of all legs for body-frame cup targets (4, 3): angles (4, 4), reachable (4,).
 
     Reachable also asks every angle to stay within the servo's range, which is centred
-    on the stance pose (the horns are mounted so)."""
+    on the stance pose (the horns are mounted so).
+    """
     rows = [solve(p, leg, body_to_hip(leg, feet[leg] - hip_position(p, leg))) for leg in range(N_LEGS)]
     theta = jnp.stack([r.theta for r in rows])
     within = jnp.all(jnp.abs(theta - stance_angles(p)) <= p.servo_range_rad / 2, axis=1)
@@ -75,14 +79,14 @@ def solve_legs(p: Params, feet: jnp.ndarray) -> LegAngles:
 
 
 def stance_angles(p: Params) -> jnp.ndarray:
-    """(4, 4) joint angles with every cup on its stance foothold: the middle of each servo's range."""
+    """Returns the (4, 4) joint angles with every cup on its stance foothold: the middle of each servo's range."""
     feet = stance_feet(p)
     return jnp.stack([solve(p, leg, body_to_hip(leg, feet[leg] - hip_position(p, leg))).theta
                       for leg in range(N_LEGS)])
 
 
 def solve(p: Params, leg: int, target: jnp.ndarray) -> LegAngles:
-    """Joint angles that put the cup face centre of `leg` on `target` (hip frame, (3,)).
+    """Returns the joint angles that put the cup face centre of `leg` on `target` (hip frame, (3,)).
 
     target[2] is the face height relative to the hip plane (negative: toward the wall).
     Unreachable targets give the nearest angles and reachable=False, never NaN.
@@ -103,8 +107,10 @@ def solve(p: Params, leg: int, target: jnp.ndarray) -> LegAngles:
 
 
 def forward(p: Params, theta: jnp.ndarray) -> jnp.ndarray:
-    """Cup face centre in the hip frame (3,) for joint angles `theta` (4,), the passive cup
-    joint at rest (the cup tilts with link a4 when theta3 + theta4 differs from k)."""
+    """Returns the cup face centre in the hip frame (3,) for joint angles `theta` (4,).
+
+    The passive cup joint is at rest (the cup tilts with link a4 when theta3 + theta4 differs from k).
+    """
     t1, t2, t3, t4 = theta[0], theta[1], theta[2], theta[3]
     tilt = t3 + t4 - p.approach_angle_rad
     reach34 = p.a3_m * jnp.cos(t3) + p.a4_m * jnp.cos(t3 + t4) - p.cup_height_m * jnp.sin(tilt)

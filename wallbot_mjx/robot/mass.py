@@ -32,13 +32,13 @@ class Inertial(NamedTuple):
 
 
 def tube_section_m2(p: Params) -> jnp.ndarray:
-    """Cross-section of the square link tube."""
+    """Returns the cross-section of the square link tube."""
     inner = p.link_width_m - 2 * p.link_wall_m
     return p.link_width_m**2 - inner**2
 
 
 def cup_mass_kg(p: Params) -> jnp.ndarray:
-    """One end effector: a cup's fitting and rubber, or a claw's or magnet's data-file mass."""
+    """Returns the mass of one end effector: a cup's fitting and rubber, or a claw's or magnet's data-file mass."""
     rubber = components.constant("cups", "rubber_areal_density_kg_m2") * geometry.cup_area_m2(p)
     return jnp.where(p.suction > 0, components.constant("cups", "base_mass_kg") + rubber, p.effector_mass_kg)
 
@@ -74,13 +74,13 @@ def _servo(p: Params, x) -> tuple:
 
 
 def onboard_mass_kg(p: Params) -> jnp.ndarray:
-    """Battery, servo regulator, pumps, a valve per cup, electronics and payload: what rides on the body."""
+    """Returns what rides on the body: battery, servo regulator, pumps, a valve per cup, electronics and payload."""
     return (p.battery_mass_kg + p.regulator_mass_kg + p.n_pumps * p.pump_mass_kg + geometry.N_LEGS * p.valve_mass_kg
             + components.constant("electronics", "mass_kg") + p.payload_kg)
 
 
 def torso(p: Params) -> Inertial:
-    """Plate + the four M1 servos at the hips + the on-board block at the centre."""
+    """Returns the torso's inertial: plate + the four M1 servos at the hips + the on-board block at the centre."""
     plate_mass = p.density_kg_m3 * p.body_length_m * p.body_width_m * p.body_thickness_m
     zero = 0.0 * plate_mass
     parts = [(plate_mass, jnp.stack([zero, zero, zero]),
@@ -95,7 +95,7 @@ def torso(p: Params) -> Inertial:
 
 
 def leg_links(p: Params) -> tuple[Inertial, Inertial, Inertial, Inertial, Inertial]:
-    """Bodies of one leg: link1..link4 (tube + the servo that drives the next joint) and the cup."""
+    """Returns the bodies of one leg: link1..link4 (tube + the servo that drives the next joint) and the cup."""
     link1 = _combine([_tube(p, p.a1_m), _servo(p, p.a1_m)])  # carries M2
     link2 = _combine([_tube(p, p.a2_m), _servo(p, p.a2_m)])  # carries M3
     link3 = _combine([_tube(p, p.a3_m), _servo(p, p.a3_m)])  # carries M4
@@ -108,17 +108,18 @@ def leg_links(p: Params) -> tuple[Inertial, Inertial, Inertial, Inertial, Inerti
 
 
 def total_mass_kg(p: Params) -> jnp.ndarray:
+    """Returns the robot's mass: the torso and four legs of links and cups, kg."""
     return torso(p).mass + geometry.N_LEGS * sum(b.mass for b in leg_links(p))
 
 
 def structure_volume_m3(p: Params) -> jnp.ndarray:
-    """Volume of the structure material: plate + 16 link tubes."""
+    """Returns the volume of the structure material: plate + 16 link tubes."""
     links = sum(getattr(p, name) for name in LINKS)
     return p.body_length_m * p.body_width_m * p.body_thickness_m + geometry.N_LEGS * tube_section_m2(p) * links
 
 
 def budget(p: Params) -> dict:
-    """Mass budget by component group, kg (for reports)."""
+    """Returns the mass budget by component group, kg (for reports)."""
     return {
         "structure": p.density_kg_m3 * structure_volume_m3(p),
         "servos": 4 * geometry.N_LEGS * p.servo_mass_kg,
