@@ -46,7 +46,7 @@ def _ray():
 
 
 def runner(address: str | None) -> Runner:
-    """The chunks' runner for `--cluster address`: a Cluster's, or this process's (no address)."""
+    """Returns the chunks' runner for `--cluster address`: a Cluster's, or this process's (no address)."""
     return Cluster(address) if address else run_local
 
 
@@ -131,7 +131,7 @@ class Cluster:
 
 
 def alive_nodes() -> list[dict]:
-    """ray.nodes() of the nodes alive now."""
+    """Returns ray.nodes() of the nodes alive now."""
     import ray
 
     return [n for n in ray.nodes() if n["Alive"]]
@@ -145,16 +145,28 @@ class Ledger:
         self.nodes: dict[int, list[str]] = {}
 
     def started(self, key: int, node: str) -> None:
+        """Records that `node` started task `key`."""
         self.nodes.setdefault(key, []).append(node)
 
     def attempts(self, key: int) -> list[str]:
-        """The nodes that started task `key`, forgotten once asked (its chunk is done)."""
+        """Returns the nodes that started task `key`, forgotten once asked (its chunk is done)."""
         return self.nodes.pop(key, [])
 
 
 def run_chunk(job: ChunkJob, evaluate, ledger, key: int) -> tuple[list[dict], str, float]:
-    """On a worker: the job's rows, the node that ran them ('host/node id') and the seconds it took.
-    An engine that takes `threads` (MuJoCo C) gets the CPUs Ray gave the task."""
+    """Runs the job's chunk on a worker; returns its rows, the node that ran them and the seconds it took.
+
+    An engine that takes `threads` (MuJoCo C) gets the CPUs Ray gave the task.
+
+    Args:
+        job: the chunk to run.
+        evaluate: the engine's simulate_batch.
+        ledger: the head node's Ledger actor, told which node starts the task.
+        key: the task's key in the ledger.
+
+    Returns:
+        (the job's rows, the node that ran them ('host/node id'), the seconds it took).
+    """
     import ray
 
     context = ray.get_runtime_context()

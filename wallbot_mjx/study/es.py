@@ -23,21 +23,32 @@ class ESState(NamedTuple):
 
 
 def init(start: np.ndarray, score: float, optimiser: optax.GradientTransformation) -> ESState:
-    """A search from `start` (dims,), whose score is already known."""
+    """Starts a search from `start` (dims,), whose score is already known."""
     start = np.asarray(start, float)
     return ESState(start, start, float(score), optimiser.init(start))
 
 
 def ask(state: ESState, noise: np.ndarray, sigma: float) -> np.ndarray:
-    """The points to score, (1 + 2 pairs, dims): the centre, then centre +- sigma * noise[i]
-    for each row of noise (pairs, dims)."""
+    """Returns the points to score, (1 + 2 pairs, dims): the centre, then centre +- sigma * noise[i].
+
+    One +- pair per row of noise (pairs, dims).
+    """
     signed = np.stack([noise, -noise], axis=1).reshape(-1, noise.shape[1])
     return np.concatenate([state.centre[None], state.centre + sigma * signed])
 
 
 def tell(state: ESState, points: np.ndarray, noise: np.ndarray, scores: np.ndarray, sigma: float,
          optimiser: optax.GradientTransformation) -> ESState:
-    """The next state from the scores (1 + 2 pairs,) of `ask`'s points."""
+    """Returns the next state from the scores (1 + 2 pairs,) of `ask`'s points.
+
+    Args:
+        state: the state `ask` drew the points from.
+        points: `ask`'s points (1 + 2 pairs, dims).
+        noise: the noise `ask` was given (pairs, dims).
+        scores: the points' scores (1 + 2 pairs,), lower is better.
+        sigma: the noise's scale `ask` was given.
+        optimiser: the optax optimiser of the state's `init`.
+    """
     shaped = centred_ranks(scores[1:]).reshape(len(noise), 2)
     grad = ((shaped[:, 0] - shaped[:, 1])[:, None] * noise).sum(0) / (len(noise) * sigma)
     elite, elite_score = state.elite, state.elite_score
@@ -49,7 +60,7 @@ def tell(state: ESState, points: np.ndarray, noise: np.ndarray, scores: np.ndarr
 
 
 def centred_ranks(scores: np.ndarray) -> np.ndarray:
-    """Ranks scaled to [-0.5, 0.5]: robust to the scale and outliers of the scores."""
+    """Returns the ranks scaled to [-0.5, 0.5]: robust to the scale and outliers of the scores."""
     ranks = np.empty(len(scores))
     ranks[np.argsort(scores, kind="stable")] = np.arange(len(scores))
     return ranks / max(len(scores) - 1, 1) - 0.5

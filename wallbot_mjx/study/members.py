@@ -46,7 +46,7 @@ def _start(problem: Problem, members: int) -> tuple[Scalarise, np.ndarray, list[
 
 
 def check_numeric_range(config) -> None:
-    """es steps through the numeric ranges: refuses a design space with none, before a search starts."""
+    """Refuses a design space with no numeric range, before a search starts (es steps through them)."""
     if not _continuous(config):
         raise ValueError("design: the es search needs at least one numeric range to optimise")
 
@@ -66,7 +66,14 @@ def _es_point(config, base: dict, u: np.ndarray) -> dict:
 
 
 def es_method(members: int, pairs: int, sigma: float = ES_SIGMA, learning_rate: float = ES_LEARNING_RATE) -> Method:
-    """Ours: `members` ES members of 1 + 2 `pairs` points a generation."""
+    """Builds our own method: `members` ES members of 1 + 2 `pairs` points a generation.
+
+    Args:
+        members: how many ES members search, each with its own weight on climb speed.
+        pairs: the +- noise pairs of each member's generation.
+        sigma: the noise's scale, in the unit cube of the numeric ranges.
+        learning_rate: Adam's learning rate.
+    """
     optimiser = optax.adam(learning_rate)
 
     def init(problem: Problem) -> MemberState:
@@ -95,7 +102,7 @@ def es_method(members: int, pairs: int, sigma: float = ES_SIGMA, learning_rate: 
 
 
 def cmaes_method(members: int, sigma: float = CMA_SIGMA) -> Method:
-    """CMA-ES on the same scalarisations: `members` CMAs sharing each generation's batch."""
+    """Builds CMA-ES on the same scalarisations: `members` CMAs sharing each generation's batch."""
     from cmaes import CMA
 
     def init(problem: Problem) -> MemberState:

@@ -57,10 +57,11 @@ class Leg:
 
     @property
     def is_turn(self) -> bool:
+        """Tells whether the leg turns (turn_deg is not 0)."""
         return self.turn_deg != 0.0
 
     def design(self, design: Design) -> Design:
-        """The design as it runs this leg (ValueError if the leg's fields make it invalid)."""
+        """Returns the design as it runs this leg (ValueError if the leg's fields make it invalid)."""
         fields = dict(self.fields)
         if self.is_turn:
             fields.update(stride_m=0.0, turn_deg_s=math.copysign(abs(fields["turn_deg_s"]), self.turn_deg))
@@ -68,8 +69,11 @@ class Leg:
 
 
 def parse(legs, number, check_field) -> tuple[Leg, ...]:
-    """The [[mission]] array of tables as legs. `number(where, value, low, high)` and
-    `check_field(where, key, value)` are the sweep file's own checks (config.py)."""
+    """Parses the [[mission]] array of tables as legs.
+
+    `number(where, value, low, high)` and `check_field(where, key, value)` are the sweep file's own
+    checks (config.py).
+    """
     if not isinstance(legs, list) or not legs or not all(isinstance(leg, dict) for leg in legs):
         raise ValueError("mission: expected one [[mission]] table per leg")
     out = []
@@ -105,8 +109,17 @@ def parse(legs, number, check_field) -> tuple[Leg, ...]:
 
 
 def simulate(designs: list[Design], legs: tuple[Leg, ...], cfg, evaluate) -> dict:
-    """Every design on every leg: metric -> (n_designs, n_legs), the run metrics of `evaluate`
-    (an engine's simulate_batch) and LEG_METRICS. The legs at one inclination run as one batch."""
+    """Runs every design on every leg: metric -> (n_designs, n_legs).
+
+    The metrics are the run metrics of `evaluate` and LEG_METRICS. The legs at one inclination run
+    as one batch.
+
+    Args:
+        designs: the designs to run.
+        legs: the mission's legs.
+        cfg: the run's settings (fold.RunConfig).
+        evaluate: an engine's simulate_batch.
+    """
     out: dict = {}
     for angle in dict.fromkeys(leg.inclination_deg for leg in legs):
         mine = [j for j, leg in enumerate(legs) if leg.inclination_deg == angle]
@@ -120,7 +133,7 @@ def simulate(designs: list[Design], legs: tuple[Leg, ...], cfg, evaluate) -> dic
 
 
 def leg_figures(metrics: dict, legs: tuple[Leg, ...]) -> dict:
-    """LEG_METRICS from the runs' metrics (n_designs, n_legs)."""
+    """Returns LEG_METRICS from the runs' metrics (n_designs, n_legs)."""
     n = metrics["speed_m_s"].shape[0]
     distance = np.array([leg.distance_m for leg in legs])
     turn = np.array([leg.turn_deg for leg in legs])
@@ -135,6 +148,6 @@ def leg_figures(metrics: dict, legs: tuple[Leg, ...]) -> dict:
 
 
 def totals(rows: list[dict]) -> dict:
-    """MISSION_METRICS of one design from its legs' typed rows."""
+    """Returns MISSION_METRICS of one design from its legs' typed rows."""
     return {"mission_time_s": float(np.sum([r["leg_time_s"] for r in rows])),
             "mission_energy_j": float(np.sum([r["leg_energy_j"] for r in rows]))}

@@ -57,14 +57,14 @@ class Live:
         self.step = 0
 
     def check(self, stamp: int):
-        """The library object, if `stamp` is the newest step."""
+        """Returns the library object, if `stamp` is the newest step."""
         if stamp != self.step:
             raise StaleState(f"this state is of step {stamp}, the library's is at {self.step}: a method backed "
                              "by Optuna or pymoo can go on only from its newest state")
         return self.library
 
     def advance(self, stamp: int) -> int:
-        """The next step's stamp, after `check(stamp)`."""
+        """Returns the next step's stamp, after `check(stamp)`."""
         self.check(stamp)
         self.step += 1
         return self.step
@@ -82,7 +82,7 @@ NO_VALUE = {"max": -1e3, "min": 1e6}
 
 
 def violations(row: dict) -> int:
-    """How many constraints an evaluated design breaks (0: feasible)."""
+    """Counts the constraints an evaluated design breaks (0: feasible)."""
     if row["feasible"]:
         return 0
     if not is_simulated(row):
@@ -91,7 +91,7 @@ def violations(row: dict) -> int:
 
 
 def objective_values(row: dict, objectives: dict[str, str]) -> list[float]:
-    """The design's objective values in the config's order, finite (NO_VALUE for none)."""
+    """Returns the design's objective values in the config's order, finite (NO_VALUE for none)."""
     values = []
     for key, sense in objectives.items():
         value = row[key]
@@ -129,13 +129,15 @@ class Scalarise:
 
 
 def member_weights(members: int) -> np.ndarray:
-    """Each member's weight on climb speed, evenly spread over (0, 1)."""
+    """Returns each member's weight on climb speed, evenly spread over (0, 1)."""
     return (np.arange(members) + 0.5) / members
 
 
 def distinct_starts(initial: list[dict], weights: np.ndarray, scalarise: Scalarise) -> list[int]:
-    """For each weight, the initial design that scores best for it and no member took before:
-    members that start apart trace different stretches of the front."""
+    """Picks for each weight the initial design that scores best for it and no member took before.
+
+    Members that start apart trace different stretches of the front.
+    """
     taken: list[int] = []
     for w in weights:
         free = [i for i in range(len(initial)) if i not in taken] or list(range(len(initial)))
@@ -153,8 +155,11 @@ class HandoverState(NamedTuple):
 
 
 def handover(first: Method, second: Method, after: int) -> Method:
-    """`first` until `after` designs are told, then `second`, started on every design told so far
-    as its initial sample (a model-based method's quick start, a local method's steady climb)."""
+    """Runs `first` until `after` designs are told, then `second`, started on every design told so far.
+
+    The designs told so far are `second`'s initial sample (a model-based method's quick start, a local
+    method's steady climb).
+    """
 
     def init(problem: Problem) -> HandoverState:
         return HandoverState(problem, first.init(problem), None, list(problem.points), list(problem.rows), [])

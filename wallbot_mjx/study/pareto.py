@@ -13,7 +13,7 @@ import numpy as np
 
 
 def ranks(values: np.ndarray, maximize) -> np.ndarray:
-    """Pareto rank of each row of `values` (n, k), int (n,); every value must be comparable (no NaN)."""
+    """Returns the Pareto rank of each row of `values` (n, k), int (n,); every value must be comparable (no NaN)."""
     values = np.asarray(values, float)
     if len(values) == 0:
         return np.zeros(0, int)
@@ -21,8 +21,10 @@ def ranks(values: np.ndarray, maximize) -> np.ndarray:
 
 
 def hypervolume_2d(values: np.ndarray, maximize, reference) -> float:
-    """Area dominated by the points `values` (n, 2) and bounded by `reference` (2,): the
-    larger, the better the front. Points that do not beat the reference add nothing."""
+    """Returns the area dominated by the points `values` (n, 2) and bounded by `reference` (2,).
+
+    The larger, the better the front. Points that do not beat the reference add nothing.
+    """
     sign = np.where(np.asarray(maximize, bool), 1.0, -1.0)
     pts = sign * np.asarray(values, float).reshape(-1, 2)  # both objectives to maximise
     ref = sign * np.asarray(reference, float)
@@ -36,8 +38,10 @@ def hypervolume_2d(values: np.ndarray, maximize, reference) -> float:
 
 
 def front(table: list[dict], objectives: dict[str, str] | None = None) -> list[dict]:
-    """The designs of rank 0, best first in the first objective, then the second, then design_id
-    (by default: fastest first, then least power)."""
+    """Returns the designs of rank 0, best first in the first objective, then the second, then design_id.
+
+    By default: fastest first, then least power.
+    """
     objectives = objectives or {"climb_speed_m_s": "max", "mean_power_w": "min"}
     sign = [-1.0 if sense == "max" else 1.0 for sense in objectives.values()]
     on_front = [d for d in table if d["pareto_rank"] == 0]
@@ -45,15 +49,17 @@ def front(table: list[dict], objectives: dict[str, str] | None = None) -> list[d
 
 
 def reference_point(table: list[dict], objectives: dict[str, str]) -> tuple[float, float]:
-    """A hypervolume reference for the feasible designs of `table`: 0 for an objective to
-    maximise (a robot that does not climb adds nothing), the largest feasible value for one to
-    minimise (1.0 where none is feasible)."""
+    """Returns a hypervolume reference for the feasible designs of `table`.
+
+    That is 0 for an objective to maximise (a robot that does not climb adds nothing), the largest
+    feasible value for one to minimise (1.0 where none is feasible).
+    """
     feasible = [d for d in table if d["feasible"]]
     return tuple(0.0 if sense == "max" else max((float(d[k]) for d in feasible), default=1.0)
                  for k, sense in objectives.items())
 
 
 def table_hypervolume(table: list[dict], objectives: dict[str, str], reference) -> float:
-    """Hypervolume of the feasible designs of `table` over `objectives` (0 where none is feasible)."""
+    """Returns the hypervolume of the feasible designs of `table` over `objectives` (0 where none is feasible)."""
     values = np.array([[d[k] for k in objectives] for d in table if d["feasible"]], float).reshape(-1, 2)
     return hypervolume_2d(values, [s == "max" for s in objectives.values()], reference)

@@ -43,7 +43,7 @@ def _distributions(config) -> dict:
 
 
 def optuna_method(kind: str) -> Method:
-    """Optuna's sampler `kind` ('nsga2' or 'tpe') by ask/tell."""
+    """Builds Optuna's sampler `kind` ('nsga2' or 'tpe') by ask/tell."""
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
@@ -104,6 +104,7 @@ class PymooState(NamedTuple):
 
 
 def pymoo_nsga2_method() -> Method:
+    """Builds pymoo's NSGA-II by ask/tell, its first population the initial sample."""
     from pymoo.algorithms.moo.nsga2 import NSGA2  # here, not at the top: pymoo takes a while to import
     from pymoo.core.evaluator import Evaluator
     from pymoo.core.problem import Problem as PymooProblem
@@ -145,6 +146,7 @@ class SobolState(NamedTuple):
 
 
 def sobol_method() -> Method:
+    """Builds the Sobol baseline: each batch the next points of the sweep's Sobol sequence, scores unused."""
     def init(problem: Problem) -> SobolState:
         return SobolState(problem, len(problem.points) - 1)
 

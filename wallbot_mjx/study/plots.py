@@ -51,7 +51,14 @@ UNITS = {"_m": ("mm", 1e3), "_s": ("s", 1.0), "_deg": ("Â°", 1.0), "_deg_s": ("Â
 
 
 def write_all(folder: Path, rows: list[dict], table: list[dict], config: SweepConfig) -> None:
-    """Every figure of the sweep; rows are the typed, simulated rows of results.csv, table those of designs.csv."""
+    """Writes every figure of the sweep into `folder`.
+
+    Args:
+        folder: the results folder.
+        rows: the typed, simulated rows of results.csv.
+        table: the typed rows of designs.csv.
+        config: the sweep's config.
+    """
     top = [d["design_id"] for d in pareto.front(table, config.objectives) if d["design_id"] != 0][:TOP_DESIGNS]
     if config.mission:
         _save(folder / "legs.png", legs(rows, [0, *top], config))
@@ -66,7 +73,7 @@ def write_all(folder: Path, rows: list[dict], table: list[dict], config: SweepCo
 
 
 def legs(rows: list[dict], design_ids: list[int], config: SweepConfig) -> Figure:
-    """Each mission leg's time for the given designs, side by side (a leg never finished: no bar)."""
+    """Plots each mission leg's time for the given designs, side by side (a leg never finished: no bar)."""
     fig = Figure(figsize=(7, 4), layout="constrained")
     ax = fig.add_subplot()
     names = [leg.name for leg in config.mission]
@@ -85,6 +92,7 @@ def legs(rows: list[dict], design_ids: list[int], config: SweepConfig) -> Figure
 
 
 def versus_angle(rows: list[dict], design_ids: list[int], metric: str) -> Figure:
+    """Plots `metric` against the climb angle, a line per design of `design_ids` (a fall: a gap; infeasible: x)."""
     label, scale = OBJECTIVE_AXES[metric]
     fig = Figure(figsize=(6, 4), layout="constrained")
     ax = fig.add_subplot()
@@ -108,8 +116,11 @@ def versus_angle(rows: list[dict], design_ids: list[int], metric: str) -> Figure
 
 
 def front(table: list[dict], config: SweepConfig, rows: list[dict]) -> Figure:
-    """The designs in the first objective x the second: the mean over the angles (designs.csv's
-    `table`) on top and, given results.csv's `rows`, a panel per angle below it."""
+    """Plots the designs in the first objective x the second.
+
+    The mean over the angles (designs.csv's `table`) is on top and, given results.csv's `rows`, a panel
+    per angle below it.
+    """
     angles = sorted({r["inclination_deg"] for r in rows})
     cols = max(len(angles), 1)
     fig = Figure(figsize=(max(7.0, 4.0 * cols), 5.0 + 3.6 * bool(angles)), layout="constrained")
@@ -189,7 +200,7 @@ def _reason_group(reason: str) -> str:
 
 
 def field_label(field: str) -> tuple[str, float]:
-    """(axis label with its unit, scale from the field's SI value): 'a1_m' -> ('link a1 (mm)', 1e3)."""
+    """Returns (axis label with its unit, scale from the field's SI value): 'a1_m' -> ('link a1 (mm)', 1e3)."""
     for suffix in sorted(UNITS, key=len, reverse=True):
         if field.endswith(suffix):
             unit, scale = UNITS[suffix]
@@ -202,7 +213,7 @@ def field_label(field: str) -> tuple[str, float]:
 
 
 def by_parameter(table: list[dict], config: SweepConfig, metric: str) -> Figure:
-    """One panel per varied field: the metric of every design on the wall against the field, in its unit."""
+    """Plots one panel per varied field: the metric of every design on the wall against the field, in its unit."""
     label, scale = OBJECTIVE_AXES[metric]
     fields = config.varied
     cols = min(4, len(fields))
@@ -245,11 +256,19 @@ def _save(path: Path, fig: Figure) -> None:
 
 
 def write_traces(trace: dict, rows: list[dict], design, out: Path, hold: bool = False) -> None:
-    """`wallbot simulate`'s figures, each line cut where its run fell (rows' fell_at_s): body travel
-    up-slope, power, the cups' vacuum (a claw's or magnet's engagement) and attachment, and for a
-    heading other than up-slope or a turn the body's path on the wall; the trace itself as
-    trace.npz. trace: fold.Trace's fields, leaves (n_angles, rows, ...); rows: metrics.json's; hold:
-    the run held every cup (RunConfig.hold), no gait."""
+    """Writes `wallbot simulate`'s figures, each line cut where its run fell (rows' fell_at_s).
+
+    The figures are body travel up-slope, power, the cups' vacuum (a claw's or magnet's engagement)
+    and attachment, and for a heading other than up-slope or a turn the body's path on the wall; the
+    trace itself goes to trace.npz.
+
+    Args:
+        trace: fold.Trace's fields, leaves (n_angles, rows, ...).
+        rows: metrics.json's records, one per angle.
+        design: the design that ran.
+        out: the folder the figures go to.
+        hold: the run held every cup (RunConfig.hold), no gait.
+    """
     t = np.asarray(trace["time_s"][0])
     upto = [t <= (r["fell_at_s"] if r["fell_at_s"] is not None else np.inf) for r in rows]
 
@@ -309,9 +328,18 @@ def write_traces(trace: dict, rows: list[dict], design, out: Path, hold: bool = 
 
 def path(body: np.ndarray, upto: list[np.ndarray], labels: list[str], design, duration_s: float,
          cycle_s: float) -> Figure:
-    """The body's path in the wall plane (x right, y up-slope) against the gait's plan (a straight line
-    along the heading at stride / cycle): body (n_angles, rows, 3), upto (n_angles,) of (rows,) masks
-    (before any fall)."""
+    """Plots the body's path in the wall plane (x right, y up-slope) against the gait's plan.
+
+    The plan is a straight line along the heading at stride / cycle.
+
+    Args:
+        body: the body's positions (n_angles, rows, 3), m.
+        upto: per angle, a (rows,) mask of the rows before any fall.
+        labels: each angle's legend label.
+        design: the design that ran (stride_m, heading_deg).
+        duration_s: the run's length, s.
+        cycle_s: the gait's cycle period, s.
+    """
     fig = Figure(figsize=(6, 5), layout="constrained")
     ax = fig.add_subplot()
     if design.stride_m > 0:

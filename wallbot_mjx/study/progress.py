@@ -24,6 +24,7 @@ class Progress:
         self._show()
 
     def close(self) -> None:
+        """Ends the progress line and flushes its stream."""
         if self.stream.isatty():
             self.stream.write("\n")
         self.stream.flush()

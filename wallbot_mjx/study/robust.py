@@ -34,7 +34,7 @@ ROBUSTNESS_RESULTS_CSV = "robustness_results.csv"
 
 
 def corner_signs(count: int = PERTURBED_VARIANTS) -> np.ndarray:
-    """(count, 6) signs of the perturbations (links, cup force, payload): pairs of opposite corners."""
+    """Returns (count, 6) signs of the perturbations (links, cup force, payload): pairs of opposite corners."""
     if count < 2 or count % 2:
         raise ValueError(f"perturbed variants: an even number >= 2, got {count}")
     corners = np.random.default_rng(SIGN_SEED).choice([-1.0, 1.0], size=(count // 2, len(LINKS) + 2))
@@ -42,7 +42,7 @@ def corner_signs(count: int = PERTURBED_VARIANTS) -> np.ndarray:
 
 
 def variants(point: dict, signs: np.ndarray) -> list[dict]:
-    """The point, then one perturbed copy per row of `signs`."""
+    """Returns the point, then one perturbed copy per row of `signs`."""
     out = [point]
     for s in signs:
         moved = {f: point[f] + s[j] * LINK_TOLERANCE_M for j, f in enumerate(LINKS)}
@@ -54,7 +54,7 @@ def variants(point: dict, signs: np.ndarray) -> list[dict]:
 
 
 def read_summary(folder) -> list[dict]:
-    """The rows of a folder's robustness.csv, typed."""
+    """Reads the rows of a folder's robustness.csv, typed."""
     def cell(key: str, text: str):
         if key == "fails":
             return text

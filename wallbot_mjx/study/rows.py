@@ -4,5 +4,5 @@ from __future__ import annotations
 
 
 def is_simulated(row: dict) -> bool:
-    """Whether a row of results.csv or designs.csv was simulated (one that failed validation has no metrics)."""
+    """Tells whether a row of results.csv or designs.csv was simulated (one that failed validation has no metrics)."""
     return row["finite"] is not None

@@ -25,12 +25,12 @@ if TYPE_CHECKING:  # for annotations: a config is read by field, never built her
 
 
 def base_point(config: SweepConfig) -> dict:
-    """The baseline with the sweep's fixed values: design 0, and what every draw starts from."""
+    """Returns the baseline with the sweep's fixed values: design 0, and what every draw starts from."""
     return {**Design.baseline().to_dict(), **config.fixed}
 
 
 def points(config: SweepConfig) -> list[dict]:
-    """Every design's field mapping: [0] the baseline with the fixed values, then the draws."""
+    """Returns every design's field mapping: [0] the baseline with the fixed values, then the draws."""
     base = base_point(config)
     n = config.samples - 1
     if config.sampler == "grid":
@@ -41,14 +41,16 @@ def points(config: SweepConfig) -> list[dict]:
 
 
 def from_cube(config: SweepConfig, cube: np.ndarray) -> list[dict]:
-    """The points of unit-cube rows (n, len(config.varied)), mapped as the sweep maps its draws."""
+    """Maps unit-cube rows (n, len(config.varied)) to points, as the sweep maps its draws."""
     base = base_point(config)
     return [{**base, **dict(zip(config.varied, row))} for row in _draws(config, np.clip(cube, 0.0, 1.0 - 1e-12))]
 
 
 def to_cube(config: SweepConfig, point: dict) -> np.ndarray:
-    """The unit-cube row of a point (inverse of from_cube; a choice at its slice's centre, a value
-    outside its range at the nearer face)."""
+    """Returns the unit-cube row of a point (inverse of from_cube).
+
+    A choice lands at its slice's centre, a value outside its range at the nearer face.
+    """
     row = []
     for f in config.varied:
         if f in config.choices:
@@ -106,4 +108,5 @@ def _levels(bounds: tuple, count: int) -> list:
 
 
 def round_sig(x: float) -> float:
+    """Rounds x to 6 significant digits."""
     return float(f"{x:.6g}")
