@@ -53,10 +53,15 @@ class _Parser(argparse.ArgumentParser):
     """An ArgumentParser whose error is one line, as every other input error is (usage: --help)."""
 
     def error(self, message):
+        """Exits with status 2 on a one-line error that points to --help."""
         self.exit(2, f"{self.prog}: error: {message} ({self.prog} --help tells the options)\n")
 
 
 def main(argv=None) -> int:
+    """Runs the `wallbot` command line `argv` (default: sys.argv[1:]); returns the exit status.
+
+    A ValueError or FileNotFoundError from the command is one line on stderr and status 2.
+    """
     argv = sys.argv[1:] if argv is None else argv
     args = parser(next((a for a in argv if not a.startswith("-")), None)).parse_args(argv)
     _persistent_compile_cache()
@@ -68,7 +73,7 @@ def main(argv=None) -> int:
 
 
 def parser(command: str | None = None) -> argparse.ArgumentParser:
-    """The `wallbot` parser, with the arguments of `command` (the one given; only its module is imported)."""
+    """Builds the `wallbot` parser, with the arguments of `command` (the one given; only its module is imported)."""
     top = _Parser(prog="wallbot", description=DESCRIPTION)
     sub = top.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, (module, help_text) in COMMANDS.items():
@@ -85,20 +90,20 @@ def parser(command: str | None = None) -> argparse.ArgumentParser:
 
 
 def add_cluster_argument(parser) -> None:
-    """--cluster, shared by sweep and search: their chunks as tasks on a Ray cluster."""
+    """Adds --cluster, shared by sweep and search: their chunks as tasks on a Ray cluster."""
     parser.add_argument("--cluster", metavar="ADDRESS", default=os.environ.get("RAY_ADDRESS") or None,
                         help="run the chunks on a Ray cluster: auto (the one `ray start` runs here) or HEAD:6379 "
                              "(default: $RAY_ADDRESS, else on this machine); needs pip install -e '.[cluster]'")
 
 
 def add_calibration_argument(parser) -> None:
-    """--calibration, shared by the commands that simulate."""
+    """Adds --calibration, shared by the commands that simulate."""
     parser.add_argument("--calibration", type=Path, metavar="CALIBRATION_TOML",
                         help="run on the numbers `wallbot calibrate` fitted (its [overlay] over data/components.toml)")
 
 
 def apply_calibration(path: Path | None) -> None:
-    """A calibration's overlay over the data file, before anything is simulated."""
+    """Applies a calibration's overlay over the data file, before anything is simulated."""
     if path is not None:
         from wallbot_mjx.robot import components
 
@@ -133,7 +138,7 @@ def _persistent_compile_cache() -> None:
 
 
 def inclination(text: str) -> float:
-    """An argparse type: a climb angle in [0, 180] degrees (0 floor, 90 wall, 180 ceiling)."""
+    """Parses a climb angle in [0, 180] degrees (0 floor, 90 wall, 180 ceiling): an argparse type."""
     angle = _number(text)
     if not 0.0 <= angle <= 180.0:
         raise argparse.ArgumentTypeError(f"{text} deg is outside [0, 180] (0 floor, 90 vertical wall, 180 ceiling)")
@@ -141,7 +146,7 @@ def inclination(text: str) -> float:
 
 
 def positive(text: str) -> float:
-    """An argparse type: a finite number > 0."""
+    """Parses a finite number > 0: an argparse type."""
     value = _number(text)
     if not value > 0:
         raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
@@ -159,15 +164,17 @@ def _number(text: str) -> float:
 
 
 def add_set_argument(parser) -> None:
-    """--set KEY=VALUE ...: repeated and space-separated pairs add up (design.parse_overrides
-    refuses a key given twice)."""
+    """Adds --set KEY=VALUE ...: repeated and space-separated pairs add up.
+
+    design.parse_overrides refuses a key given twice.
+    """
     parser.add_argument("--set", action="extend", nargs="+", default=[], metavar="KEY=VALUE",
                         help="override design fields: --set a1_m=0.08 material=carbon_fibre, or --set repeated; "
                              "each field once")
 
 
 def add_engine_argument(parser, what: str = "") -> None:
-    """--engine, shared by the commands that simulate; `what` says what the engine computes there."""
+    """Adds --engine, shared by the commands that simulate; `what` says what the engine computes there."""
     from wallbot_mjx.engines import ENGINES
 
     parser.add_argument("--engine", default="auto", choices=("auto", *ENGINES),
@@ -181,16 +188,18 @@ MJX_WEAK_HOLD_N = 20.0
 
 
 def engine_name(name: str) -> str:
-    """The engine `name` stands for ('auto' resolved: engines.auto_name)."""
+    """Returns the engine `name` stands for ('auto' resolved: engines.auto_name)."""
     from wallbot_mjx import engines
 
     return engines.auto_name() if name == "auto" else name
 
 
 def starting(engine: str, runs: str) -> float:
-    """A progress line on stderr before an engine runs: what runs, and what its first run costs (the
-    MJX engines compile for minutes on a CPU, cached on disk for the next run of the same shapes;
-    MuJoCo C's metrics fold for seconds). Returns the time it started."""
+    """Prints a progress line on stderr before an engine runs; returns the time it started.
+
+    The line says what runs and what its first run costs (the MJX engines compile for minutes on a
+    CPU, cached on disk for the next run of the same shapes; MuJoCo C's metrics fold for seconds).
+    """
     cost = {"mujoco_c": "seconds", "mjx": "1-3 min to compile on a CPU the first time, then cached",
             "warp": "a minute or more of kernel builds the first time"}[engine]
     print(f"simulating {runs} on {engine} ({cost}) ...", file=sys.stderr, flush=True)
@@ -198,8 +207,10 @@ def starting(engine: str, runs: str) -> float:
 
 
 def warn_weak_hold(design: Design, engine: str) -> None:
-    """A warning on stderr where the MJX-JAX engine runs a claw or magnet whose hold on this surface
-    is too weak for it (MJX_WEAK_HOLD_N)."""
+    """Warns on stderr where the MJX-JAX engine runs a claw or magnet too weak for it.
+
+    Too weak: its hold on this surface is under MJX_WEAK_HOLD_N.
+    """
     if engine != "mjx" or design.effector == "suction_cup":
         return
     from wallbot_mjx.robot.design import Params

@@ -16,6 +16,7 @@ from wallbot_mjx.study.tables import text_table
 
 
 def add_arguments(parser) -> None:
+    """Adds the calibrate command's arguments (measured, --design, --fit, --front, fit options, --out, engine)."""
     parser.add_argument("measured", type=Path, help=f"folder of measured runs ({calibrate.RUNS_TOML} and its CSV "
                                                     "files; docs/calibration.md)")
     parser.add_argument("--design", type=Path, help="the prototype's design TOML (default: the baseline)")
@@ -39,6 +40,10 @@ def add_arguments(parser) -> None:
 
 
 def main(args) -> int:
+    """Fits the estimates and writes calibration.toml and report.html; returns 0 where they reproduce the runs.
+
+    Returns 1 where the fit leaves a measured run unexplained (a residual RMS above REPRODUCE_RMS).
+    """
     calibrate.require_toolbox()
     design = Design.from_toml(args.design) if args.design else Design.baseline()
     measured = calibrate.read_measured(args.measured)

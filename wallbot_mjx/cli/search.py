@@ -10,6 +10,7 @@ from wallbot_mjx.study.search import DEFAULT_METHODS, METHOD_NAMES, SearchOption
 
 
 def add_arguments(parser) -> None:
+    """Adds the search command's arguments (config, --out, method and its options, --robust, engine, cluster)."""
     parser.add_argument("config", help="sweep file whose design space, climbs and constraints to search")
     parser.add_argument("--out", help="results folder (default: results/<name>-search/); resumes the search there")
     defaults = SearchOptions()
@@ -37,6 +38,7 @@ def add_arguments(parser) -> None:
 
 
 def main(args) -> int:
+    """Runs a search of a sweep file's design space and prints its front's best design; returns the exit status."""
     apply_calibration(args.calibration)
     config = sweep_config.load(args.config)
     from wallbot_mjx import engines

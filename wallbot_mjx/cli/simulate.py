@@ -20,6 +20,7 @@ MARGINS = {"min_adhesion_margin": "combined", "min_shear_margin": "shear", "min_
 
 
 def add_arguments(parser):
+    """Adds the simulate command's arguments (the design, --set, angles, heading, turn, duration, engine, --out)."""
     parser.add_argument("--design", type=Path, help="design TOML ([design] table); default: the baseline")
     cli.add_set_argument(parser)
     parser.add_argument("--inclination", nargs="+", type=cli.inclination, default=[90.0],
@@ -38,6 +39,7 @@ def add_arguments(parser):
 
 
 def main(args) -> int:
+    """Simulates one design at each inclination, writes metrics.json and plots; returns the exit status."""
     cli.apply_calibration(args.calibration)
     design = Design.from_toml(args.design) if args.design else Design.baseline()
     design = Design.from_dict(parse_overrides(args.set), base=design)
@@ -76,7 +78,7 @@ def main(args) -> int:
 
 
 def print_table(rows: list[dict], design: Design) -> None:
-    """The run's table, then a line per angle for a fall and for each margin below its safety factor."""
+    """Prints the run's table, then a line per angle for a fall and for each margin below its safety factor."""
     from wallbot_mjx.robot import components
     from wallbot_mjx.study.tables import display, text_table
 

@@ -9,6 +9,7 @@ from wallbot_mjx.study import config as sweep_config
 
 
 def add_arguments(parser) -> None:
+    """Adds the sweep command's arguments (config, --out, multi-host processes, engine, cluster, calibration)."""
     parser.add_argument("config", help="sweep file, e.g. sweeps/quick.toml")
     parser.add_argument("--out", help="results folder (default: results/<name>/); shared by every host")
     parser.add_argument("--processes", type=int, default=1, help="hosts taking part (JAX multi-controller)")
@@ -20,6 +21,7 @@ def add_arguments(parser) -> None:
 
 
 def main(args) -> int:
+    """Runs this host's chunks of a sweep, then prints the best designs once all are done; returns the exit status."""
     apply_calibration(args.calibration)
     config = sweep_config.load(args.config)
     if args.cluster and args.processes > 1:

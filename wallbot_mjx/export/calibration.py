@@ -21,7 +21,15 @@ REPORT_HTML = "report.html"
 
 
 def write(out_dir, cal: Calibration, measured_dir, engine: str, front: FrontShift | None = None) -> Path:
-    """calibration.toml and report.html in out_dir; returns the TOML's path."""
+    """Writes calibration.toml and report.html in out_dir; returns the TOML's path.
+
+    Args:
+        out_dir: folder to write them in (made if missing).
+        cal: the calibration's result.
+        measured_dir: the folder of measured runs it was fitted to (recorded as [calibration] measured).
+        engine: name of the engine the fit ran on.
+        front: how the fitted numbers moved a results folder's front (`--front`), or None.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     files.write_atomic(out / CALIBRATION_TOML, calibration_toml(cal, measured_dir, engine, front))
@@ -34,9 +42,18 @@ def _number(value: float) -> str:
 
 
 def calibration_toml(cal: Calibration, measured_dir, engine: str, front: FrontShift | None = None) -> str:
-    """The calibration as TOML: [calibration] (verdict and findings), [runs.NAME] (residuals),
-    [fit.NAME] (each estimate), [overlay] (what `--calibration` applies), [front] and [design]
-    (so the file is also a --design file)."""
+    """Returns the calibration as TOML text.
+
+    The tables: [calibration] (verdict and findings), [runs.NAME] (residuals), [fit.NAME] (each
+    estimate), [overlay] (what `--calibration` applies), [front] and [design] (so the file is also
+    a --design file).
+
+    Args:
+        cal: the calibration's result.
+        measured_dir: the folder of measured runs it was fitted to.
+        engine: name of the engine the fit ran on.
+        front: how the fitted numbers moved a results folder's front, or None (no [front] table).
+    """
     q = json.dumps  # a JSON string is a TOML basic string
     lines = ["# wallbot calibrate: estimates of data/components.toml fitted to measured climbs (docs/calibration.md).",
              "# `wallbot sweep|search|simulate --calibration THIS_FILE` runs on its [overlay].", "",
@@ -62,9 +79,11 @@ def calibration_toml(cal: Calibration, measured_dir, engine: str, front: FrontSh
 
 
 def report(cal: Calibration, front: FrontShift | None = None):
-    """The toolbox's HTML report (a sysid ReportBuilder): the findings, the parameters and their
-    95 % intervals and correlations, each run's measured, nominal and fitted signals (bin means),
-    the optimiser's path."""
+    """Builds the toolbox's HTML report (a sysid ReportBuilder).
+
+    It shows the findings, the parameters and their 95 % intervals and correlations, each run's
+    measured, nominal and fitted signals (bin means), the optimiser's path.
+    """
     from mujoco.sysid.report.builder import ReportBuilder
     from mujoco.sysid.report.sections.covariance import Covariance
     from mujoco.sysid.report.sections.group import GroupSection

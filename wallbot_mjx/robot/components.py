@@ -36,18 +36,18 @@ _APPLIED: list[dict] = []  # the overlays applied in this process, in order (ove
 
 @functools.cache
 def catalogue() -> dict:
-    """The parsed data file (read once), with any overlay applied over it."""
+    """Returns the parsed data file (read once), with any overlay applied over it."""
     with open(DATA_FILE, "rb") as f:
         return tomllib.load(f)
 
 
 def choices(field: str) -> list[str]:
-    """Names a categorical design field may take, e.g. choices('material')."""
+    """Lists the names a categorical design field may take, e.g. choices('material')."""
     return sorted(catalogue()[CATEGORIES[field]])
 
 
 def spec(field: str, name: str) -> dict:
-    """The data-file entry of one component, e.g. spec('servo', 'mg996r')."""
+    """Returns the data-file entry of one component, e.g. spec('servo', 'mg996r')."""
     table = catalogue()[CATEGORIES[field]]
     if name not in table:
         raise ValueError(f"{field}: unknown choice {name!r}; choose one of {', '.join(sorted(table))}")
@@ -55,13 +55,15 @@ def spec(field: str, name: str) -> dict:
 
 
 def constant(section: str, key: str) -> float:
-    """A scalar from an unnamed section, e.g. constant('cups', 'seal_tilt_deg')."""
+    """Returns a scalar from an unnamed section, e.g. constant('cups', 'seal_tilt_deg')."""
     return float(catalogue()[section][key])
 
 
 def bounds(field: str, name: str, key: str) -> tuple[float, float]:
-    """The range (low, high) a calibration may fit entry `name`'s `key` within: its `<key>_range`
-    in the data file, e.g. bounds('servo', 'mg996r', 'full_torque_error_deg')."""
+    """Returns the range (low, high) a calibration may fit entry `name`'s `key` within.
+
+    That is its `<key>_range` in the data file, e.g. bounds('servo', 'mg996r', 'full_torque_error_deg').
+    """
     entry = spec(field, name)
     span = entry.get(f"{key}_range")
     if span is None:
@@ -72,12 +74,14 @@ def bounds(field: str, name: str, key: str) -> tuple[float, float]:
 
 
 def apply_overlay(overlay: dict, source: str) -> None:
-    """Writes overlay[table][name][key] = value over the data file for the rest of the process
-    (a calibration.toml's `[overlay]`; `source` names it in overlay_record). Every key must
-    already be a number in the data file, so a typo cannot add a number nobody reads.
+    """Writes overlay[table][name][key] = value over the data file for the rest of the process.
+
+    The overlay is a calibration.toml's `[overlay]`; `source` names it in overlay_record. Every key
+    must already be a number in the data file, so a typo cannot add a number nobody reads.
 
     Apply it before anything is simulated: numbers read inside compiled functions (unnamed
-    sections such as [cups]) are fixed when those compile."""
+    sections such as [cups]) are fixed when those compile.
+    """
     data = catalogue()
     for table, entries in overlay.items():
         for name, values in _mapping(table, entries).items():
@@ -98,7 +102,7 @@ def apply_overlay(overlay: dict, source: str) -> None:
 
 
 def read_toml(path) -> dict:
-    """A TOML file's tables, or a one-line ValueError naming the file."""
+    """Reads a TOML file's tables, or raises a one-line ValueError naming the file."""
     try:
         with open(path, "rb") as f:
             return tomllib.load(f)
@@ -107,7 +111,7 @@ def read_toml(path) -> dict:
 
 
 def load_overlay(path) -> None:
-    """apply_overlay of a calibration file's `[overlay]` (`wallbot calibrate` writes it)."""
+    """Applies a calibration file's `[overlay]` (`wallbot calibrate` writes it) through apply_overlay."""
     data = read_toml(path)
     if not data.get("overlay"):
         raise ValueError(f"{path}: no [overlay] to apply (a calibration whose fit did not reproduce the runs "
@@ -116,21 +120,25 @@ def load_overlay(path) -> None:
 
 
 def overlay_record() -> list[dict]:
-    """The overlays applied in this process (source, a digest of the values, the values): [] for
-    the data file as shipped."""
+    """Returns the overlays applied in this process (source, a digest of the values, the values).
+
+    It is [] for the data file as shipped.
+    """
     return list(_APPLIED)
 
 
 def reset() -> None:
-    """The data file as shipped again: every overlay dropped (a test that applied one)."""
+    """Restores the data file as shipped: every overlay dropped (a test that applied one)."""
     catalogue.cache_clear()
     _APPLIED.clear()
 
 
 @contextlib.contextmanager
 def extended(field: str, entries: dict[str, dict]) -> Iterator[None]:
-    """Adds entries (name -> entry) to `field`'s table while the block runs, then removes them:
-    candidate components of a calibration's batch, each a design may name."""
+    """Adds entries (name -> entry) to `field`'s table while the block runs, then removes them.
+
+    They are candidate components of a calibration's batch, each a design may name.
+    """
     table = catalogue()[CATEGORIES[field]]
     taken = sorted(set(entries) & set(table))
     if taken:

@@ -56,7 +56,7 @@ CANDIDATE_INCLINATIONS_DEG = (0.0, 30.0, 45.0, 60.0, 90.0, 135.0, 180.0)  # extr
 
 
 def require_toolbox() -> None:
-    """ValueError unless mujoco.sysid and its needs (the `calibrate` extra) import here."""
+    """Raises ValueError unless mujoco.sysid and its needs (the `calibrate` extra) import here."""
     if not hasattr(sysid, "optimize"):
         raise ValueError("calibration needs mujoco's system-identification toolbox: pip install -e '.[calibrate]'")
 
@@ -93,8 +93,10 @@ class Measured(NamedTuple):
 
 
 def read_measured(folder) -> Measured:
-    """MEASURED_DIR/runs.toml and the CSV files it names (docs/calibration.md); ValueError naming
-    the file and the key on bad input."""
+    """Reads MEASURED_DIR/runs.toml and the CSV files it names (docs/calibration.md).
+
+    Bad input raises a ValueError naming the file and the key.
+    """
     path = Path(folder) / RUNS_TOML
     if not path.exists():
         raise ValueError(f"{folder}: no {RUNS_TOML} (the measured runs' index; docs/calibration.md)")
@@ -189,15 +191,19 @@ class Knob:
     per: tuple[str, str] | None = None
 
     def scale(self) -> float:
+        """Returns the constant the fitted value is `per` (1 where `per` is None)."""
         return 1.0 if self.per is None else components.constant(*self.per)
 
     def entry(self, design: Design) -> str:
+        """Returns the data-file entry the estimate replaces for `design`, as 'table.name.key'."""
         return f"{components.CATEGORIES[self.field]}.{getattr(design, self.field)}.{self.key}"
 
     def nominal(self, design: Design) -> float:
+        """Returns the estimate's data-file value for `design`, in fitted units (times scale())."""
         return self.scale() * float(components.spec(self.field, getattr(design, self.field))[self.key])
 
     def bounds(self, design: Design) -> tuple[float, float]:
+        """Returns the range (low, high) the estimate may be fitted within for `design`, in fitted units."""
         low, high = components.bounds(self.field, getattr(design, self.field), self.key)
         return self.scale() * low, self.scale() * high
 
@@ -233,8 +239,10 @@ KNOBS = {
 
 
 def parameters(design: Design, names) -> sysid.ParameterDict:
-    """The sysid parameters of the estimates `names` (KNOBS) for `design`, at their data-file
-    values, bounded by the data file's ranges for them."""
+    """Returns the sysid parameters of the estimates `names` (KNOBS) for `design`.
+
+    They start at their data-file values, bounded by the data file's ranges for them.
+    """
     require_toolbox()
     unknown = [n for n in names if n not in KNOBS]
     if unknown or not names:
@@ -254,8 +262,10 @@ def parameters(design: Design, names) -> sysid.ParameterDict:
 
 @contextlib.contextmanager
 def candidates(design: Design, names: list[str], columns: np.ndarray):
-    """Designs (one per row of `columns` (C, len(names)), values of the estimates `names`), each
-    naming its own copy of the data-file entries those values replace, while the block runs."""
+    """Yields designs, one per row of `columns` (C, len(names)) of values of the estimates `names`.
+
+    Each names its own copy of the data-file entries those values replace, while the block runs.
+    """
     entries: dict[str, dict[str, dict]] = {}
     chosen = []
     for c, values in enumerate(np.asarray(columns, float)):
@@ -287,8 +297,19 @@ class Outcome(NamedTuple):
 
 
 def simulate(design: Design, names: list[str], columns: np.ndarray, runs, duration_s: float, evaluate) -> Outcome:
-    """Every run (inclination, heading) of every candidate (rows of `columns`) in one engine call,
-    a trace row every step. evaluate: an engine's simulate_batch."""
+    """Simulates every run of every candidate in one engine call, a trace row every step.
+
+    Args:
+        design: the prototype's design.
+        names: the estimates the columns give, keys of KNOBS.
+        columns: the candidates' values of the estimates (C, len(names)).
+        runs: the runs to simulate (their inclination and heading).
+        duration_s: each run's length, s.
+        evaluate: an engine's simulate_batch.
+
+    Returns:
+        The Outcome: travel (m) and current (A), (C, R, n) each, the time (n,), and each metric (C, R).
+    """
     headings = sorted({r.heading_deg for r in runs})
     angles = sorted({r.inclination_deg for r in runs})
     cfg = RunConfig(duration_s=duration_s, trace_every=1)
@@ -310,21 +331,24 @@ def simulate(design: Design, names: list[str], columns: np.ndarray, runs, durati
 def synthesize(design: Design, truth: dict[str, float], runs: list[tuple[str, float, float]], duration_s: float,
                noise: tuple[float, float], rng: np.random.Generator, evaluate, sample_hz: float = 50.0
                ) -> tuple[Measured, dict]:
-    """The measurements of a synthetic prototype: `design` whose estimates are `truth` (KNOBS
-    name -> value), run as `runs` (name, inclination, heading) for duration_s, sampled at
-    sample_hz with Gaussian noise (travel m, current A: one standard deviation a sample).
+    """Measures a synthetic prototype: `design` whose estimates are `truth`, run as `runs`.
+
+    Each run lasts duration_s, sampled at sample_hz with Gaussian noise (travel m, current A: one
+    standard deviation a sample).
 
     Args:
         design: the design as built.
-        truth: the hidden values of the estimates.
-        runs: the runs to measure.
+        truth: the hidden values of the estimates (KNOBS name -> value).
+        runs: the runs to measure (name, inclination, heading).
         duration_s: each run's length.
         noise: the sensors' noise.
         rng: draws the noise.
         evaluate: the engine.
         sample_hz: the sensors' sample rate.
 
-    Returns (Measured, the runs' metrics (metric -> (R,)) without noise)."""
+    Returns:
+        (Measured, the runs' metrics (metric -> (R,)) without noise).
+    """
     every = max(1, int(round(1.0 / (sample_hz * spec.TIMESTEP_S))))
     placeholder = np.zeros(1)
     asked = [Run(name, float(a), float(h), placeholder, placeholder, placeholder) for name, a, h in runs]
@@ -347,6 +371,7 @@ class Rollouts:
         self.engine_calls = 0
 
     def outcome(self, columns: np.ndarray) -> Outcome:
+        """Returns the Outcome of the candidates `columns`, simulated once and kept for the next few asks."""
         key = np.asarray(columns, float).tobytes()
         if key not in self.kept:
             if len(self.kept) >= 4:  # the optimiser's current point, its Jacobian and a trial step
@@ -356,7 +381,7 @@ class Rollouts:
         return self.kept[key]
 
     def verdicts(self, columns: np.ndarray) -> np.ndarray:
-        """(C, R): whether the robot falls or a cup peels, each run of each candidate."""
+        """Returns (C, R) whether the robot falls or a cup peels, each run of each candidate."""
         metrics = self.outcome(columns).metrics
         return np.asarray(metrics["fell"], bool) | np.asarray(metrics["peeled"], bool)
 
@@ -385,16 +410,16 @@ class Bins(NamedTuple):
     sigma: np.ndarray  # (b, 2) the stated noise of one sample over the root of the bin's samples
 
     def features(self, means: np.ndarray) -> np.ndarray:
-        """The compared numbers of bin means (b, 2): travel since the first bin (b - 1,), then current (b,)."""
+        """Returns the compared numbers of bin means (b, 2): travel since the first bin (b - 1,), then current (b,)."""
         return np.concatenate([means[1:, 0] - means[0, 0], means[:, 1]])
 
     def split(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Features (..., f) -> (travel (..., b - 1), current (..., b))."""
+        """Splits features (..., f) into (travel (..., b - 1), current (..., b))."""
         return values[..., : len(self.centres) - 1], values[..., len(self.centres) - 1:]
 
 
 def bin_means(edges: np.ndarray, t: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Means (b, k) of values (n, k) sampled at t (n,) in bins [edges[i], edges[i+1]), and counts (b,)."""
+    """Returns means (b, k) of values (n, k) sampled at t (n,) in bins [edges[i], edges[i+1]), and counts (b,)."""
     where = np.digitize(t, edges) - 1
     inside = (where >= 0) & (where < len(edges) - 1)
     counts = np.bincount(where[inside], minlength=len(edges) - 1)
@@ -403,7 +428,14 @@ def bin_means(edges: np.ndarray, t: np.ndarray, values: np.ndarray) -> tuple[np.
 
 
 def run_bins(run: Run, measured: Measured, duration_s: float, bin_s: float) -> Bins:
-    """The bins of `run` from START_S to its last sample within the simulated duration."""
+    """Returns the bins of `run` from START_S to its last sample within the simulated duration.
+
+    Args:
+        run: the measured run.
+        measured: the measured runs (their stated noise).
+        duration_s: the simulated duration, s.
+        bin_s: a bin's length, s.
+    """
     end = min(float(run.time_s[-1]), duration_s)
     edges = START_S + bin_s * np.arange(int(np.floor((end - START_S) / bin_s + 1e-9)) + 1)
     values = np.stack([run.travel_m, run.current_a], 1)
@@ -424,7 +456,7 @@ class Jitter(NamedTuple):
     current_var: float  # A^2
 
     def covariance(self, bins: Bins) -> np.ndarray:
-        """(f, f) covariance of the run's features (Bins.features)."""
+        """Returns the (f, f) covariance of the run's features (Bins.features)."""
         b = len(bins.centres)
         steps = np.arange(1, b)
         return _blocks(self.travel_step_var * np.minimum.outer(steps, steps), self.current_var * np.eye(b))
@@ -442,19 +474,42 @@ JITTER_REPLICAS = 8
 
 def jitter(rollouts: Rollouts, x: np.ndarray, low: np.ndarray, high: np.ndarray, bins: list[Bins],
            replicas: int = JITTER_REPLICAS) -> list[Jitter]:
-    """Each run's Jitter at the estimates x, from `replicas` runs a JITTER_STEP apart (one engine call)."""
+    """Measures each run's Jitter at the estimates x from `replicas` runs a JITTER_STEP apart (one engine call).
+
+    Args:
+        rollouts: the engine calls, cached.
+        x: the estimates (p,).
+        low: their ranges' low ends (p,).
+        high: their ranges' high ends (p,).
+        bins: each run's bins.
+        replicas: runs to measure the jitter from.
+    """
     columns = jitter_columns(x, low, high, replicas)
     out = rollouts.outcome(columns)
     return [run_jitter(out, k, b, range(len(columns))) for k, b in enumerate(bins)]
 
 
 def jitter_columns(x: np.ndarray, low: np.ndarray, high: np.ndarray, replicas: int) -> np.ndarray:
-    """(replicas, p) estimates a JITTER_STEP of their ranges about x (seeded)."""
+    """Returns (replicas, p) estimates a JITTER_STEP of their ranges about x (seeded).
+
+    Args:
+        x: the estimates (p,).
+        low: their ranges' low ends (p,).
+        high: their ranges' high ends (p,).
+        replicas: rows to return.
+    """
     return x + JITTER_STEP * (high - low) * np.random.default_rng(0).uniform(-1.0, 1.0, (replicas, len(x)))
 
 
 def run_jitter(out: Outcome, k: int, b: Bins, rows) -> Jitter:
-    """Run k's Jitter over the candidates `rows` of `out` (jitter_columns)."""
+    """Measures run k's Jitter over the candidates `rows` of `out` (jitter_columns).
+
+    Args:
+        out: the Outcome of the jitter candidates.
+        k: the run's index.
+        b: the run's bins.
+        rows: the candidates of `out` to measure over.
+    """
     feats = np.stack([b.features(bin_means(b.edges, out.time_s, np.stack([out.travel_m[c, k], out.current_a[c, k]],
                                                                             1))[0]) for c in rows])
     travel, current = b.split(feats)
@@ -463,8 +518,10 @@ def run_jitter(out: Outcome, k: int, b: Bins, rows) -> Jitter:
 
 
 def whitening(b: Bins, j: Jitter) -> tuple[np.ndarray, np.ndarray]:
-    """(L, L^-1 J L^-T): the Cholesky factor L of a run's features' covariance (the stated noise
-    of its bins, and twice the jitter J: Residual) and the jitter whitened by it."""
+    """Returns (L, L^-1 J L^-T): the Cholesky factor L of a run's features' covariance, and J whitened by it.
+
+    The covariance is the stated noise of its bins and twice the jitter J (Residual).
+    """
     measured = _blocks(np.diag(b.sigma[1:, 0] ** 2) + b.sigma[0, 0] ** 2, np.diag(b.sigma[:, 1] ** 2))
     chol = np.linalg.cholesky(measured + 2 * j.covariance(b))
     inner = np.linalg.solve(chol, j.covariance(b))
@@ -482,7 +539,7 @@ class Residual:
         self.use(scatter)
 
     def use(self, scatter: list[Jitter]) -> None:
-        """Whiten with the runs' jitter `scatter` (one per run)."""
+        """Whitens with the runs' jitter `scatter` (one per run)."""
         self.scatter = scatter
         self.chol, self.whitened_jitter = zip(*(whitening(b, j) for b, j in zip(self.bins, scatter)))
 
@@ -498,15 +555,18 @@ class Residual:
                 sysid.TimeSeries(b.centres, b.measured, measured.signal_mapping))
 
     def split(self, run: int, res: np.ndarray) -> tuple[float, float]:
-        """(travel, current) RMS of run `run`'s whitened residual: 1 is the expected noise."""
+        """Returns the (travel, current) RMS of run `run`'s whitened residual: 1 is the expected noise."""
         travel, current = self.bins[run].split(res)
         return float(np.sqrt(np.mean(travel ** 2))), float(np.sqrt(np.mean(current ** 2)))
 
 
 def sequences(design: Design, measured: Measured, duration_s: float) -> list:
-    """One sysid.ModelSequences per run: the run's MjSpec (the MuJoCo C scene at its inclination,
-    its two signals as user sensors, its index as a numeric), the gait as its control (the
-    export's gait.csv), the start state and the measured samples."""
+    """Builds one sysid.ModelSequences per run.
+
+    Each holds the run's MjSpec (the MuJoCo C scene at its inclination, its two signals as user
+    sensors, its index as a numeric), the gait as its control (the export's gait.csv), the start
+    state and the measured samples.
+    """
     out = []
     n = int(round(duration_s / spec.TIMESTEP_S))
     for k, run in enumerate(measured.runs):
@@ -542,13 +602,14 @@ class Estimate(NamedTuple):
 
     @property
     def interval(self) -> tuple[float, float]:
-        """Its 95 % interval: value +- half_width, or its whole range where the runs leave it open."""
+        """Returns its 95 % interval: value +- half_width, or its whole range where the runs leave it open."""
         if not self.identified:
             return self.low, self.high
         return self.value - self.half_width, self.value + self.half_width
 
     @property
     def at_bound(self) -> bool:
+        """Tells whether the value lies within 0.1 % of its range from a bound."""
         return min(self.value - self.low, self.high - self.value) <= 1e-3 * (self.high - self.low)
 
 
@@ -562,6 +623,7 @@ class RunFit(NamedTuple):
 
     @property
     def worst(self) -> float:
+        """Returns the larger of the travel and the current RMS."""
         return max(self.travel_rms, self.current_rms)
 
 
@@ -588,8 +650,10 @@ class Calibration(NamedTuple):
 
     @property
     def overlay(self) -> dict:
-        """The fitted values as a data-file overlay (table -> entry -> key -> value); {} when the
-        model cannot reproduce the runs."""
+        """Returns the fitted values as a data-file overlay (table -> entry -> key -> value).
+
+        It is {} when the model cannot reproduce the runs.
+        """
         out: dict = {}
         if not self.reproduces:
             return out
@@ -609,8 +673,9 @@ class FitOptions(NamedTuple):
 
 def calibrate(design: Design, measured: Measured, names: list[str], evaluate, options: FitOptions = FitOptions()
               ) -> Calibration:
-    """Fits the estimates `names` (KNOBS) of `design` to the measured runs from their data-file
-    values, with the engine `evaluate` (an engine's simulate_batch that returns trace rows).
+    """Fits the estimates `names` (KNOBS) of `design` to the measured runs from their data-file values.
+
+    The engine `evaluate` is an engine's simulate_batch that returns trace rows.
 
     Args:
         design: the prototype's design (as it was built).
@@ -687,9 +752,12 @@ def _reproduced(residual: Residual, k: int, res: np.ndarray) -> bool:
 
 
 def gentler(jacobian: Jacobian, x: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(J (n, p), steps (p,)) for the intervals: each column the gentler of the forward and the
-    backward difference. A slope that changes across the fit measures a kink or a cliff on one
-    side (the robot slides back, or all but falls); the gentler side bounds what the runs tell."""
+    """Returns (J (n, p), steps (p,)) for the intervals: each column the gentler of the two differences.
+
+    The forward and the backward difference: a slope that changes across the fit measures a kink or
+    a cliff on one side (the robot slides back, or all but falls); the gentler side bounds what the
+    runs tell.
+    """
     forward = jacobian(x, r)
     ahead = jacobian.steps
     backward = jacobian(x, r, back=True)
@@ -698,13 +766,15 @@ def gentler(jacobian: Jacobian, x: np.ndarray, r: np.ndarray) -> tuple[np.ndarra
 
 
 def fd_steps(x: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
-    """The finite-difference step of each estimate: FD_FRACTION of its range, away from the nearer bound."""
+    """Returns the finite-difference step of each estimate: FD_FRACTION of its range, away from the nearer bound."""
     return FD_FRACTION * (high - low) * np.where(np.ravel(x) > 0.5 * (low + high), -1.0, 1.0)
 
 
 def back_steps(x: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
-    """fd_steps the other way, toward the nearer bound, as far as it allows (a step shorter than a
-    quarter of fd_steps' is taken forward instead)."""
+    """Returns fd_steps the other way, toward the nearer bound, as far as it allows.
+
+    A step shorter than a quarter of fd_steps' is taken forward instead.
+    """
     ahead = fd_steps(x, low, high)
     room = np.clip(np.ravel(x) - ahead, low, high) - np.ravel(x)
     return np.where(np.abs(room) >= 0.25 * np.abs(ahead), room, ahead)
@@ -741,17 +811,20 @@ class Jacobian:
 
 
 def information(rows: np.ndarray, step: np.ndarray, whitened_jitter) -> np.ndarray:
-    """(p, p) J^T J of whitened finite-difference rows (n, p), less what the jitter of their two
-    runs each adds: trace(whitened jitter) (1 + d_ij) / (h_i h_j) (intervals)."""
+    """Returns the (p, p) J^T J of whitened finite-difference rows (n, p), less what the jitter adds.
+
+    What the jitter of their two runs each adds: trace(whitened jitter) (1 + d_ij) / (h_i h_j) (intervals).
+    """
     c = sum(float(np.trace(w)) for w in whitened_jitter)
     return rows.T @ rows - c * (1.0 + np.eye(len(step))) / np.outer(step, step)
 
 
 def intervals(res_star: list[np.ndarray], jac: np.ndarray, step: np.ndarray, residual: Residual,
               low: np.ndarray, high: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(covariance (p, p), 95 % half-widths (p,), identified (p,)): the toolbox's intervals
-    (sysid.calculate_intervals) on what the runs tell beyond the model's jitter and the data
-    file's ranges.
+    """Returns (covariance (p, p), 95 % half-widths (p,), identified (p,)) of the estimates.
+
+    They are the toolbox's intervals (sysid.calculate_intervals) on what the runs tell beyond the
+    model's jitter and the data file's ranges.
 
     Each finite difference of `jac` (steps `step`) spans two runs' jitter, so J^T J overstates the
     information by c (1 + d_ij) / (h_i h_j), c the trace of the whitened jitter (Residual); the fit's
@@ -766,7 +839,8 @@ def intervals(res_star: list[np.ndarray], jac: np.ndarray, step: np.ndarray, res
         jac: whitened Jacobian (n, p) at the fit.
         step: its finite-difference steps (p,).
         residual: the fit's Residual (its whitened jitter).
-        low, high: the estimates' ranges (p,)."""
+        low, high: the estimates' ranges (p,).
+    """
     g = (1.0 + np.eye(len(step))) / np.outer(step, step)
     s2 = _variance(res_star, len(step))
     moved = sum(float(r @ w @ r) for r, w in zip(res_star, residual.whitened_jitter))
@@ -776,7 +850,7 @@ def intervals(res_star: list[np.ndarray], jac: np.ndarray, step: np.ndarray, res
 
 
 def pinned(cov: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
-    """(p,) the runs at least halve each estimate's spread over its range (sd range / sqrt 12)."""
+    """Tells (p,) whether the runs at least halve each estimate's spread over its range (sd range / sqrt 12)."""
     return np.sqrt(np.diag(cov)) < 0.5 * (high - low) / np.sqrt(12.0)
 
 
@@ -788,10 +862,16 @@ def _variance(res_star: list[np.ndarray], p: int) -> float:
 
 def posterior(info: np.ndarray, s2: float, low: np.ndarray, high: np.ndarray, moved: np.ndarray | None = None
               ) -> np.ndarray:
-    """(p, p) covariance of the estimates from the runs' information `info` (its negative part,
-    noise, dropped), the residual variance s2 and the ranges as a uniform prior; `moved`: the
-    variance the jitter adds to where the fit stops (intervals), through the same gain, so that
-    the ranges bound it along what the runs leave open."""
+    """Returns the (p, p) covariance of the estimates from the runs' information and the ranges as a prior.
+
+    Args:
+        info: the runs' information (p, p); its negative part, noise, is dropped.
+        s2: the residual variance.
+        low: the ranges' low ends (p,), a uniform prior with `high`.
+        high: the ranges' high ends (p,).
+        moved: the variance the jitter adds to where the fit stops (intervals), (p, p), through the
+            same gain, so that the ranges bound it along what the runs leave open; None for none.
+    """
     lam, vec = np.linalg.eigh(info)
     gain = np.linalg.inv(vec @ np.diag(np.clip(lam, 0.0, None)) @ vec.T + s2 * np.diag(12.0 / (high - low) ** 2))
     return s2 * gain + (0.0 if moved is None else gain @ moved @ gain)
@@ -826,11 +906,12 @@ def _event_mismatches(run: Run, metrics: dict, k: int, measured: Measured) -> tu
 def suggest(design: Design, measured: Measured, estimates, jac: tuple[np.ndarray, np.ndarray], res_star,
             residual: Residual, evaluate, duration_s: float, bin_s: float, replicas: int = JITTER_REPLICAS
             ) -> tuple[Suggestion, ...]:
-    """Each extra climb (up-slope, at a CANDIDATE_INCLINATIONS_DEG not measured, where the robot
-    stays on the wall) simulated at the fitted values, a finite-difference step each way and
-    `replicas` jitter runs, with the measured runs' sample rate and noise: what its rows, the
-    gentler difference of each estimate as the intervals take them (gentler), whitened by its own
-    jitter, would leave of the correlations and intervals. One engine call.
+    """Suggests extra climbs: what each would leave of the correlations and intervals (one engine call).
+
+    Each extra climb (up-slope, at a CANDIDATE_INCLINATIONS_DEG not measured, where the robot stays
+    on the wall) is simulated at the fitted values, a finite-difference step each way and `replicas`
+    jitter runs, with the measured runs' sample rate and noise: its rows, the gentler difference of
+    each estimate as the intervals take them (gentler), whitened by its own jitter, join the fit's.
 
     Args:
         design: the design.
@@ -842,7 +923,8 @@ def suggest(design: Design, measured: Measured, estimates, jac: tuple[np.ndarray
         evaluate: the engine.
         duration_s: the runs' length.
         bin_s: the bins' length.
-        replicas: the jitter runs at each angle."""
+        replicas: the jitter runs at each angle.
+    """
     angles = [a for a in CANDIDATE_INCLINATIONS_DEG if a not in {r.inclination_deg for r in measured.runs}]
     x = np.array([e.value for e in estimates])
     low, high = np.array([e.low for e in estimates]), np.array([e.high for e in estimates])
@@ -936,6 +1018,7 @@ class FrontShift(NamedTuple):
     table: list[dict]  # designs.csv rows on the calibrated numbers
 
     def sentence(self) -> str:
+        """Says in a sentence which front designs stay on the front, which leave it and which join it."""
         return (f"on the calibrated numbers {len(self.stay)} of the {len(self.stay) + len(self.leave)} front designs "
                 f"of {self.folder} stay on the front ({_ids(self.stay)}), {len(self.leave)} leave it "
                 f"({_ids(self.leave)}) and {len(self.join)} join it ({_ids(self.join)})")
@@ -946,9 +1029,10 @@ def _ids(ids: list[int]) -> str:
 
 
 def front_shift(folder, config, evaluate) -> FrontShift:
-    """Re-runs every design of a results folder (designs.csv; `config`, its config.json:
-    config.of_folder) on the numbers in force (apply the overlay first) and compares the front
-    with the folder's."""
+    """Re-runs every design of a results folder on the numbers in force and compares the front with the folder's.
+
+    The folder's designs.csv, with `config` its config.json (config.of_folder); apply the overlay first.
+    """
     folder = Path(folder)
     before = [tables.typed(r) for r in tables.read_csv(folder / "designs.csv")]
     candidates = [sweep.candidate({f: d[f] for f in FIELD_TYPES}, config.mission) for d in before]
@@ -966,5 +1050,5 @@ def front_shift(folder, config, evaluate) -> FrontShift:
 
 
 def write_front(out_dir, shift: FrontShift, config) -> None:
-    """The re-run folder's designs.csv beside calibration.toml."""
+    """Writes the re-run folder's designs.csv beside calibration.toml."""
     files.write_atomic(Path(out_dir) / "designs.csv", tables.to_csv(shift.table, tables.columns(config)[1]))

@@ -86,10 +86,11 @@ class Limit(NamedTuple):
     name: str
 
     def holds(self, value: float) -> bool:
+        """Tells whether `value` keeps the limit (its comparison `sense` with `limit`)."""
         return {"<": operator.lt, "<=": operator.le, ">=": operator.ge}[self.sense](value, self.limit)
 
     def headroom(self, value: float) -> float:
-        """How far inside the limit `value` is, as a share of the limit (< 0 outside; inf for a limit of 0)."""
+        """Returns how far inside the limit `value` is, as a share of the limit (< 0 outside; inf for a limit of 0)."""
         if self.limit == 0:
             return math.inf if self.holds(value) else -math.inf
         share = value / self.limit - 1.0
@@ -117,7 +118,7 @@ class Constraints:
     climb_height_per_charge_at_least_m: float = 0.0  # a mission requirement; 0: none
 
     def limits(self) -> list[Limit]:
-        """The numeric limits a feasible row keeps (the flags aside: fall, peel, reach)."""
+        """Returns the numeric limits a feasible row keeps (the flags aside: fall, peel, reach)."""
         out = [Limit("peak_torque_ratio", "<", self.peak_torque_ratio_below, "stalled"),
                Limit("min_adhesion_margin", ">=", self.adhesion_margin_at_least, "adhesion margin"),
                Limit("min_shear_margin", ">=", self.shear_margin_at_least, "shear margin"),
@@ -134,9 +135,11 @@ class Constraints:
         return out
 
     def violations(self, row: dict) -> list[str]:
-        """Names of the constraints that one simulated row (metric -> value) breaks. A run that fell or
-        measured nothing has no rates or margins (None or NaN): its reason says so once, not once per
-        undefined limit; elsewhere an undefined value breaks its constraint."""
+        """Names the constraints that one simulated row (metric -> value) breaks.
+
+        A run that fell or measured nothing has no rates or margins (None or NaN): its reason says so
+        once, not once per undefined limit; elsewhere an undefined value breaks its constraint.
+        """
         broken = []
         if not row["finite"]:
             broken.append("not finite")
@@ -178,11 +181,11 @@ class SweepConfig:
 
     @property
     def varied(self) -> tuple[str, ...]:
-        """The fields that vary, in Design field order."""
+        """Returns the fields that vary, in Design field order."""
         return tuple(f for f in FIELD_TYPES if f in self.ranges or f in self.choices)
 
     def to_dict(self) -> dict:
-        """Plain data (JSON-ready): what identifies a sweep in its manifest and on resume."""
+        """Returns plain data (JSON-ready): what identifies a sweep in its manifest and on resume."""
         data = asdict(self)
         data["inclinations_deg"] = list(self.inclinations_deg)
         data["ranges"] = {k: list(v) for k, v in self.ranges.items()}
@@ -206,7 +209,7 @@ def load(path) -> SweepConfig:
 
 
 def parse(data: dict) -> SweepConfig:
-    """A SweepConfig from the TOML's mapping, or ValueError naming the first bad key."""
+    """Builds a SweepConfig from the TOML's mapping, or raises ValueError naming the first bad key."""
     _known_keys("", data, _TOP_KEYS)
     missing = [k for k in _REQUIRED if k not in data]
     if missing:
@@ -243,7 +246,7 @@ def parse(data: dict) -> SweepConfig:
 
 
 def of_folder(folder) -> SweepConfig:
-    """The config a results folder of `wallbot sweep` or `wallbot search` was made with (config.json)."""
+    """Reads the config a results folder of `wallbot sweep` or `wallbot search` was made with (config.json)."""
     stamp = Path(folder) / "config.json"
     if not stamp.exists():
         raise ValueError(f"{folder}: no config.json; not a results folder of wallbot sweep or search")
@@ -320,11 +323,14 @@ def _check_designs(ranges: dict, fixed: dict, legs=()) -> None:
 
 
 def check_duration(config: SweepConfig) -> None:
-    """ValueError unless duration_s measures a whole gait cycle after the warm-up for the fixed design,
-    for each end of each range and each choice with it, and on each mission leg (fold.check_duration:
-    its one line names the shortest duration that does); a sampled design slower still gets rows
-    "not measured". Run by run_sweep and run_search before anything is simulated, not by `parse`:
-    it starts JAX, which a multi-host sweep must initialise first (engines/distributed.py)."""
+    """Raises ValueError unless duration_s measures a whole gait cycle after the warm-up.
+
+    That for the fixed design, for each end of each range and each choice with it, and on each
+    mission leg (fold.check_duration: its one line names the shortest duration that does); a sampled
+    design slower still gets rows "not measured". Run by run_sweep and run_search before anything is
+    simulated, not by `parse`: it starts JAX, which a multi-host sweep must initialise first
+    (engines/distributed.py).
+    """
     from wallbot_mjx.engines import fold
 
     base = Design.from_dict(config.fixed)

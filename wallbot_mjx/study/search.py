@@ -49,8 +49,10 @@ ROBUST_RESULTS_CSV = "robust_results.csv"
 
 
 def default_method(designs: int) -> str:
-    """The method of DEFAULT_METHODS for a search of `designs` designs (the benchmark's budgets:
-    one simulation a design)."""
+    """Returns the method of DEFAULT_METHODS for a search of `designs` designs.
+
+    The benchmark's budgets chose them, one simulation a design.
+    """
     return [name for start, name in DEFAULT_METHODS if designs >= start][-1]
 
 
@@ -79,18 +81,20 @@ class SearchOptions:
 
     @property
     def batch(self) -> int:
-        """Designs per generation, for every method: the es generation's size, so that methods
-        compared at one setting see the same batches."""
+        """Returns the designs per generation, for every method: the es generation's size.
+
+        So methods compared at one setting see the same batches.
+        """
         return self.members * (2 * self.pairs + 1)
 
     @property
     def variants(self) -> int:
-        """Simulations per design: 1, or the nominal design and its perturbed variants."""
+        """Returns the simulations per design: 1, or the nominal design and its perturbed variants."""
         return 1 + (robust.PERTURBED_VARIANTS if self.robust else 0)
 
 
 def method(options: SearchOptions):
-    """The Method of options.method."""
+    """Returns the Method of options.method."""
     name = options.method
     if name == "es":
         return es_method(options.members, options.pairs, options.sigma, options.learning_rate)
@@ -119,6 +123,7 @@ class Evaluator:
 
     @property
     def simulations(self) -> int:
+        """Returns the simulations of the designs so far, their perturbed variants included."""
         return self.designs * (1 + len(self.signs))
 
     def __call__(self, generation: int, points: list[dict]) -> list[dict]:
@@ -177,21 +182,30 @@ class Evaluator:
         return len(stored)
 
     def table(self, text: list[dict]) -> list[dict]:
-        """designs.csv rows of result rows: the nominal ones, or the worst case over the variants."""
+        """Returns designs.csv rows of result rows: the nominal ones, or the worst case over the variants."""
         rows = [tables.typed(r) for r in text]
         return worst_case(variant_tables(rows, 1 + len(self.signs), self.config), self.config)
 
 
 def sweep_fields(point: dict, legs=()) -> dict:
-    """A point's design fields as results.csv writes them (the validated design's, where it is valid)."""
+    """Returns a point's design fields as results.csv writes them (the validated design's, where it is valid)."""
     return {f: tables.csv_cell(v) for f, v in sweep.candidate(point, legs).fields.items()}
 
 
 def run_search(config: SweepConfig, out_dir, options: SearchOptions = SearchOptions(), *, evaluate,
                runner: sweep.Runner = sweep.run_local) -> list[dict]:
-    """Searches (or resumes a search of) the design space of `config` with the engine `evaluate`
-    (an engine's simulate_batch) into out_dir, each generation's chunks run by `runner`
-    (sweep.run_local, or a cluster.Cluster); returns the Pareto front (rows of pareto.csv)."""
+    """Searches (or resumes a search of) the design space of `config` into out_dir; returns the Pareto front.
+
+    Args:
+        config: the sweep file's design space, climbs and constraints.
+        out_dir: the results folder; a search there is resumed.
+        options: the method and its settings, the budget, --robust.
+        evaluate: the engine, an engine's simulate_batch.
+        runner: runs each generation's chunks (sweep.run_local, or a cluster.Cluster).
+
+    Returns:
+        The rows of pareto.csv.
+    """
     if options.robust and config.mission:
         raise ValueError("robust: a mission sweep is not searched robustly yet; its legs fix the climb angles")
     if options.method in ("es", "tpe-es"):
@@ -232,19 +246,21 @@ def run_search(config: SweepConfig, out_dir, options: SearchOptions = SearchOpti
 
 
 def variant_columns(config: SweepConfig) -> tuple[str, ...]:
-    """The columns of a search's result rows: results.csv's and the variant (0: the nominal design)."""
+    """Returns the columns of a search's result rows: results.csv's and the variant (0: the nominal design)."""
     return (*tables.columns(config)[0], "variant")
 
 
 def variant_tables(rows: list[dict], count: int, config: SweepConfig) -> list[list[dict]]:
-    """designs.csv-style tables of typed variant_columns(config) rows, one per variant 0..count-1."""
+    """Splits typed variant_columns(config) rows into designs.csv-style tables, one per variant 0..count-1."""
     return [tables.designs([r for r in rows if r["variant"] == v], config) for v in range(count)]
 
 
 def worst_case(per_variant: list[list[dict]], config: SweepConfig) -> list[dict]:
-    """Each design's row over its variants (tables of the same designs in the same order): the
-    nominal design's fields, every metric at its worst, feasible only if every variant is,
-    ranked again."""
+    """Returns each design's row over its variants, ranked again.
+
+    The variants are tables of the same designs in the same order; a row has the nominal design's
+    fields, every metric at its worst, and is feasible only if every variant is.
+    """
     table = []
     for group in zip(*per_variant):
         row = dict(group[0])
@@ -262,9 +278,16 @@ def worst_case(per_variant: list[list[dict]], config: SweepConfig) -> list[dict]
 
 def evaluate_variants(points: list[dict], signs: np.ndarray, config: SweepConfig, evaluate,
                       first_id: int = 0, runner: sweep.Runner = sweep.run_local) -> list[dict]:
-    """variant_columns(config) rows (as CSV text) of every point and its variants at config's angles,
-    the points numbered from first_id; in batches of at most config.chunk_size designs, run by
-    `runner` (all at once on a cluster)."""
+    """Simulates every point and its variants at config's angles; returns variant_columns(config) rows (CSV text).
+
+    Args:
+        points: the points to simulate (design fields).
+        signs: the variants' perturbation signs (variants, 6), robust.corner_signs(); none for nominal only.
+        config: the sweep's config (angles, chunk_size, mission).
+        evaluate: the engine, an engine's simulate_batch.
+        first_id: the first point's design_id; the others are numbered on from it.
+        runner: runs the batches of at most config.chunk_size designs (all at once on a cluster).
+    """
     count = 1 + len(signs)
     candidates = [sweep.candidate(v, config.mission) for p in points for v in robust.variants(p, signs)]
     shape = min(config.chunk_size, len(candidates))
@@ -277,9 +300,20 @@ def evaluate_variants(points: list[dict], signs: np.ndarray, config: SweepConfig
 
 def reevaluate(front: list[dict], config: SweepConfig, evaluate, out_dir,
                runner: sweep.Runner = sweep.run_local) -> list[dict]:
-    """Runs every front design (designs.csv rows) nominal and perturbed at the config's angles and
-    the unseen ones; writes robustness_results.csv (every run) and robustness.csv (per design);
-    returns the rows of robustness.csv."""
+    """Runs every front design nominal and perturbed at the config's angles and the unseen ones.
+
+    Writes robustness_results.csv (every run) and robustness.csv (per design).
+
+    Args:
+        front: the front designs (designs.csv rows).
+        config: the sweep's config.
+        evaluate: the engine, an engine's simulate_batch.
+        out_dir: the folder to write the two files in.
+        runner: runs the batches (sweep.run_local, or a cluster.Cluster).
+
+    Returns:
+        The rows of robustness.csv.
+    """
     signs = robust.corner_signs()
     unseen = tuple(a for a in robust.UNSEEN_INCLINATIONS_DEG if a not in config.inclinations_deg)
     wide = dataclasses.replace(config, inclinations_deg=config.inclinations_deg + unseen)
@@ -314,7 +348,7 @@ def reevaluate(front: list[dict], config: SweepConfig, evaluate, out_dir,
 
 
 def reevaluate_folder(folder, evaluate) -> list[dict]:
-    """reevaluate() of the front of a results folder (its pareto.csv), written into the folder."""
+    """Runs reevaluate() on the front of a results folder (its pareto.csv), written into the folder."""
     config = of_folder(folder)
     front = [tables.typed(r) for r in tables.read_csv(Path(folder) / "pareto.csv")]
     return reevaluate(front, config, evaluate, folder)

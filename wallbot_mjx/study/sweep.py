@@ -54,7 +54,7 @@ class Candidate(NamedTuple):
 
 
 def candidate(point: dict, legs: tuple[mission.Leg, ...] = ()) -> Candidate:
-    """A sampled point as a design, or why it is none (invalid, or invalid on a mission leg)."""
+    """Validates a sampled point as a design, or says why it is none (invalid, or invalid on a mission leg)."""
     try:
         design = Design.from_dict(point)
     except ValueError as err:
@@ -77,7 +77,7 @@ class ChunkJob(NamedTuple):
     shape: int
 
     def rows(self, evaluate) -> list[dict]:
-        """The job's results.csv rows (chunk_rows) with the engine `evaluate`."""
+        """Simulates the job's results.csv rows (chunk_rows) with the engine `evaluate`."""
         return chunk_rows(self.ids, self.candidates, self.config, evaluate, self.shape)
 
 
@@ -109,12 +109,18 @@ class DamagedChunkWarning(UserWarning):
 
 
 def run_sweep(config: SweepConfig, out_dir, evaluate, runner: Runner = run_local) -> list[dict] | None:
-    """Runs (or resumes) this process's chunks of the sweep into out_dir; returns the rows of
-    designs.csv, or None while chunks of other hosts (distributed.my_chunks) are missing.
+    """Runs (or resumes) this process's chunks of the sweep into out_dir.
 
-    evaluate is an engine's simulate_batch: (designs, inclinations_deg, RunConfig) ->
-    (dict of metric -> (n_designs, n_inclinations) arrays, trace); runner runs the chunks
-    (run_local, or a cluster.Cluster)."""
+    Args:
+        config: the sweep.
+        out_dir: the results folder, shared by every host.
+        evaluate: an engine's simulate_batch: (designs, inclinations_deg, RunConfig) ->
+            (dict of metric -> (n_designs, n_inclinations) arrays, trace).
+        runner: runs the chunks (run_local, or a cluster.Cluster).
+
+    Returns:
+        The rows of designs.csv, or None while chunks of other hosts (distributed.my_chunks) are missing.
+    """
     started = time.perf_counter()
     sweep_config.check_duration(config)
     candidates = [candidate(p, config.mission) for p in sampling.points(config)]
@@ -184,7 +190,7 @@ class ChunkRecord(NamedTuple):
 
 
 def record_path(path: Path) -> Path:
-    """The record of chunk file `path`: chunk_NNNNN.json beside chunk_NNNNN.csv."""
+    """Returns the record of chunk file `path`: chunk_NNNNN.json beside chunk_NNNNN.csv."""
     return path.with_suffix(".json")
 
 
@@ -218,9 +224,11 @@ def _trusted(path: Path, ids: range, config: SweepConfig) -> bool:
 
 
 def chunk_damage(path: Path, ids: range, config: SweepConfig) -> str | None:
-    """Why chunk file `path` of candidates `ids` is not what the sweep wrote (its columns, its rows,
-    its design ids, a cell that is no number, or bytes that differ from its record's SHA-256), or
-    None where it is sound."""
+    """Says why chunk file `path` of candidates `ids` is not what the sweep wrote, or None where it is sound.
+
+    The reasons: its columns, its rows, its design ids, a cell that is no number, or bytes that
+    differ from its record's SHA-256.
+    """
     data = path.read_bytes()
     record = _record(path)
     if record is not None and record.sha256 == _sha256(data):
@@ -266,7 +274,15 @@ def _claim(out: Path, config: SweepConfig) -> None:
 
 
 def chunk_rows(ids: range, candidates: list[Candidate], config: SweepConfig, evaluate, shape: int) -> list[dict]:
-    """results.csv rows of candidates `ids`: the valid ones simulated in one batch of `shape`."""
+    """Returns results.csv rows of candidates `ids`: the valid ones simulated in one batch of `shape`.
+
+    Args:
+        ids: the candidates' ids (indices into `candidates`).
+        candidates: the sweep's candidates, by id.
+        config: the sweep (duration, inclinations, constraints, mission).
+        evaluate: an engine's simulate_batch.
+        shape: the batch's size in designs, padded with the first valid one.
+    """
     valid = [i for i in ids if candidates[i].design is not None]
     metrics = {}
     if valid:
@@ -299,7 +315,7 @@ SUMMARY_ROWS = 10
 
 
 def summary(table: list[dict], config: SweepConfig) -> str:
-    """The best designs as a text table: the front, best first, and the baseline."""
+    """Formats the best designs as a text table: the front, best first, and the baseline."""
     best = pareto.front(table, config.objectives)[:SUMMARY_ROWS]
     shown = best + [d for d in table if d["design_id"] == 0 and d not in best]
     figures = [*mission.MISSION_METRICS] if config.mission else ["climb_speed_m_s", "mean_power_w", "energy_per_m_j"]

@@ -98,7 +98,7 @@ DESIGN_COLUMNS = ("design_id", *FIELD_TYPES, *METRICS, "feasible", "pareto_rank"
 
 
 def columns(config: SweepConfig) -> tuple[tuple[str, ...], tuple[str, ...]]:
-    """(results.csv, designs.csv) columns: a mission's add each leg's and the mission's figures."""
+    """Returns the (results.csv, designs.csv) columns: a mission's add each leg's and the mission's figures."""
     if not config.mission:
         return RESULT_COLUMNS, DESIGN_COLUMNS
     at = RESULT_COLUMNS.index("feasible")
@@ -110,8 +110,16 @@ INVALID = "invalid design: "
 
 def result_rows(design_id: int, point: dict, inclinations, metrics: dict | None, invalid: str | None,
                 constraints: Constraints) -> list[dict]:
-    """One design's rows of results.csv; metrics maps each metric to its (n_inclinations,) values,
-    or is None for a design that failed validation with the message `invalid`."""
+    """Returns one design's rows of results.csv, one per inclination, each with its feasibility and reason.
+
+    Args:
+        design_id: the design's id.
+        point: its design fields (name -> value).
+        inclinations: the climb angles, degrees (n_inclinations,).
+        metrics: each metric's (n_inclinations,) values, or None for a design that failed validation.
+        invalid: the validation's message where metrics is None.
+        constraints: what a feasible row keeps.
+    """
     rows = []
     for i, angle in enumerate(inclinations):
         row = {"design_id": design_id, "inclination_deg": angle, **point}
@@ -127,7 +135,7 @@ def result_rows(design_id: int, point: dict, inclinations, metrics: dict | None,
 
 
 def typed(row: dict) -> dict:
-    """A row read back from CSV (all strings) with its cells as numbers, booleans or None."""
+    """Converts a row read back from CSV (all strings): its cells become numbers, booleans or None."""
     out = {}
     for key, text in row.items():
         if key == "reason":
@@ -146,7 +154,7 @@ def typed(row: dict) -> dict:
 
 
 def designs(rows: list[dict], config: SweepConfig) -> list[dict]:
-    """designs.csv from the typed rows of results.csv, with Pareto ranks among feasible designs."""
+    """Builds designs.csv from the typed rows of results.csv, with Pareto ranks among feasible designs."""
     by_design: dict[int, list[dict]] = {}
     for row in rows:
         by_design.setdefault(row["design_id"], []).append(row)
@@ -159,7 +167,7 @@ def designs(rows: list[dict], config: SweepConfig) -> list[dict]:
 
 
 def rank(table: list[dict], config: SweepConfig) -> list[dict]:
-    """The table with each feasible design's Pareto rank over config.objectives (None if infeasible)."""
+    """Ranks the table: each feasible design's Pareto rank over config.objectives (None if infeasible)."""
     for d in table:
         d["pareto_rank"] = None
     feasible = [d for d in table if d["feasible"]]
@@ -183,7 +191,7 @@ def _design(design_id: int, rows: list[dict], how: str) -> dict:
 
 
 def aggregate(values: list, worse: str | None, how: str):
-    """One metric's values combined as WORSE[metric] (`worse`) and the aggregate `how` say."""
+    """Combines one metric's values as WORSE[metric] (`worse`) and the aggregate `how` say."""
     if worse in ("true", "false"):
         known = [v for v in values if v is not None]  # None: `crossed` where the obstacle was not reached
         return (any(known) if worse == "true" else all(known)) if known else None
@@ -206,6 +214,7 @@ def _reason(rows: list[dict]) -> str:
 
 
 def to_csv(rows: list[dict], columns) -> str:
+    """Writes rows as CSV text with a header of `columns`, each cell csv_cell's."""
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(columns)
@@ -214,13 +223,13 @@ def to_csv(rows: list[dict], columns) -> str:
 
 
 def read_csv(path) -> list[dict]:
-    """The rows of a CSV file, or of a gzipped one (name ending .gz)."""
+    """Reads the rows of a CSV file, or of a gzipped one (name ending .gz)."""
     with (gzip.open if str(path).endswith(".gz") else open)(path, "rt", newline="") as f:
         return list(csv.DictReader(f))
 
 
 def csv_cell(value) -> str:
-    """A CSV cell: exact, so that a table read back gives the values written."""
+    """Formats a CSV cell: exact, so that a table read back gives the values written."""
     if value is None:
         return ""
     if isinstance(value, (bool, np.bool_)):
@@ -229,8 +238,11 @@ def csv_cell(value) -> str:
 
 
 def display(value) -> str:
-    """A cell for a person (terminal tables, Markdown reports): 4 significant digits; "–" for
-    no value (not simulated, undefined after a fall: None or NaN; infinite, as metrics.json writes it)."""
+    """Formats a cell for a person (terminal tables, Markdown reports): 4 significant digits.
+
+    "–" for no value (not simulated, undefined after a fall: None or NaN; infinite, as metrics.json
+    writes it).
+    """
     if value is None or (isinstance(value, (float, np.floating)) and not np.isfinite(value)):
         return "–"
     if isinstance(value, (bool, np.bool_)):
@@ -243,7 +255,7 @@ def display(value) -> str:
 
 
 def text_table(header: list[str], rows: list[list]) -> str:
-    """Right-aligned columns of display() cells, for the terminal."""
+    """Lays out display() cells in right-aligned columns, for the terminal."""
     cells = [[display(c) for c in row] for row in rows]
     widths = [max([len(h)] + [len(r[j]) for r in cells]) for j, h in enumerate(header)]
     lines = ["  ".join(h.rjust(w) for h, w in zip(header, widths))]
@@ -251,12 +263,19 @@ def text_table(header: list[str], rows: list[list]) -> str:
 
 
 def design_from_row(row: dict) -> Design:
-    """A design from a CSV row of a results folder (extra columns are metrics, ignored)."""
+    """Builds a design from a CSV row of a results folder (extra columns are metrics, ignored)."""
     return Design.from_dict({k: v for k, v in row.items() if k in FIELD_TYPES})
 
 
 def write_tables(out: Path, result_text_rows: list[dict], table: list[dict], config: SweepConfig) -> None:
-    """results.csv (rows as read from the chunks), designs.csv and pareto.csv."""
+    """Writes results.csv (rows as read from the chunks), designs.csv and pareto.csv.
+
+    Args:
+        out: the results folder.
+        result_text_rows: results.csv's rows as read from the chunks (CSV text).
+        table: designs.csv's rows (typed, ranked).
+        config: the sweep (its columns and objectives).
+    """
     results, design_columns = columns(config)
     files.write_atomic(out / "results.csv", to_csv(result_text_rows, results))
     files.write_atomic(out / "designs.csv", to_csv(table, design_columns))
@@ -267,8 +286,14 @@ PACKAGES = ("wallbot_mjx", "jax", "jaxlib", "mujoco", "mujoco-mjx", "numpy", "sc
 
 
 def write_manifest(out: Path, config: SweepConfig, timings: dict, **sections) -> None:
-    """manifest.json: what made the folder (config, versions, commit, device), its timings and any
-    further `sections` (a sweep's: every chunk's record)."""
+    """Writes manifest.json: what made the folder (config, versions, commit, device) and its timings.
+
+    Args:
+        out: the results folder.
+        config: the sweep.
+        timings: the run's timings and counts (wall_s, the engine, designs or simulations computed).
+        **sections: further manifest entries (a sweep's: every chunk's record).
+    """
     import jax
 
     device = jax.devices()[0]
@@ -286,9 +311,11 @@ def write_manifest(out: Path, config: SweepConfig, timings: dict, **sections) ->
 
 
 def calibration_stamp() -> dict:
-    """{"calibration": the overlays over the data file (components.overlay_record)} where any is
-    applied, else {}: a results folder's manifest and config.json carry it, so a run on calibrated
-    numbers never resumes, or is resumed by, one on others."""
+    """Returns {"calibration": the overlays over the data file (components.overlay_record)} where any is applied.
+
+    Else {}: a results folder's manifest and config.json carry it, so a run on calibrated numbers
+    never resumes, or is resumed by, one on others.
+    """
     record = components.overlay_record()
     return {"calibration": record} if record else {}
 
