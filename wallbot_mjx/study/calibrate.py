@@ -191,7 +191,7 @@ class Knob:
     per: tuple[str, str] | None = None
 
     def scale(self) -> float:
-        """Returns the constant the fitted value is `per` (1 where `per` is None)."""
+        """Returns the factor from the entry's value to the fitted value: the constant `per` names, or 1."""
         return 1.0 if self.per is None else components.constant(*self.per)
 
     def entry(self, design: Design) -> str:
