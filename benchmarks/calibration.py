@@ -64,46 +64,67 @@ def one(design: Design, truth: dict[str, float], measured, evaluate) -> dict:
     fitted = {e.name: e.value for e in cal.estimates}
     nominal = {e.name: e.nominal for e in cal.estimates}
     truth_60, fit_60, nominal_60 = (predict(design, v, evaluate) for v in (truth, fitted, nominal))
-    error = lambda got: {k: abs(got[k] / truth_60[k] - 1.0) for k in KEYS}  # noqa: E731
+    error = lambda got: {k: abs(got[k] / truth_60[k] - 1.0) for k in KEYS}
     # mm/s: near a stall 3 % is a few um/s
     return {
-        "truth": truth, "fitted": fitted, "interval_95": {e.name: list(e.interval) for e in cal.estimates},
+        "truth": truth,
+        "fitted": fitted,
+        "interval_95": {e.name: list(e.interval) for e in cal.estimates},
         "identified": {e.name: e.identified for e in cal.estimates},
         "covered": {e.name: bool(e.interval[0] <= truth[e.name] <= e.interval[1]) for e in cal.estimates},
-        "correlation": np.round(cal.correlation, 3).tolist(), "reproduces": cal.reproduces,
+        "correlation": np.round(cal.correlation, 3).tolist(),
+        "reproduces": cal.reproduces,
         "runs": {r.name: [round(r.travel_rms, 3), round(r.current_rms, 3)] for r in cal.runs},
-        "held_out_truth": truth_60, "held_out_fitted": fit_60, "held_out_nominal": nominal_60,
-        "held_out_error": error(fit_60), "held_out_error_nominal": error(nominal_60),
+        "held_out_truth": truth_60,
+        "held_out_fitted": fit_60,
+        "held_out_nominal": nominal_60,
+        "held_out_error": error(fit_60),
+        "held_out_error_nominal": error(nominal_60),
         "held_out_speed_error_mm_s": 1e3 * abs(fit_60["climb_speed_m_s"] - truth_60["climb_speed_m_s"]),
-        "findings": list(cal.findings), "fit_s": round(seconds, 1), "engine_calls": cal.toolbox["engine_calls"]}
+        "findings": list(cal.findings),
+        "fit_s": round(seconds, 1),
+        "engine_calls": cal.toolbox["engine_calls"],
+    }
 
 
 def spread(values) -> dict:
     """Median, 95th percentile and largest of `values`; NaN (a model fell at the held-out angle): infinite."""
     a = np.nan_to_num(np.asarray(values, float), nan=np.inf)
-    return {"median": round(float(np.median(a)), 3), "p95": round(float(np.percentile(a, 95)), 3),
-            "max": round(float(np.max(a)), 3)}
+    return {
+        "median": round(float(np.median(a)), 3),
+        "p95": round(float(np.percentile(a, 95)), 3),
+        "max": round(float(np.max(a)), 3),
+    }
 
 
 def summary(draws: list[dict], rejected: int) -> dict:
     pairs = [(d, n) for d in draws for n in ESTIMATES]
     identified = [(d, n) for d, n in pairs if d["identified"][n]]
-    rate = lambda sel: round(sum(d["covered"][n] for d, n in sel) / len(sel), 3) if sel else None  # noqa: E731
+    rate = lambda sel: round(sum(d["covered"][n] for d, n in sel) / len(sel), 3) if sel else None
     within = [all(d["held_out_error"][k] <= WITHIN for k in KEYS) for d in draws]
     errors = {k: np.array([d["held_out_error"][k] for d in draws]) for k in KEYS}
     nominal = {k: np.array([d["held_out_error_nominal"][k] for d in draws]) for k in KEYS}
     return {
-        "draws": len(draws), "rejected_draws": rejected, "reproduced": sum(d["reproduces"] for d in draws),
-        "coverage_identified": rate(identified), "identified_pairs": len(identified),
+        "draws": len(draws),
+        "rejected_draws": rejected,
+        "reproduced": sum(d["reproduces"] for d in draws),
+        "coverage_identified": rate(identified),
+        "identified_pairs": len(identified),
         "coverage_all_with_ranges": rate(pairs),
         "coverage_by_estimate": {n: rate([(d, m) for d, m in identified if m == n]) for n in ESTIMATES},
         "identified_by_estimate": {n: sum(d["identified"][n] for d in draws) for n in ESTIMATES},
-        "held_out_within_3pct": sum(within), "held_out_error_pct": {k: spread(100 * errors[k]) for k in KEYS},
+        "held_out_within_3pct": sum(within),
+        "held_out_error_pct": {k: spread(100 * errors[k]) for k in KEYS},
         "held_out_error_pct_nominal": {k: spread(100 * nominal[k]) for k in KEYS},
         "held_out_speed_error_mm_s": spread([d["held_out_speed_error_mm_s"] for d in draws]),
-        "held_out_misses": [{"truth_speed_mm_s": round(1e3 * d["held_out_truth"]["climb_speed_m_s"], 3),
-                             "error_pct": {k: round(100 * v, 2) for k, v in d["held_out_error"].items()}}
-                            for d, ok in zip(draws, within) if not ok],
+        "held_out_misses": [
+            {
+                "truth_speed_mm_s": round(1e3 * d["held_out_truth"]["climb_speed_m_s"], 3),
+                "error_pct": {k: round(100 * v, 2) for k, v in d["held_out_error"].items()},
+            }
+            for d, ok in zip(draws, within)
+            if not ok
+        ],
         "fit_s_median": float(np.median([d["fit_s"] for d in draws])),
     }
 
@@ -114,15 +135,26 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--engine", default="mujoco_c")
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/calibration.json"))
-    parser.add_argument("--resume", action="store_true",
-                        help="continue the run in --out: its draws, rejected draws and the generator's state")
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the run in --out: its draws, rejected draws and the generator's state",
+    )
     args = parser.parse_args()
     evaluate = engines.choose(args.engine)
     design = Design.baseline()
     rng = np.random.default_rng(args.seed)
     draws, rejected = [], 0
-    setup = {"estimates": ESTIMATES, "fitted_runs": FITTED, "held_out": HELD_OUT, "duration_s": DURATION_S,
-             "noise_travel_m_current_a": NOISE, "sample_hz": SAMPLE_HZ, "seed": args.seed, "engine": args.engine}
+    setup = {
+        "estimates": ESTIMATES,
+        "fitted_runs": FITTED,
+        "held_out": HELD_OUT,
+        "duration_s": DURATION_S,
+        "noise_travel_m_current_a": NOISE,
+        "sample_hz": SAMPLE_HZ,
+        "seed": args.seed,
+        "engine": args.engine,
+    }
     if args.resume:
         done = json.loads(args.out.read_text())
         if json.loads(json.dumps(setup)) != done["setup"]:
@@ -131,18 +163,32 @@ def main() -> None:
         rng.bit_generator.state = done["rng_state"]
     while len(draws) < args.draws:
         truth = draw(rng, design)
-        measured, metrics = calibrate.synthesize(design, truth, list(FITTED), DURATION_S, NOISE, rng, evaluate,
-                                                 SAMPLE_HZ)
+        measured, metrics = calibrate.synthesize(
+            design, truth, list(FITTED), DURATION_S, NOISE, rng, evaluate, SAMPLE_HZ
+        )
         if not (climbs(metrics) and climbs(predict(design, truth, evaluate))):
             rejected += 1
             print(f"draw {truth}: does not climb, drawn again", flush=True)
             continue
         draws.append(one(design, truth, measured, evaluate))
         d = draws[-1]
-        print(f"draw {len(draws)}: truth {truth} fitted {d['fitted']} covered {d['covered']} identified "
-              f"{d['identified']} held-out error {d['held_out_error']} ({d['fit_s']} s)", flush=True)
-        args.out.write_text(json.dumps({"setup": setup, "summary": summary(draws, rejected), "draws": draws,
-                                        "rng_state": rng.bit_generator.state}, indent=1) + "\n")
+        print(
+            f"draw {len(draws)}: truth {truth} fitted {d['fitted']} covered {d['covered']} identified "
+            f"{d['identified']} held-out error {d['held_out_error']} ({d['fit_s']} s)",
+            flush=True,
+        )
+        args.out.write_text(
+            json.dumps(
+                {
+                    "setup": setup,
+                    "summary": summary(draws, rejected),
+                    "draws": draws,
+                    "rng_state": rng.bit_generator.state,
+                },
+                indent=1,
+            )
+            + "\n"
+        )
     print(json.dumps(summary(draws, rejected), indent=1))
 
 

@@ -80,6 +80,7 @@ def on_nodes(n_nodes: int, cores: int, args, evaluate) -> dict:
     every chunk size of the real sweep."""
     import ray
     from ray.cluster_utils import Cluster
+
     from helpers import fake_evaluate
 
     ray.cloudpickle.register_pickle_by_value(sys.modules["helpers"])  # the workers cannot import tests/
@@ -91,16 +92,21 @@ def on_nodes(n_nodes: int, cores: int, args, evaluate) -> dict:
         runner = cluster.Cluster(head.address)
         noop = dataclasses.replace(sweep_config(NOOP_TASKS, 1, args.duration), name="noop")
         free = against_local(noop, runner, fake_evaluate, args.repeats)
-        return {"ray_s_per_task": max(0.0, (free["warm_s"] - free["local_s"]) / NOOP_TASKS),
-                "chunks": {chunk: against_local(sweep_config(args.designs, chunk, args.duration), runner, evaluate,
-                                                args.repeats) for chunk in args.chunks}}
+        return {
+            "ray_s_per_task": max(0.0, (free["warm_s"] - free["local_s"]) / NOOP_TASKS),
+            "chunks": {
+                chunk: against_local(sweep_config(args.designs, chunk, args.duration), runner, evaluate, args.repeats)
+                for chunk in args.chunks
+            },
+        }
     finally:
         ray.shutdown()
         head.shutdown()
 
 
-def chunk_wall(designs: int, chunk: int, runs_per_design: int, steps: float, nodes: int, cores: int,
-               per_core: float, task_s: float) -> float:
+def chunk_wall(
+    designs: int, chunk: int, runs_per_design: int, steps: float, nodes: int, cores: int, per_core: float, task_s: float
+) -> float:
     """Seconds for `designs` in chunks of `chunk` on nodes x cores: rounds of one chunk per node, each
     chunk's runs on its node's cores (a run is one thread's), plus Ray's cost per task."""
     rounds = math.ceil(math.ceil(designs / chunk) / nodes)
@@ -108,8 +114,9 @@ def chunk_wall(designs: int, chunk: int, runs_per_design: int, steps: float, nod
     return rounds * (run_rounds * steps / per_core + task_s)
 
 
-def paper_estimate(per_core: float, task_s: float, startup_s: float, nodes: int = CLUSTER_NODES,
-                   cores: int = CLUSTER_CORES) -> dict:
+def paper_estimate(
+    per_core: float, task_s: float, startup_s: float, nodes: int = CLUSTER_NODES, cores: int = CLUSTER_CORES
+) -> dict:
     """Minutes of sweeps/full.toml and of a 100 000-simulation search on nodes x cores at `per_core`
     physics steps/s a core, task_s of Ray a task and startup_s once (the workers' imports and
     compile), at the best chunk size of powers of two; and on one node of those cores, locally."""
@@ -120,24 +127,33 @@ def paper_estimate(per_core: float, task_s: float, startup_s: float, nodes: int 
     walls = {c: chunk_wall(full.samples, c, angles, steps, nodes, cores, per_core, task_s) for c in sizes}
     best = min(walls, key=walls.get)
     total_steps = full.samples * angles * steps
-    out = {"full_toml": {
-        "physics_steps": total_steps,
-        "one_core_h": total_steps / per_core / 3600,
-        "one_node_min": total_steps / per_core / cores / 60,
-        "cluster_min_at_its_chunk_size_512": (walls[512] + startup_s) / 60,
-        "best_chunk_size": best, "cluster_min": (walls[best] + startup_s) / 60}}
+    out = {
+        "full_toml": {
+            "physics_steps": total_steps,
+            "one_core_h": total_steps / per_core / 3600,
+            "one_node_min": total_steps / per_core / cores / 60,
+            "cluster_min_at_its_chunk_size_512": (walls[512] + startup_s) / 60,
+            "best_chunk_size": best,
+            "cluster_min": (walls[best] + startup_s) / 60,
+        }
+    }
     search_steps = SEARCH_SIMULATION_S / spec.TIMESTEP_S
     out["search_100k"] = {"physics_steps": SEARCH_SIMULATIONS * search_steps}
     for batch in SEARCH_BATCHES:
         generations = math.ceil(SEARCH_SIMULATIONS / batch)
         host = batch * HOST_S_PER_DESIGN
-        by_chunk = {c: chunk_wall(batch, c, 1, search_steps, nodes, cores, per_core, task_s) for c in sizes if c <= batch}
+        by_chunk = {
+            c: chunk_wall(batch, c, 1, search_steps, nodes, cores, per_core, task_s) for c in sizes if c <= batch
+        }
         chunk = min(by_chunk, key=by_chunk.get)
         local = chunk_wall(batch, batch, 1, search_steps, 1, cores, per_core, 0.0)
         out["search_100k"][f"generations_of_{batch}"] = {
-            "generations": generations, "best_chunk_size": chunk, "host_s_per_generation": host,
+            "generations": generations,
+            "best_chunk_size": chunk,
+            "host_s_per_generation": host,
             "cluster_min": (generations * (by_chunk[chunk] + host) + startup_s) / 60,
-            "one_node_min": generations * (local + host) / 60}
+            "one_node_min": generations * (local + host) / 60,
+        }
     return out
 
 
@@ -154,11 +170,21 @@ def main() -> None:
     parser.add_argument("--designs", type=int, default=24)
     parser.add_argument("--chunks", type=int, nargs="+", default=[2, 6, 24], help="chunk sizes (designs)")
     parser.add_argument("--duration", type=float, default=2.0, help="seconds of each climb")
-    parser.add_argument("--nodes", type=int, nargs="+", default=[1, 2, 4],
-                        help="simulated nodes (those that do not divide the cores are left out)")
+    parser.add_argument(
+        "--nodes",
+        type=int,
+        nargs="+",
+        default=[1, 2, 4],
+        help="simulated nodes (those that do not divide the cores are left out)",
+    )
     parser.add_argument("--repeats", type=int, default=2, help="warm pairs (local, cluster); the fastest of each")
-    parser.add_argument("--estimate-only", nargs=3, type=float, metavar=("STEPS_PER_S_PER_CORE", "TASK_S", "STARTUP_S"),
-                        help="print the paper estimate from these figures (e.g. another machine's) and stop")
+    parser.add_argument(
+        "--estimate-only",
+        nargs=3,
+        type=float,
+        metavar=("STEPS_PER_S_PER_CORE", "TASK_S", "STARTUP_S"),
+        help="print the paper estimate from these figures (e.g. another machine's) and stop",
+    )
     parser.add_argument("--out", type=Path, help="JSON (default benchmarks/results/cluster_<cores>cores.json)")
     args = parser.parse_args()
     if args.estimate_only:
@@ -179,32 +205,49 @@ def main() -> None:
     # cost is 5 % of its chunk's
     design_s = len(quick.inclinations_deg) * 12.0 / spec.TIMESTEP_S / per_core / cores
     figures = {
-        "machine": {"cores": cores, "cpu": _cpu_name(), "date": time.strftime("%Y-%m-%d"),
-                    "load_average_1min_at_end": os.getloadavg()[0]},
-        "sweep": {"designs": args.designs, "angles": len(quick.inclinations_deg), "duration_s": args.duration,
-                  "physics_steps": steps, "repeats": args.repeats},
-        "first_local_run_s": compiled, "nodes": nodes,
+        "machine": {
+            "cores": cores,
+            "cpu": _cpu_name(),
+            "date": time.strftime("%Y-%m-%d"),
+            "load_average_1min_at_end": os.getloadavg()[0],
+        },
+        "sweep": {
+            "designs": args.designs,
+            "angles": len(quick.inclinations_deg),
+            "duration_s": args.duration,
+            "physics_steps": steps,
+            "repeats": args.repeats,
+        },
+        "first_local_run_s": compiled,
+        "nodes": nodes,
         "physics_steps_per_s_per_core": per_core,
         "ray_s_per_task": task_s,
         "startup_s": startup_s,
         "quick_toml_chunk_for_5_percent": math.ceil(task_s / (OVERHEAD_LIMIT * design_s)),
         "smallest_measured_chunk_under_5_percent": {
             n: min([c for c, run in on["chunks"].items() if run["overhead"] < OVERHEAD_LIMIT], default=None)
-            for n, on in nodes.items()},
+            for n, on in nodes.items()
+        },
         f"estimate_{CLUSTER_NODES}x{CLUSTER_CORES}": paper_estimate(per_core, task_s, startup_s),
     }
     out = args.out or HERE / "results" / f"cluster_{cores}cores.json"
     out.write_text(json.dumps(figures, indent=2) + "\n")
-    print(f"{cores} cores, {args.designs} designs x {len(quick.inclinations_deg)} angles x {args.duration:g} s; "
-          "seconds of the chunk loop: the cluster cold / warm / local warm, and the warm overhead")
+    print(
+        f"{cores} cores, {args.designs} designs x {len(quick.inclinations_deg)} angles x {args.duration:g} s; "
+        "seconds of the chunk loop: the cluster cold / warm / local warm, and the warm overhead"
+    )
     print("chunk  " + "  ".join(f"{n} node{'s' * (n > 1)}".ljust(30) for n in nodes))
     for c in args.chunks:
-        cells = [f"{r['cold_s']:6.2f} / {r['warm_s']:6.2f} / {r['local_s']:6.2f} {100 * r['overhead']:+5.1f}%"
-                 for r in (on["chunks"][c] for on in nodes.values())]
+        cells = [
+            f"{r['cold_s']:6.2f} / {r['warm_s']:6.2f} / {r['local_s']:6.2f} {100 * r['overhead']:+5.1f}%"
+            for r in (on["chunks"][c] for on in nodes.values())
+        ]
         print(f"{c:5d}  " + "  ".join(cells))
-    print(f"per core {per_core:,.0f} physics steps/s; Ray {1e3 * task_s:.1f} ms a task, {startup_s:.0f} s to start "
-          f"the workers; a quick.toml sweep's "
-          f"chunks of >= {figures['quick_toml_chunk_for_5_percent']} designs keep it under 5 %")
+    print(
+        f"per core {per_core:,.0f} physics steps/s; Ray {1e3 * task_s:.1f} ms a task, {startup_s:.0f} s to start "
+        f"the workers; a quick.toml sweep's "
+        f"chunks of >= {figures['quick_toml_chunk_for_5_percent']} designs keep it under 5 %"
+    )
     print(json.dumps(figures[f"estimate_{CLUSTER_NODES}x{CLUSTER_CORES}"], indent=2))
     print(f"figures in {out}")
 

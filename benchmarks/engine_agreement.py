@@ -42,8 +42,11 @@ def panel(n: int, seed: int):
 
 def verdicts(out: dict, config) -> dict:
     rows = [{m: out[m][i, j] for m in out} for i, j in itertools.product(*map(range, out["fell"].shape))]
-    return {"fell": out["fell"].ravel(), "peeled": out["peeled"].ravel(),
-            "feasible": np.array([not config.constraints.violations(r) for r in rows])}
+    return {
+        "fell": out["fell"].ravel(),
+        "peeled": out["peeled"].ravel(),
+        "feasible": np.array([not config.constraints.violations(r) for r in rows]),
+    }
 
 
 def compare(a: dict, b: dict, config) -> dict:
@@ -54,8 +57,12 @@ def compare(a: dict, b: dict, config) -> dict:
         x, y = a[key].ravel()[stayed], b[key].ravel()[stayed]
         rel = np.abs(y - x) / np.maximum(np.abs(x), floor)
         diffs[key] = {"max": float(rel.max()), "p95": float(np.percentile(rel, 95)), "median": float(np.median(rel))}
-    return {"runs": int(stayed.size), "on_the_wall_both": int(stayed.sum()),
-            **{f"{k}_flips": int(np.sum(va[k] != vb[k])) for k in va}, "relative_difference": diffs}
+    return {
+        "runs": int(stayed.size),
+        "on_the_wall_both": int(stayed.sum()),
+        **{f"{k}_flips": int(np.sum(va[k] != vb[k])) for k in va},
+        "relative_difference": diffs,
+    }
 
 
 def main() -> None:
@@ -73,10 +80,16 @@ def main() -> None:
         runs[name] = {k: np.asarray(v) for k, v in engines.get(name)(designs, ANGLES, cfg)[0].items()}
         seconds[name] = time.perf_counter() - start
         print(f"{name}: {len(designs)} designs x {len(ANGLES)} angles in {seconds[name]:.1f} s", flush=True)
-    result = {"designs": [d.to_dict() for d in designs], "angles": ANGLES, "seed": args.seed, "seconds": seconds,
-              "metrics": {name: {k: v.tolist() for k, v in out.items()} for name, out in runs.items()},
-              "comparisons": {f"{a} vs {b}": compare(runs[a], runs[b], config)
-                              for a, b in itertools.combinations(args.engines, 2)}}
+    result = {
+        "designs": [d.to_dict() for d in designs],
+        "angles": ANGLES,
+        "seed": args.seed,
+        "seconds": seconds,
+        "metrics": {name: {k: v.tolist() for k, v in out.items()} for name, out in runs.items()},
+        "comparisons": {
+            f"{a} vs {b}": compare(runs[a], runs[b], config) for a, b in itertools.combinations(args.engines, 2)
+        },
+    }
     for pair, row in result["comparisons"].items():
         print(pair, json.dumps(row))
     if args.out:

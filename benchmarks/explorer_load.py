@@ -34,8 +34,16 @@ from wallbot_mjx.study import search, sweep, tables
 
 CHROMIUM = "/usr/bin/chromium"
 # Flags that run Chromium headless on a closed network (no sandbox as root, no GPU: SwiftShader WebGL).
-CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                  "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+CHROMIUM_FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
 VIEWPORT = {"width": 1500, "height": 1000}
 STALL_NM = {"mg996r": 1.1, "ds3218": 2.0, "ax12a": 1.5}  # synthetic: the order of the data file's, not its values
 BATTERY_WH = {"lipo_3s_1300": 14.4, "lipo_3s_2200": 24.4, "lipo_3s_5000": 55.5, "liion_3s2p_18650": 72.0}
@@ -65,22 +73,55 @@ def synthetic_evaluate(designs, inclinations_deg, cfg):
     endurance = battery_wh * 3600 * 0.8 / power
     n, m = len(designs), angle.size
     out = {key: np.zeros((n, m), np.float32) for key in METRICS}
-    out.update({key: np.broadcast_to(value, (n, m)).astype(np.float32) for key, value in {
-        "climb_speed_m_s": speed, "speed_m_s": speed, "mean_power_w": power, "servo_power_w": power - 14,
-        "pump_power_w": 4 * col("n_pumps"), "electronics_power_w": 1.5, "energy_per_m_j": power / advance,
-        "cost_of_transport": power / (weight * advance), "slip_m": 0.001 / np.maximum(shear, 0.1),
-        "peak_torque_ratio": ratio, "min_adhesion_margin": np.minimum(shear, pull_off) * 0.8,
-        "min_shear_margin": shear, "min_pull_off_margin": pull_off, "rms_torque_ratio": ratio * 1.3,
-        "time_above_continuous_s": np.where(ratio * 1.3 > 1.0, 60.0, 0.0), "servo_current_peak_a": ratio * 20,
-        "servo_current_rms_a": ratio * 9, "regulator_peak_ratio": ratio * 20 / 30,
-        "regulator_continuous_ratio": ratio * 9 / 15, "battery_current_peak_a": ratio * 6 + 2,
-        "battery_current_ratio": (ratio * 6 + 2) / 40, "endurance_s": endurance,
-        "climb_height_per_charge_m": endurance * np.maximum(speed, 0), "mass_kg": mass, "cup_force_n": cup_force,
-        "max_payload_kg": np.maximum(np.minimum(shear, pull_off) / 2 - 1, 0) * mass,
-        "cycle_period_s": col("period_s"), "measured_s": 8.0, "crossing_time_s": np.nan, "crossing_delay_s": np.nan,
-    }.items()})
-    out.update({key: np.broadcast_to(value, (n, m)).copy() for key, value in {
-        "fell": fell, "peeled": pull_off < 1.2, "reachable": links < 0.33, "finite": True, "crossed": True}.items()})
+    out.update(
+        {
+            key: np.broadcast_to(value, (n, m)).astype(np.float32)
+            for key, value in {
+                "climb_speed_m_s": speed,
+                "speed_m_s": speed,
+                "mean_power_w": power,
+                "servo_power_w": power - 14,
+                "pump_power_w": 4 * col("n_pumps"),
+                "electronics_power_w": 1.5,
+                "energy_per_m_j": power / advance,
+                "cost_of_transport": power / (weight * advance),
+                "slip_m": 0.001 / np.maximum(shear, 0.1),
+                "peak_torque_ratio": ratio,
+                "min_adhesion_margin": np.minimum(shear, pull_off) * 0.8,
+                "min_shear_margin": shear,
+                "min_pull_off_margin": pull_off,
+                "rms_torque_ratio": ratio * 1.3,
+                "time_above_continuous_s": np.where(ratio * 1.3 > 1.0, 60.0, 0.0),
+                "servo_current_peak_a": ratio * 20,
+                "servo_current_rms_a": ratio * 9,
+                "regulator_peak_ratio": ratio * 20 / 30,
+                "regulator_continuous_ratio": ratio * 9 / 15,
+                "battery_current_peak_a": ratio * 6 + 2,
+                "battery_current_ratio": (ratio * 6 + 2) / 40,
+                "endurance_s": endurance,
+                "climb_height_per_charge_m": endurance * np.maximum(speed, 0),
+                "mass_kg": mass,
+                "cup_force_n": cup_force,
+                "max_payload_kg": np.maximum(np.minimum(shear, pull_off) / 2 - 1, 0) * mass,
+                "cycle_period_s": col("period_s"),
+                "measured_s": 8.0,
+                "crossing_time_s": np.nan,
+                "crossing_delay_s": np.nan,
+            }.items()
+        }
+    )
+    out.update(
+        {
+            key: np.broadcast_to(value, (n, m)).copy()
+            for key, value in {
+                "fell": fell,
+                "peeled": pull_off < 1.2,
+                "reachable": links < 0.33,
+                "finite": True,
+                "crossed": True,
+            }.items()
+        }
+    )
     out["min_attached_cups"] = np.full((n, m), 3, np.int32)
     return out, None
 
@@ -128,18 +169,22 @@ def brush(page, axis: int, low: float = 0.25, high: float = 0.6) -> list:
     page.mouse.down()
     page.mouse.move(x, box["y"] + high * box["height"], steps=10)
     page.mouse.up()
-    page.wait_for_function(f"document.getElementById('parcoords').data[0].dimensions[{axis}].constraintrange",
-                           timeout=300_000)
+    page.wait_for_function(
+        f"document.getElementById('parcoords').data[0].dimensions[{axis}].constraintrange", timeout=300_000
+    )
     return page.evaluate(f"document.getElementById('parcoords').data[0].dimensions[{axis}].constraintrange")
 
 
 def click_design(page, design_id: int) -> None:
     """Clicks design `design_id`'s point on the front, where the page drew it."""
     page.locator("#front").scroll_into_view_if_needed()
-    point = page.evaluate("""id => {
+    point = page.evaluate(
+        """id => {
         const L = document.getElementById('front')._fullLayout, i = idIndex.get(id);
         return [L.xaxis._offset + L.xaxis.l2p(col[S.x][i]), L.yaxis._offset + L.yaxis.l2p(col[S.y][i])];
-    }""", design_id)
+    }""",
+        design_id,
+    )
     box = page.locator("#front .main-svg").first.bounding_box()
     page.mouse.click(box["x"] + point[0], box["y"] + point[1])
     page.wait_for_function(f"document.getElementById('card-title')?.dataset.design === '{design_id}'", timeout=300_000)
@@ -166,19 +211,27 @@ def measure(folder: Path) -> dict:
         clicked = time.perf_counter() - tick
         tick = time.perf_counter()
         low, high = brush(page, 0)
-        page.wait_for_function("Number(document.getElementById('count').dataset.count) < "
-                               f"{len(designs)}", timeout=300_000)
+        page.wait_for_function(
+            f"Number(document.getElementById('count').dataset.count) < {len(designs)}", timeout=300_000
+        )
         brushed = time.perf_counter() - tick
         count = int(page.locator("#count").get_attribute("data-count"))
         first = search.config_of(folder).varied[0]  # the first axis
         in_csv = sum(low <= float(d[first]) * explorer.unit(first).factor <= high for d in designs)
         page.screenshot(path=str(folder / "explorer.png"), full_page=True)
         browser.close()
-    return {"folder": str(folder), "designs": len(designs), "build_s": round(built, 2),
-            "html_mb": round(html.stat().st_size / 1e6, 2), "load_s": round(loaded, 2),
-            "click_to_card_s": round(clicked, 2),
-            "brush_to_count_s": round(brushed, 2), "highlighted": count, "highlighted_in_csv": in_csv,
-            "console_errors": errors}
+    return {
+        "folder": str(folder),
+        "designs": len(designs),
+        "build_s": round(built, 2),
+        "html_mb": round(html.stat().st_size / 1e6, 2),
+        "load_s": round(loaded, 2),
+        "click_to_card_s": round(clicked, 2),
+        "brush_to_count_s": round(brushed, 2),
+        "highlighted": count,
+        "highlighted_in_csv": in_csv,
+        "console_errors": errors,
+    }
 
 
 def main() -> None:
@@ -188,8 +241,10 @@ def main() -> None:
     args = parser.parse_args()
     out = Path(args.out)
     rows = []
-    for folder, make in ((out / "full-synthetic", make_full),
-                         (out / f"search-{args.designs}", lambda p: make_search(p, args.designs))):
+    for folder, make in (
+        (out / "full-synthetic", make_full),
+        (out / f"search-{args.designs}", lambda p: make_search(p, args.designs)),
+    ):
         tick = time.perf_counter()
         folder = make(folder)
         name = folder.name

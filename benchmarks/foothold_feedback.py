@@ -32,15 +32,19 @@ def main() -> None:
     for i, design in enumerate(front):
         row = {"design": design.to_dict(), "inclinations_deg": stamp["inclinations_deg"]}
         for j, label in enumerate(("open_loop", "feedback")):
-            row[label] = {k: np.asarray(out[k][2 * i + j]).tolist() for k in
-                          ("climb_speed_m_s", "mean_power_w", "peak_torque_ratio", "min_adhesion_margin", "fell")}
+            row[label] = {
+                k: np.asarray(out[k][2 * i + j]).tolist()
+                for k in ("climb_speed_m_s", "mean_power_w", "peak_torque_ratio", "min_adhesion_margin", "fell")
+            }
         commanded = design.stride_m / float(np.asarray(out["cycle_period_s"][2 * i, 0]))
         row["commanded_speed_m_s"] = commanded
         rows.append(row)
-        print(f"front design {i}: commanded {1e3 * commanded:.2f} mm/s; speed open loop "
-              f"{np.round(1e3 * np.asarray(row['open_loop']['climb_speed_m_s']), 2)} -> feedback "
-              f"{np.round(1e3 * np.asarray(row['feedback']['climb_speed_m_s']), 2)} mm/s; power "
-              f"{np.round(row['open_loop']['mean_power_w'], 1)} -> {np.round(row['feedback']['mean_power_w'], 1)} W")
+        print(
+            f"front design {i}: commanded {1e3 * commanded:.2f} mm/s; speed open loop "
+            f"{np.round(1e3 * np.asarray(row['open_loop']['climb_speed_m_s']), 2)} -> feedback "
+            f"{np.round(1e3 * np.asarray(row['feedback']['climb_speed_m_s']), 2)} mm/s; power "
+            f"{np.round(row['open_loop']['mean_power_w'], 1)} -> {np.round(row['feedback']['mean_power_w'], 1)} W"
+        )
     if args.out:
         args.out.write_text(json.dumps(rows, indent=1) + "\n")
 

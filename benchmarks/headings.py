@@ -14,18 +14,22 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-import wallbot_mjx  # noqa: E402,F401  (CPU-safe XLA flags before JAX starts)
-from wallbot_mjx import engines  # noqa: E402
-from wallbot_mjx.engines.fold import RunConfig  # noqa: E402
-from wallbot_mjx.robot.design import Design  # noqa: E402
+import wallbot_mjx  # noqa: F401  (CPU-safe XLA flags before JAX starts)
+from wallbot_mjx import engines
+from wallbot_mjx.engines.fold import RunConfig
+from wallbot_mjx.robot.design import Design
 
-SHOWN = {"speed_m_s": ("speed along the heading", 1e3, "mm/s"), "mean_power_w": ("mean power", 1.0, "W"),
-         "servo_power_w": ("servo power", 1.0, "W"), "min_shear_margin": ("smallest shear margin", 1.0, "mu F / T"),
-         "lateral_drift_m_s": ("drift to the right of the heading", 1e3, "mm/s"),
-         "rms_torque_ratio": ("servo RMS torque / rating", 1.0, "")}
+SHOWN = {
+    "speed_m_s": ("speed along the heading", 1e3, "mm/s"),
+    "mean_power_w": ("mean power", 1.0, "W"),
+    "servo_power_w": ("servo power", 1.0, "W"),
+    "min_shear_margin": ("smallest shear margin", 1.0, "mu F / T"),
+    "lateral_drift_m_s": ("drift to the right of the heading", 1e3, "mm/s"),
+    "rms_torque_ratio": ("servo RMS torque / rating", 1.0, ""),
+}
 
 
 def main() -> None:
@@ -39,12 +43,23 @@ def main() -> None:
     gaits = {"open loop": Design.baseline(), "foothold feedback": Design.baseline().replace(foothold_feedback=1.0)}
     designs = [base.replace(heading_deg=float(h)) for base in gaits.values() for h in headings]
     out, _ = engines.choose(args.engine)(designs, [args.inclination], RunConfig(duration_s=12.0))
-    figures = {label: {k: out[k][i * len(headings):(i + 1) * len(headings), 0].tolist() for k in SHOWN}
-               for i, label in enumerate(gaits)}
+    figures = {
+        label: {k: out[k][i * len(headings) : (i + 1) * len(headings), 0].tolist() for k in SHOWN}
+        for i, label in enumerate(gaits)
+    }
     args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "headings.json").write_text(json.dumps(
-        {"inclination_deg": args.inclination, "engine": args.engine, "headings_deg": headings.tolist(),
-         "gaits": figures}, indent=1) + "\n")
+    (args.out / "headings.json").write_text(
+        json.dumps(
+            {
+                "inclination_deg": args.inclination,
+                "engine": args.engine,
+                "headings_deg": headings.tolist(),
+                "gaits": figures,
+            },
+            indent=1,
+        )
+        + "\n"
+    )
     fig, axes = plt.subplots(2, 3, figsize=(13, 7), sharex=True)
     for ax, (key, (title, scale, unit)) in zip(axes.flat, SHOWN.items()):
         for label, rows in figures.items():

@@ -55,11 +55,23 @@ def main() -> None:
         spec.mujoco_c_spec = softened(tc)  # the engine builds its scenes through this name
         out, _ = mujoco_c.simulate_batch(designs, angles, RunConfig())
         results[tc] = {k: np.asarray(out[k]).tolist() for k in KEYS}
-        print(f"normal time constant {tc:g} s: " + "; ".join(
-            f"{k} {np.round(np.asarray(out[k], float), 4).tolist()}" for k in KEYS), flush=True)
+        print(
+            f"normal time constant {tc:g} s: "
+            + "; ".join(f"{k} {np.round(np.asarray(out[k], float), 4).tolist()}" for k in KEYS),
+            flush=True,
+        )
     if args.out:
-        args.out.write_text(json.dumps({"designs": [d.to_dict() for d in designs], "angles": angles,
-                                        "runs": {str(k): v for k, v in results.items()}}, indent=1) + "\n")
+        args.out.write_text(
+            json.dumps(
+                {
+                    "designs": [d.to_dict() for d in designs],
+                    "angles": angles,
+                    "runs": {str(k): v for k, v in results.items()},
+                },
+                indent=1,
+            )
+            + "\n"
+        )
 
 
 if __name__ == "__main__":

@@ -29,8 +29,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from wallbot_mjx.engines import benchmark as bench
-from wallbot_mjx.engines import mjx_model, mjx_private, mjx_rollout
 from wallbot_mjx.engines import mjx as mjx_engine
+from wallbot_mjx.engines import mjx_model, mjx_private, mjx_rollout
 
 # Checked in order against a kernel's name stack: the first match names its phase. MJX's
 # named scopes stop at fwd_position (collision and the constraint rows are inside it).
@@ -139,12 +139,26 @@ def profile(batch: int, n_steps: int, options: dict, raw_dir: Path | None = None
         per_phase[label] += seconds
         launches[label] += 1
     busy_s = sum(per_phase.values())
-    rows = [{"phase": label, "ms_per_step": 1e3 * s / n_steps, "share": s / busy_s,
-             "kernels_per_step": launches[label] / n_steps}
-            for label, s in sorted(per_phase.items(), key=lambda kv: -kv[1])]
-    return {"device": str(jax.devices()[0].device_kind), "batch": batch, "steps": n_steps,
-            "options": options, "wall_s": wall_s, "busy_s": busy_s, "kernels": len(events), "trace_lines": lines,
-            "phases": rows}
+    rows = [
+        {
+            "phase": label,
+            "ms_per_step": 1e3 * s / n_steps,
+            "share": s / busy_s,
+            "kernels_per_step": launches[label] / n_steps,
+        }
+        for label, s in sorted(per_phase.items(), key=lambda kv: -kv[1])
+    ]
+    return {
+        "device": str(jax.devices()[0].device_kind),
+        "batch": batch,
+        "steps": n_steps,
+        "options": options,
+        "wall_s": wall_s,
+        "busy_s": busy_s,
+        "kernels": len(events),
+        "trace_lines": lines,
+        "phases": rows,
+    }
 
 
 def solver_iterations(batch: int, n_steps: int, options: dict, every: int = 50) -> dict:
@@ -182,10 +196,17 @@ def solver_iterations(batch: int, n_steps: int, options: dict, every: int = 50) 
     needed = np.array(caps)[np.argmax(same, axis=2)]
     capped = ~same[:, :, -1]
     needed = np.where(capped, 2 * cap, needed)
-    return {"batch": batch, "steps": n_steps, "every": every, "options": options, "cap": cap,
-            "mean_needed": float(needed.mean()), "robot_states_capped": float(capped.mean()),
-            "states_where_some_robot_is_capped": float(capped.any(axis=0).mean()),
-            "needed_histogram": {int(k): int(np.sum(needed == k)) for k in caps}}
+    return {
+        "batch": batch,
+        "steps": n_steps,
+        "every": every,
+        "options": options,
+        "cap": cap,
+        "mean_needed": float(needed.mean()),
+        "robot_states_capped": float(capped.mean()),
+        "states_where_some_robot_is_capped": float(capped.any(axis=0).mean()),
+        "needed_histogram": {int(k): int(np.sum(needed == k)) for k in caps},
+    }
 
 
 def line_search_iterations(batch: int, n_steps: int, options: dict) -> dict:
@@ -199,8 +220,9 @@ def line_search_iterations(batch: int, n_steps: int, options: dict) -> dict:
         counts[int(count)] += 1
 
     def counting_loop(cond_fun, body_fun, init_val, max_iter):
-        val, count = jax.lax.while_loop(lambda s: cond_fun(s[0]), lambda s: (body_fun(s[0]), s[1] + 1),
-                                        (init_val, jnp.int32(0)))
+        val, count = jax.lax.while_loop(
+            lambda s: cond_fun(s[0]), lambda s: (body_fun(s[0]), s[1] + 1), (init_val, jnp.int32(0))
+        )
         jax.debug.callback(record, count)
         return val
 
@@ -209,10 +231,15 @@ def line_search_iterations(batch: int, n_steps: int, options: dict) -> dict:
     with mjx_private.line_search_loop(counting_loop):
         jax.block_until_ready(run(template, params, angles))
     cap = template.opt.ls_iterations
-    return {"batch": batch, "steps": n_steps, "options": options, "ls_cap": cap,
-            "mean": sum(k * n for k, n in counts.items()) / sum(counts.values()),
-            "searches_at_cap": counts[cap] / sum(counts.values()),
-            "histogram": {k: counts[k] for k in range(cap + 1)}}
+    return {
+        "batch": batch,
+        "steps": n_steps,
+        "options": options,
+        "ls_cap": cap,
+        "mean": sum(k * n for k, n in counts.items()) / sum(counts.values()),
+        "searches_at_cap": counts[cap] / sum(counts.values()),
+        "histogram": {k: counts[k] for k in range(cap + 1)},
+    }
 
 
 def main() -> None:
@@ -220,15 +247,17 @@ def main() -> None:
     parser.add_argument("--batch", type=int, nargs="+", default=[8192])
     parser.add_argument("--steps", type=int, default=50)
     bench.add_solver_arguments(parser)
-    parser.add_argument("--niter", action="store_true",
-                        help="count each robot's Newton and line-search iterations instead of tracing")
+    parser.add_argument(
+        "--niter", action="store_true", help="count each robot's Newton and line-search iterations instead of tracing"
+    )
     parser.add_argument("--out", type=Path, default=None)
     parser.add_argument("--raw", type=Path, default=None, help="also keep each op's time and the HLO here")
     args = parser.parse_args()
     options = bench.solver_options(args)
     if args.niter:
-        rows = [f(batch, args.steps, options) for batch in args.batch
-                for f in (solver_iterations, line_search_iterations)]
+        rows = [
+            f(batch, args.steps, options) for batch in args.batch for f in (solver_iterations, line_search_iterations)
+        ]
         for row in rows:
             print(json.dumps(row))
         if args.out:
@@ -238,12 +267,16 @@ def main() -> None:
     for batch in args.batch:
         result = profile(batch, args.steps, options, args.raw)
         results.append(result)
-        print(f"{result['device']}  batch {batch}  {args.steps} steps  {options or 'reference'}: "
-              f"wall {result['wall_s']:.3f} s, kernels busy {result['busy_s']:.3f} s, "
-              f"{result['kernels'] / args.steps:.0f} kernels/step")
+        print(
+            f"{result['device']}  batch {batch}  {args.steps} steps  {options or 'reference'}: "
+            f"wall {result['wall_s']:.3f} s, kernels busy {result['busy_s']:.3f} s, "
+            f"{result['kernels'] / args.steps:.0f} kernels/step"
+        )
         for row in result["phases"]:
-            print(f"  {row['phase']:<42} {row['ms_per_step']:8.3f} ms/step  {100 * row['share']:5.1f} %"
-                  f"  {row['kernels_per_step']:7.1f} kernels/step")
+            print(
+                f"  {row['phase']:<42} {row['ms_per_step']:8.3f} ms/step  {100 * row['share']:5.1f} %"
+                f"  {row['kernels_per_step']:7.1f} kernels/step"
+            )
         if args.out:
             args.out.write_text(json.dumps(results, indent=2) + "\n")
 

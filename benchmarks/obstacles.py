@@ -24,8 +24,9 @@ DESIGNS = {
     "baseline, flat wall": BASE,
     "baseline, 20 mm step": BASE.replace(obstacle="step", obstacle_height_m=0.02),
     "baseline, 30 mm step": BASE.replace(obstacle="step", obstacle_height_m=0.03),
-    "baseline, ridge 20 mm high, 50 mm wide": BASE.replace(obstacle="ridge", obstacle_height_m=0.02,
-                                                           obstacle_width_m=0.05),
+    "baseline, ridge 20 mm high, 50 mm wide": BASE.replace(
+        obstacle="ridge", obstacle_height_m=0.02, obstacle_width_m=0.05
+    ),
     "baseline, crack 30 mm wide": BASE.replace(obstacle="crack", obstacle_width_m=0.03),
     "a3 = 12 mm, lift 12 mm, flat wall": BASE.replace(**SHORT),
     "a3 = 12 mm, lift 12 mm, 20 mm step": BASE.replace(obstacle="step", obstacle_height_m=0.02, **SHORT),
@@ -39,15 +40,19 @@ def main() -> None:
     args = parser.parse_args()
     start = time.perf_counter()
     out, _ = mujoco_c.simulate_batch(list(DESIGNS.values()), [args.inclination], RunConfig(duration_s=args.duration))
-    print(f"{len(DESIGNS)} runs of {args.duration:g} s at {args.inclination:g} deg: {time.perf_counter() - start:.0f} s")
+    print(
+        f"{len(DESIGNS)} runs of {args.duration:g} s at {args.inclination:g} deg: {time.perf_counter() - start:.0f} s"
+    )
     print("| design | crossed | crossing time | delay vs. flat | climb speed | fell | min. cups |")
     print("| --- | --- | --- | --- | --- | --- | --- |")
     for i, name in enumerate(DESIGNS):
         row = {k: np.asarray(v)[i, 0] for k, v in out.items()}
         time_s, delay = row["crossing_time_s"], row["crossing_delay_s"]
-        print(f"| {name} | {'yes' if row['crossed'] else 'no'} | {'–' if np.isnan(time_s) else f'{time_s:.1f} s'} "
-              f"| {'–' if np.isnan(delay) else f'{delay:+.2f} s'} | {1e3 * row['climb_speed_m_s']:.2f} mm/s "
-              f"| {'yes' if row['fell'] else 'no'} | {row['min_attached_cups']} |")
+        print(
+            f"| {name} | {'yes' if row['crossed'] else 'no'} | {'–' if np.isnan(time_s) else f'{time_s:.1f} s'} "
+            f"| {'–' if np.isnan(delay) else f'{delay:+.2f} s'} | {1e3 * row['climb_speed_m_s']:.2f} mm/s "
+            f"| {'yes' if row['fell'] else 'no'} | {row['min_attached_cups']} |"
+        )
 
 
 if __name__ == "__main__":

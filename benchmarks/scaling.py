@@ -18,9 +18,9 @@ import time
 import jax
 
 from wallbot_mjx.engines.benchmark import designs_around_baseline
-from wallbot_mjx.robot.spec import TIMESTEP_S
 from wallbot_mjx.engines.fold import RunConfig
 from wallbot_mjx.engines.mjx import simulate_batch
+from wallbot_mjx.robot.spec import TIMESTEP_S
 
 
 def main() -> None:
@@ -43,9 +43,18 @@ def main() -> None:
         seconds = time.perf_counter() - start
         rate = args.batch / seconds
         base = rows[0]["evals_per_s"] / rows[0]["devices"] if rows else rate / k
-        rows.append({"devices": k, "device_kind": available[0].device_kind, "batch": args.batch,
-                     "steps": args.steps, "seconds": seconds, "evals_per_s": rate,
-                     "steps_per_s": rate * args.steps, "efficiency": rate / (base * k)})
+        rows.append(
+            {
+                "devices": k,
+                "device_kind": available[0].device_kind,
+                "batch": args.batch,
+                "steps": args.steps,
+                "seconds": seconds,
+                "evals_per_s": rate,
+                "steps_per_s": rate * args.steps,
+                "efficiency": rate / (base * k),
+            }
+        )
         print(json.dumps(rows[-1]), flush=True)
     if args.out:
         with open(args.out, "w") as f:

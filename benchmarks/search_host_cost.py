@@ -16,9 +16,8 @@ from pathlib import Path
 HERE = Path(__file__).parent
 sys.path.insert(0, str(HERE.parent / "tests"))
 
-from helpers import fake_evaluate  # noqa: E402
-
-from wallbot_mjx.study import config, search  # noqa: E402
+from helpers import fake_evaluate
+from wallbot_mjx.study import config, search
 
 
 def main() -> None:
@@ -33,8 +32,11 @@ def main() -> None:
             tick = time.perf_counter()
             search.run_search(cfg, out, options, evaluate=fake_evaluate)
             wall = time.perf_counter() - tick
-        print(f"{method}: {wall:.1f} s for {args.generations} generations of {options.batch}, "
-              f"{wall / args.generations:.1f} s a generation", flush=True)
+        print(
+            f"{method}: {wall:.1f} s for {args.generations} generations of {options.batch}, "
+            f"{wall / args.generations:.1f} s a generation",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

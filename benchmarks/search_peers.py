@@ -76,7 +76,9 @@ def figures(out: Path, config, runs, budgets) -> dict:
             first = tables.rank([dict(d) for d in table if d["design_id"] < b], config)
             volumes[m][b][s] = MM * pareto.table_hypervolume(first, config.objectives, reference)
             front = pareto.front(first, config.objectives)
-            files.write_atomic(out / "fronts" / f"{m}_seed{s}_budget{b}.csv", tables.to_csv(front, tables.DESIGN_COLUMNS))
+            files.write_atomic(
+                out / "fronts" / f"{m}_seed{s}_budget{b}.csv", tables.to_csv(front, tables.DESIGN_COLUMNS)
+            )
     return {"reference_speed_m_s_power_w": reference, "hypervolume_mm_s_w": volumes}
 
 
@@ -102,8 +104,10 @@ def table_text(volumes: dict, budgets) -> str:
 
 def seeds_text(volumes: dict, budgets, seeds) -> str:
     """Every run's hypervolume: a row per method and seed."""
-    lines = ["| method | seed | " + " | ".join(f"{b} simulations" for b in budgets) + " |",
-             "|---|---|" + "---|" * len(budgets)]
+    lines = [
+        "| method | seed | " + " | ".join(f"{b} simulations" for b in budgets) + " |",
+        "|---|---|" + "---|" * len(budgets),
+    ]
     for m in volumes:
         for seed in seeds:
             cells = (f"{volumes[m][b][seed]:.1f}" if seed in volumes[m][b] else "–" for b in budgets)
@@ -124,8 +128,12 @@ def plot(path: Path, volumes: dict, budgets) -> None:
         std = np.array([np.std(list(by_budget[b].values()), ddof=1) for b in reached])
         (line,) = ax.plot(reached, mean, marker="o", label=m)
         ax.fill_between(reached, mean - std, mean + std, color=line.get_color(), alpha=0.15)
-    ax.set(xscale="log", xlabel="simulations (initial sample included)", ylabel="hypervolume (mm/s · W)",
-           title="Search methods at equal budgets (mean ± std over seeds)")
+    ax.set(
+        xscale="log",
+        xlabel="simulations (initial sample included)",
+        ylabel="hypervolume (mm/s · W)",
+        title="Search methods at equal budgets (mean ± std over seeds)",
+    )
     ax.legend(fontsize=8)
     fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)
@@ -144,13 +152,18 @@ def robust_comparison(out: Path, config, budget: int, evaluate) -> list[dict]:
         if not rows:
             summary.append({"objective": "worst case" if robust_objective else "nominal", "front": 0})
             continue
-        summary.append({"objective": "worst case" if robust_objective else "nominal",
-                        "front": len(rows), "stays_feasible": sum(r["stays_feasible"] for r in rows),
-                        "perturbed_feasible": f"{sum(r['perturbed_feasible'] for r in rows):.0f}/"
-                                              f"{sum(r['perturbed_variants'] for r in rows):.0f}",
-                        **{k: sum(r[k] for r in rows) for k in rows[0] if k.startswith("feasible_at")},
-                        "fastest_nominal_mm_s": MM * max(r["climb_speed_m_s"] for r in rows),
-                        "fastest_worst_case_mm_s": MM * max(r["worst_climb_speed_m_s"] for r in rows)})
+        summary.append(
+            {
+                "objective": "worst case" if robust_objective else "nominal",
+                "front": len(rows),
+                "stays_feasible": sum(r["stays_feasible"] for r in rows),
+                "perturbed_feasible": f"{sum(r['perturbed_feasible'] for r in rows):.0f}/"
+                f"{sum(r['perturbed_variants'] for r in rows):.0f}",
+                **{k: sum(r[k] for r in rows) for k in rows[0] if k.startswith("feasible_at")},
+                "fastest_nominal_mm_s": MM * max(r["climb_speed_m_s"] for r in rows),
+                "fastest_worst_case_mm_s": MM * max(r["worst_climb_speed_m_s"] for r in rows),
+            }
+        )
     return summary
 
 
@@ -164,17 +177,36 @@ def plot_robust_fronts(out: Path) -> None:
 
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
     nominal, worst = robust.read_summary(out / "robust" / "nominal"), robust.read_summary(out / "robust" / "robust")
-    ax.plot([r["mean_power_w"] for r in nominal], [MM * r["climb_speed_m_s"] for r in nominal], "o",
-            color="tab:blue", label="nominal search, nominal")
-    ax.plot([r["worst_mean_power_w"] for r in nominal], [MM * r["worst_climb_speed_m_s"] for r in nominal], "x",
-            color="tab:blue", label="nominal search, worst case over the tolerances")
-    ax.plot([r["worst_mean_power_w"] for r in worst], [MM * r["worst_climb_speed_m_s"] for r in worst], "s",
-            color="tab:orange", mfc="none", label="robust search (worst case)")
+    ax.plot(
+        [r["mean_power_w"] for r in nominal],
+        [MM * r["climb_speed_m_s"] for r in nominal],
+        "o",
+        color="tab:blue",
+        label="nominal search, nominal",
+    )
+    ax.plot(
+        [r["worst_mean_power_w"] for r in nominal],
+        [MM * r["worst_climb_speed_m_s"] for r in nominal],
+        "x",
+        color="tab:blue",
+        label="nominal search, worst case over the tolerances",
+    )
+    ax.plot(
+        [r["worst_mean_power_w"] for r in worst],
+        [MM * r["worst_climb_speed_m_s"] for r in worst],
+        "s",
+        color="tab:orange",
+        mfc="none",
+        label="robust search (worst case)",
+    )
     for r in nominal + worst:
         if r["stays_feasible"]:
             ax.plot(r["worst_mean_power_w"], MM * r["worst_climb_speed_m_s"], ".", color="k")
-    ax.set(xlabel="mean power (W)", ylabel="climb speed (mm/s)",
-           title="Fronts off the nominal point (black dot: feasible at every angle and corner)")
+    ax.set(
+        xlabel="mean power (W)",
+        ylabel="climb speed (mm/s)",
+        title="Fronts off the nominal point (black dot: feasible at every angle and corner)",
+    )
     ax.legend(fontsize=8)
     fig.savefig(out / "robust_fronts.png", dpi=120, bbox_inches="tight")
     plt.close(fig)
@@ -186,16 +218,24 @@ def main() -> None:
     parser.add_argument("--methods", nargs="+", default=list(search.METHOD_NAMES), choices=search.METHOD_NAMES)
     parser.add_argument("--seeds", nargs="+", type=int, default=list(range(7)))
     parser.add_argument("--budgets", nargs="+", type=int, default=[60, 140, 260, 500, 1000])
-    parser.add_argument("--long-budgets", nargs="*", type=int, default=[2000, 5000],
-                        help="then the long runs, to the largest of these, read at each (none: no long runs)")
+    parser.add_argument(
+        "--long-budgets",
+        nargs="*",
+        type=int,
+        default=[2000, 5000],
+        help="then the long runs, to the largest of these, read at each (none: no long runs)",
+    )
     parser.add_argument("--long-methods", nargs="+", default=list(LONG_METHODS), choices=search.METHOD_NAMES)
     parser.add_argument("--long-seeds", nargs="+", type=int, default=list(range(5)))
     parser.add_argument("--engine", default="auto")
     parser.add_argument("--out", default=str(HERE / "results" / "search_peers"))
     parser.add_argument("--figures-only", action="store_true", help="recompute the figures from the kept runs")
     parser.add_argument("--no-robust", action="store_true", help="skip the robust-objective comparison")
-    parser.add_argument("--robust-only", action="store_true",
-                        help="the figures from the kept runs, then the robust-objective comparison")
+    parser.add_argument(
+        "--robust-only",
+        action="store_true",
+        help="the figures from the kept runs, then the robust-objective comparison",
+    )
     args = parser.parse_args()
     config, out, budgets = sweep_config.load(args.config), Path(args.out), sorted(args.budgets)
     evaluate = None if args.figures_only else engines.choose(args.engine)
@@ -208,8 +248,9 @@ def main() -> None:
         for (m, seed), budget in runs.items():  # a long run takes a shorter run's folder on (run_search)
             tick = time.perf_counter()
             options = search.SearchOptions(method=m, budget=budget, members=4, pairs=2)
-            search.run_search(dataclasses.replace(config, seed=seed), run_folder(out, m, seed), options,
-                              evaluate=evaluate)
+            search.run_search(
+                dataclasses.replace(config, seed=seed), run_folder(out, m, seed), options, evaluate=evaluate
+            )
             print(f"{m} seed {seed} to {budget}: {time.perf_counter() - tick:.1f} s", flush=True)
     for m, seed in runs:
         keep_designs(run_folder(out, m, seed))
@@ -226,10 +267,14 @@ def main() -> None:
         plot_robust_fronts(out)
     manifests = {f"{m}/seed_{s}": json.loads((run_folder(out, m, s) / "manifest.json").read_text()) for m, s in runs}
     seeds = sorted({s for _, s in runs})
-    result.update(budgets=budgets, seeds=seeds, config=args.config,
-                  simulations={k: v["timings"]["simulations"] for k, v in manifests.items()},
-                  # the run's last process: a long run's from where its shorter run ended
-                  wall_s={k: v["timings"]["wall_s"] for k, v in manifests.items()})
+    result.update(
+        budgets=budgets,
+        seeds=seeds,
+        config=args.config,
+        simulations={k: v["timings"]["simulations"] for k, v in manifests.items()},
+        # the run's last process: a long run's from where its shorter run ended
+        wall_s={k: v["timings"]["wall_s"] for k, v in manifests.items()},
+    )
     files.write_atomic(out / "figures.json", json.dumps(result, indent=2) + "\n")
     per_seed = seeds_text(result["hypervolume_mm_s_w"], budgets, seeds)
     files.write_atomic(out / "table.md", text)

@@ -54,11 +54,18 @@ def main() -> None:
     for scale, rows in fronts.items():
         ids = {d["design_id"] for d in rows}
         summary[f"{scale:g}"] = {
-            "front": [(d["design_id"], round(1e3 * d["climb_speed_m_s"], 3), round(d["mean_power_w"], 3)) for d in rows],
-            "stay": sorted(ids & nominal), "drop": sorted(nominal - ids), "join": sorted(ids - nominal)}
-        print(f"full-torque error x{scale:g}: front {summary[f'{scale:g}']['front']}; "
-              f"stay {summary[f'{scale:g}']['stay']}, drop {summary[f'{scale:g}']['drop']}, "
-              f"join {summary[f'{scale:g}']['join']}")
+            "front": [
+                (d["design_id"], round(1e3 * d["climb_speed_m_s"], 3), round(d["mean_power_w"], 3)) for d in rows
+            ],
+            "stay": sorted(ids & nominal),
+            "drop": sorted(nominal - ids),
+            "join": sorted(ids - nominal),
+        }
+        print(
+            f"full-torque error x{scale:g}: front {summary[f'{scale:g}']['front']}; "
+            f"stay {summary[f'{scale:g}']['stay']}, drop {summary[f'{scale:g}']['drop']}, "
+            f"join {summary[f'{scale:g}']['join']}"
+        )
     if args.out:
         args.out.write_text(json.dumps(summary, indent=1) + "\n")
 

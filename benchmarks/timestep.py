@@ -50,9 +50,13 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as folder:
         ref = guard_metrics_at(REFERENCE_S, Path(folder))
         for timestep_s in args.timestep:
-            row = {"engine": "accuracy_guard", "timestep_s": timestep_s, "reference_s": REFERENCE_S,
-                   "speedup_at_equal_step_cost": timestep_s / REFERENCE_S,
-                   **bench.compare_metrics(ref, guard_metrics_at(timestep_s, Path(folder)))}
+            row = {
+                "engine": "accuracy_guard",
+                "timestep_s": timestep_s,
+                "reference_s": REFERENCE_S,
+                "speedup_at_equal_step_cost": timestep_s / REFERENCE_S,
+                **bench.compare_metrics(ref, guard_metrics_at(timestep_s, Path(folder))),
+            }
             rows.append(row)
             print(json.dumps(row), flush=True)
     if args.out:

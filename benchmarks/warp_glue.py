@@ -60,9 +60,14 @@ def main() -> None:
         with mock.patch.object(warp.mjx, "step", lambda m, d: d):  # traced on the first call, in here
             glue_s = timed(glue_only(t, cfg), data, params, angles)
         steps = batch * args.steps
-        row = {"device": str(jax.devices()[0].device_kind), "batch": batch, "steps": args.steps,
-               "engine_steps_per_s": steps / engine_s, "glue_only_steps_per_s": steps / glue_s,
-               "glue_share": glue_s / engine_s}
+        row = {
+            "device": str(jax.devices()[0].device_kind),
+            "batch": batch,
+            "steps": args.steps,
+            "engine_steps_per_s": steps / engine_s,
+            "glue_only_steps_per_s": steps / glue_s,
+            "glue_share": glue_s / engine_s,
+        }
         rows.append(row)
         print("  ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in row.items()), flush=True)
         if args.out:

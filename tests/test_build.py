@@ -12,24 +12,43 @@ from mujoco import mjx
 
 from wallbot_mjx.engines import mjx as mjx_engine
 from wallbot_mjx.engines import mjx_model, mjx_private
+from wallbot_mjx.engines.fold import RunConfig
 from wallbot_mjx.robot import components, spec
 from wallbot_mjx.robot.design import CATEGORICAL_FIELDS, NUMERIC_FIELDS, Design, Params
-from wallbot_mjx.engines.fold import RunConfig
 
 # Sensible ranges around the baseline for every numeric design field; all give valid designs
 # (vacuum below every pump's maximum, tube wall below half the width).
 RANGES = {
-    "a1_m": (0.05, 0.09), "a2_m": (0.05, 0.09), "a3_m": (0.04, 0.06), "a4_m": (0.05, 0.07),
-    "approach_angle_deg": (45.0, 75.0), "standoff_m": (0.06, 0.08), "reach_fraction": (0.4, 0.8),
-    "body_length_m": (0.16, 0.24), "body_width_m": (0.11, 0.17), "body_thickness_m": (0.003, 0.006),
-    "link_width_m": (0.015, 0.025), "link_wall_m": (0.001, 0.003),
-    "cup_diameter_m": (0.03, 0.06), "cup_height_m": (0.008, 0.016), "vacuum_kpa": (30.0, 60.0),
-    "cup_area_factor": (0.6, 0.9), "n_pumps": (1, 4), "payload_kg": (0.0, 0.3),
-    "stride_m": (0.02, 0.06), "period_s": (3.0, 6.0), "lift_height_m": (0.01, 0.03),
-    "attach_dwell_s": (0.2, 0.4), "release_dwell_s": (0.1, 0.2), "cup_press_m": (0.0, 0.002),
+    "a1_m": (0.05, 0.09),
+    "a2_m": (0.05, 0.09),
+    "a3_m": (0.04, 0.06),
+    "a4_m": (0.05, 0.07),
+    "approach_angle_deg": (45.0, 75.0),
+    "standoff_m": (0.06, 0.08),
+    "reach_fraction": (0.4, 0.8),
+    "body_length_m": (0.16, 0.24),
+    "body_width_m": (0.11, 0.17),
+    "body_thickness_m": (0.003, 0.006),
+    "link_width_m": (0.015, 0.025),
+    "link_wall_m": (0.001, 0.003),
+    "cup_diameter_m": (0.03, 0.06),
+    "cup_height_m": (0.008, 0.016),
+    "vacuum_kpa": (30.0, 60.0),
+    "cup_area_factor": (0.6, 0.9),
+    "n_pumps": (1, 4),
+    "payload_kg": (0.0, 0.3),
+    "stride_m": (0.02, 0.06),
+    "period_s": (3.0, 6.0),
+    "lift_height_m": (0.01, 0.03),
+    "attach_dwell_s": (0.2, 0.4),
+    "release_dwell_s": (0.1, 0.2),
+    "cup_press_m": (0.0, 0.002),
     "foothold_feedback": (0.0, 1.0),  # gait only: no model field
-    "heading_deg": (-180.0, 180.0), "turn_deg_s": (-5.0, 5.0),  # gait only, as is the obstacle (a flat wall here):
-    "obstacle_height_m": (0.0, 0.03), "obstacle_width_m": (0.0, 0.05), "obstacle_at_m": (0.1, 0.5),
+    "heading_deg": (-180.0, 180.0),
+    "turn_deg_s": (-5.0, 5.0),  # gait only, as is the obstacle (a flat wall here):
+    "obstacle_height_m": (0.0, 0.03),
+    "obstacle_width_m": (0.0, 0.05),
+    "obstacle_at_m": (0.1, 0.5),
 }
 
 # (rtol, atol) per field the builder sets. Both sides start from the same float32 Params and
@@ -45,14 +64,35 @@ INVERSE = (1e-4, 0.0)  # through M^-1 at qpos0: cond(M) ~ 2e4 bounds the float32
 # < 3e-6, so 1e-4 has margin yet catches a wrong formula (not averaging the free joint's dofs moves
 # them by 5-30 %, a missing cup armature by orders of magnitude)
 TOLERANCES = {
-    "body_pos": SPEC, "body_quat": SPEC, "body_mass": SPEC, "body_ipos": SPEC, "body_iquat": SPEC,
-    "body_inertia": SPEC, "geom_size": SPEC, "geom_pos": SPEC, "site_pos": SPEC,
-    "geom_friction": SPEC, "pair_friction": SPEC, "jnt_range": ANGLES, "dof_damping": SPEC,
-    "dof_armature": SPEC, "actuator_ctrlrange": ANGLES, "actuator_forcerange": SPEC,
-    "actuator_gainprm": SPEC, "actuator_biasprm": SPEC, "qpos0": SPEC, "qpos_spring": SPEC,
-    "geom_rbound": SPEC, "geom_aabb": SPEC, "stat.meanmass": SPEC,
-    "body_subtreemass": SUMS, "dof_M0": SUMS, "stat.meaninertia": SUMS,
-    "body_invweight0": INVERSE, "dof_invweight0": INVERSE, "actuator_acc0": INVERSE,
+    "body_pos": SPEC,
+    "body_quat": SPEC,
+    "body_mass": SPEC,
+    "body_ipos": SPEC,
+    "body_iquat": SPEC,
+    "body_inertia": SPEC,
+    "geom_size": SPEC,
+    "geom_pos": SPEC,
+    "site_pos": SPEC,
+    "geom_friction": SPEC,
+    "pair_friction": SPEC,
+    "jnt_range": ANGLES,
+    "dof_damping": SPEC,
+    "dof_armature": SPEC,
+    "actuator_ctrlrange": ANGLES,
+    "actuator_forcerange": SPEC,
+    "actuator_gainprm": SPEC,
+    "actuator_biasprm": SPEC,
+    "qpos0": SPEC,
+    "qpos_spring": SPEC,
+    "geom_rbound": SPEC,
+    "geom_aabb": SPEC,
+    "stat.meanmass": SPEC,
+    "body_subtreemass": SUMS,
+    "dof_M0": SUMS,
+    "stat.meaninertia": SUMS,
+    "body_invweight0": INVERSE,
+    "dof_invweight0": INVERSE,
+    "actuator_acc0": INVERSE,
 }
 # Design-dependent fields the builder leaves at the template's: MJX reads none of them.
 UNSET = {"stat.meansize", "stat.extent", "stat.center"}
@@ -62,8 +102,10 @@ def random_designs(n: int, seed: int) -> list[Design]:
     rng = np.random.default_rng(seed)
     designs = []
     for _ in range(n):
-        values = {k: (int(rng.integers(lo, hi + 1)) if isinstance(lo, int) else float(rng.uniform(lo, hi)))
-                  for k, (lo, hi) in RANGES.items()}
+        values = {
+            k: (int(rng.integers(lo, hi + 1)) if isinstance(lo, int) else float(rng.uniform(lo, hi)))
+            for k, (lo, hi) in RANGES.items()
+        }
         # an obstacle adds scene geometry (a topology the MJX template lacks: MJX refuses it)
         values.update({k: str(rng.choice(components.choices(k))) for k in CATEGORICAL_FIELDS if k != "obstacle"})
         designs.append(Design.from_dict(values))
@@ -115,8 +157,9 @@ def test_every_design_dependent_field_is_set():
     """Whatever differs between compiled designs is a field the builder sets (or a documented one
     MJX does not read); a new design-dependent field in model.py fails here."""
     base = fields(compiled(Design.baseline()))
-    changed = {name for d in DESIGNS for name, value in fields(compiled(d)).items()
-               if not np.array_equal(value, base[name])}
+    changed = {
+        name for d in DESIGNS for name, value in fields(compiled(d)).items() if not np.array_equal(value, base[name])
+    }
     assert changed <= set(TOLERANCES) | UNSET, changed - set(TOLERANCES) - UNSET
 
 
@@ -140,8 +183,10 @@ def test_two_design_batches_share_one_trace():
 # 1000 steps; perturbing the host model's fields by 3e-7 moves them as much (drift and slip by
 # up to 1e-5, the adhesion margin by 3e-3, power by 5e-5), so these bound that noise, not physics.
 METRIC_TOLERANCES = {  # (rtol, atol); others (1e-4, 0)
-    "climb_speed_m_s": (0.0, 3e-5), "slip_m": (0.0, 3e-5),  # m/s, m: tens of micrometres
-    "min_adhesion_margin": (1e-2, 0.0), "peak_torque_ratio": (5e-3, 0.0),
+    "climb_speed_m_s": (0.0, 3e-5),
+    "slip_m": (0.0, 3e-5),  # m/s, m: tens of micrometres
+    "min_adhesion_margin": (1e-2, 0.0),
+    "peak_torque_ratio": (5e-3, 0.0),
 }
 
 

@@ -21,8 +21,9 @@ from wallbot_mjx.robot.design import Design, Params
 from wallbot_mjx.study import calibrate, tables
 from wallbot_mjx.study import config as sweep_config
 
-needs_toolbox = pytest.mark.skipif(not hasattr(sysid, "optimize"),
-                                   reason="mujoco.sysid's needs are not installed (pip install -e '.[calibrate]')")
+needs_toolbox = pytest.mark.skipif(
+    not hasattr(sysid, "optimize"), reason="mujoco.sysid's needs are not installed (pip install -e '.[calibrate]')"
+)
 BASE = Design.baseline()
 NOISE = (5e-4, 0.05)  # a string potentiometer's 0.5 mm and a hall current sensor's 0.05 A, one sample
 DURATION_S = 4.0  # one gait cycle: each leg's move, and the sag after it
@@ -45,13 +46,20 @@ def stiffness_truth(seed: int = 28) -> float:
 
 def measured_run(design: Design, truth: float, inclination_deg: float, tmp_path):
     """A synthetic bench folder: one climb of `design` with the hidden stiffness `truth`."""
-    measured, metrics = calibrate.synthesize(design, {"full_torque_error_deg": truth},
-                                             [("wall", inclination_deg, 0.0)], DURATION_S, NOISE,
-                                             np.random.default_rng(1), ENGINE)
+    measured, metrics = calibrate.synthesize(
+        design,
+        {"full_torque_error_deg": truth},
+        [("wall", inclination_deg, 0.0)],
+        DURATION_S,
+        NOISE,
+        np.random.default_rng(1),
+        ENGINE,
+    )
     return calibrate.write_measured(tmp_path / "bench", measured), metrics
 
 
 # --- the format and the overlay (no simulation) --------------------------------------------------
+
 
 def test_measured_runs_read_back_as_written(tmp_path):
     t = np.linspace(0.0, 2.0, 101)
@@ -65,13 +73,16 @@ def test_measured_runs_read_back_as_written(tmp_path):
         np.testing.assert_array_equal(getattr(got, key), getattr(run, key))
 
 
-@pytest.mark.parametrize("edit, named", [
-    (lambda d: d / calibrate.RUNS_TOML, "runs.toml"),  # removed
-    (lambda d: d / calibrate.RUNS_TOML, "travel_noise_m"),
-    (lambda d: d / calibrate.RUNS_TOML, "wingspan"),
-    (lambda d: d / calibrate.RUNS_TOML, "cup"),
-    (lambda d: d / "wall90.csv", "time_s"),
-])
+@pytest.mark.parametrize(
+    "edit, named",
+    [
+        (lambda d: d / calibrate.RUNS_TOML, "runs.toml"),  # removed
+        (lambda d: d / calibrate.RUNS_TOML, "travel_noise_m"),
+        (lambda d: d / calibrate.RUNS_TOML, "wingspan"),
+        (lambda d: d / calibrate.RUNS_TOML, "cup"),
+        (lambda d: d / "wall90.csv", "time_s"),
+    ],
+)
 def test_a_bad_measured_folder_is_a_one_line_error_naming_it(tmp_path, edit, named):
     t = np.linspace(0.0, 2.0, 51)
     calibrate.write_measured(tmp_path, calibrate.Measured((calibrate.Run("wall90", 90.0, 0.0, t, t, t),), 5e-4, 0.05))
@@ -102,9 +113,11 @@ def test_an_overlay_replaces_the_entries_every_engine_reads(data_file):
     assert float(after.servo_kp_nm_rad) == pytest.approx(stall / math.radians(4.0), rel=1e-6)  # float32 Params
     assert float(after.friction) == pytest.approx(0.7, rel=1e-6) and float(before.friction) == pytest.approx(0.6)
     assert tables.calibration_stamp()["calibration"][0]["overlay"] == overlay
-    for bad, named in ((({"servos": {"mg99": {"mass_kg": 1.0}}}), "mg99"),
-                       (({"servos": {"mg996r": {"wingspan": 1.0}}}), "wingspan"),
-                       (({"servos": {"mg996r": {"mass_kg": "heavy"}}}), "mass_kg")):
+    for bad, named in (
+        (({"servos": {"mg99": {"mass_kg": 1.0}}}), "mg99"),
+        (({"servos": {"mg996r": {"wingspan": 1.0}}}), "wingspan"),
+        (({"servos": {"mg996r": {"mass_kg": "heavy"}}}), "mass_kg"),
+    ):
         with pytest.raises(ValueError, match=named):
             components.apply_overlay(bad, "cal.toml")
 
@@ -137,6 +150,7 @@ def test_each_estimate_has_a_range_around_its_value_in_the_data_file():
 
 # --- against a synthetic truth ---------------------------------------------------------------------
 
+
 @needs_toolbox
 def test_calibrate_recovers_a_hidden_stiffness_within_its_interval(tmp_path):
     """One climb at 45 deg (where the robot stays on the wall over the whole range), the stiffness
@@ -166,8 +180,25 @@ def test_a_run_no_estimate_explains_gets_a_verdict_not_a_fit(tmp_path):
     out = tmp_path / "cal"
     # No restarts and the least budget (the suite's): 2 iterations leave it at 26x the noise, 8 at 13x
     # (measured); benchmarks/calibration.py runs restarts.
-    assert cli.main(["calibrate", str(bench), "--fit", "full_torque_error_deg", "--out", str(out),
-                     "--jitter-runs", "2", "--max-iters", "2", "--restarts", "0"]) == 1
+    assert (
+        cli.main(
+            [
+                "calibrate",
+                str(bench),
+                "--fit",
+                "full_torque_error_deg",
+                "--out",
+                str(out),
+                "--jitter-runs",
+                "2",
+                "--max-iters",
+                "2",
+                "--restarts",
+                "0",
+            ]
+        )
+        == 1
+    )
     written = tomllib.loads((out / "calibration.toml").read_text())
     assert not written["calibration"]["reproduces"] and "overlay" not in written
     assert written["calibration"]["findings"][0].startswith("the model cannot reproduce run wall: residual")
@@ -175,8 +206,15 @@ def test_a_run_no_estimate_explains_gets_a_verdict_not_a_fit(tmp_path):
 
 # --- a sweep on the calibrated numbers ----------------------------------------------------------------
 
-SMALL = {"name": "calibrated", "samples": 4, "sampler": "sobol", "inclinations_deg": [90], "duration_s": 8.0,
-         "chunk_size": 4, "design": {"stride_m": [0.03, 0.06], "servo": ["mg996r", "ds3218"]}}
+SMALL = {
+    "name": "calibrated",
+    "samples": 4,
+    "sampler": "sobol",
+    "inclinations_deg": [90],
+    "duration_s": 8.0,
+    "chunk_size": 4,
+    "design": {"stride_m": [0.03, 0.06], "servo": ["mg996r", "ds3218"]},
+}
 
 
 def test_a_sweep_runs_on_a_calibration_records_it_and_shows_the_front_it_moves(tmp_path, data_file):
@@ -184,14 +222,20 @@ def test_a_sweep_runs_on_a_calibration_records_it_and_shows_the_front_it_moves(t
     manifest and config.json record it, so the plain sweep's folder refuses it; front_shift of the
     plain folder on the calibrated numbers finds the calibrated sweep's front."""
     path = tmp_path / "small.toml"
-    path.write_text("\n".join(f"{k} = {json.dumps(v)}" for k, v in SMALL.items() if k != "design")
-                    + "\n[design]\n" + "\n".join(f"{k} = {json.dumps(v)}" for k, v in SMALL["design"].items()) + "\n")
+    path.write_text(
+        "\n".join(f"{k} = {json.dumps(v)}" for k, v in SMALL.items() if k != "design")
+        + "\n[design]\n"
+        + "\n".join(f"{k} = {json.dumps(v)}" for k, v in SMALL["design"].items())
+        + "\n"
+    )
     plain, calibrated = tmp_path / "plain", tmp_path / "calibrated"
     assert cli.main(["sweep", str(path), "--out", str(plain), "--engine", "mujoco_c"]) == 0
     overlay = tmp_path / "calibration.toml"
-    overlay.write_text('[overlay.servos.mg996r]\nfull_torque_error_deg = 8.0\n')
-    assert cli.main(["sweep", str(path), "--out", str(calibrated), "--engine", "mujoco_c",
-                     "--calibration", str(overlay)]) == 0
+    overlay.write_text("[overlay.servos.mg996r]\nfull_torque_error_deg = 8.0\n")
+    assert (
+        cli.main(["sweep", str(path), "--out", str(calibrated), "--engine", "mujoco_c", "--calibration", str(overlay)])
+        == 0
+    )
     manifest = json.loads((calibrated / "manifest.json").read_text())
     assert manifest["calibration"][0]["overlay"] == {"servos": {"mg996r": {"full_torque_error_deg": 8.0}}}
     assert "calibration" not in json.loads((plain / "manifest.json").read_text())
@@ -205,11 +249,13 @@ def test_a_sweep_runs_on_a_calibration_records_it_and_shows_the_front_it_moves(t
     rows = {int(r["design_id"]): tables.typed(r) for r in tables.read_csv(calibrated / "designs.csv")}
     soft = [d for d in shift.table if d["servo"] == "mg996r"]
     # The same engine on the same numbers: equal to the CSV's digits (None where the run fell).
-    assert soft and all(rows[d["design_id"]]["climb_speed_m_s"] == pytest.approx(d["climb_speed_m_s"], nan_ok=True)
-                        for d in soft)
+    assert soft and all(
+        rows[d["design_id"]]["climb_speed_m_s"] == pytest.approx(d["climb_speed_m_s"], nan_ok=True) for d in soft
+    )
 
 
 # --- what the data can and cannot tell (no simulation) -------------------------------------------
+
 
 def linear_fit(jac: np.ndarray, rng: np.random.Generator):
     """A linear model y = J x + noise fitted by scipy's curve_fit (the reference): its estimate,
@@ -239,9 +285,14 @@ def test_the_covariance_is_the_least_squares_one_and_names_what_the_runs_cannot_
     assert abs(correlation[0, 1]) > calibrate.CORRELATED
     cov = calibrate.posterior(columns.T @ columns, s2, np.array([3.0, 0.45]), np.array([12.0, 0.85]))
     open_ = ~calibrate.pinned(cov, np.array([3.0, 0.45]), np.array([12.0, 0.85]))
-    estimates = tuple(calibrate.Estimate(n, "", 0.0, 0.0, np.inf, lo, hi, not o) for n, lo, hi, o in
-                      zip(("full_torque_error_deg", "friction"), (3.0, 0.45), (12.0, 0.85), open_))
+    estimates = tuple(
+        calibrate.Estimate(n, "", 0.0, 0.0, np.inf, lo, hi, not o)
+        for n, lo, hi, o in zip(("full_torque_error_deg", "friction"), (3.0, 0.45), (12.0, 0.85), open_)
+    )
     findings = calibrate._findings(estimates, correlation, (calibrate.RunFit("wall", 1.0, 1.0, ()),), (), True)
     assert any("cannot separate full_torque_error_deg from friction" in f for f in findings)
-    assert open_.any() and all(any(f"{e.name} is not pinned down" in f and calibrate.KNOBS[e.name].measure in f
-                                   for f in findings) for e, o in zip(estimates, open_) if o)
+    assert open_.any() and all(
+        any(f"{e.name} is not pinned down" in f and calibrate.KNOBS[e.name].measure in f for f in findings)
+        for e, o in zip(estimates, open_)
+        if o
+    )

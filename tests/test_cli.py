@@ -28,8 +28,9 @@ def one_line(capsys) -> str:
 
 @pytest.mark.parametrize("command", ["simulate", "export"])
 def test_set_pairs_add_up_repeated_or_space_separated(command):
-    args = cli.parser(command).parse_args([command, "--set", "effector=magnet", "--set", "surface=painted_steel",
-                                           "a1_m=0.08"])
+    args = cli.parser(command).parse_args(
+        [command, "--set", "effector=magnet", "--set", "surface=painted_steel", "a1_m=0.08"]
+    )
     assert parse_overrides(args.set) == {"effector": "magnet", "surface": "painted_steel", "a1_m": "0.08"}
 
 
@@ -54,8 +55,9 @@ def test_a_fall_leaves_no_rate_and_no_margin():
     climbs only with DS3218 servos; MuJoCo C): every rate and margin of the run is undefined, not
     the speed of its fall or a best-case margin; the baseline, beside it, keeps its numbers."""
     magnet = Design.baseline().replace(effector="magnet", surface="painted_steel")
-    out, trace = mujoco_c.simulate_batch([magnet, Design.baseline()], [90.0],
-                                         RunConfig(duration_s=MEASURED_S, trace_every=10))
+    out, trace = mujoco_c.simulate_batch(
+        [magnet, Design.baseline()], [90.0], RunConfig(duration_s=MEASURED_S, trace_every=10)
+    )
     fell, held = ({k: v[i, 0] for k, v in out.items()} for i in range(2))
     assert fell["fell"] and not held["fell"]
     assert fold.SETTLE_S < fell["fell_at_s"] < MEASURED_S and np.isinf(held["fell_at_s"])

@@ -20,15 +20,21 @@ import time
 from pathlib import Path
 
 import pytest
-from helpers import FAKE, fake_evaluate, final_files
 
+from helpers import FAKE, fake_evaluate, final_files
 from wallbot_mjx import cli, engines
 from wallbot_mjx.study import cluster, config, search, sweep
 
 TESTS = Path(__file__).parent
 # Real climbs, short: 6 designs in chunks of 2 (3 tasks), 1 s at two angles (~2 k physics steps a design)
-TINY = dataclasses.replace(config.load(TESTS.parent / "sweeps" / "quick.toml"), name="tiny", samples=6,
-                           chunk_size=2, inclinations_deg=(0.0, 90.0), duration_s=1.0)
+TINY = dataclasses.replace(
+    config.load(TESTS.parent / "sweeps" / "quick.toml"),
+    name="tiny",
+    samples=6,
+    chunk_size=2,
+    inclinations_deg=(0.0, 90.0),
+    duration_s=1.0,
+)
 FAULTY = dataclasses.replace(FAKE, chunk_size=8)  # 40 designs: 5 chunks
 DELAY_S = 3.0  # each chunk's time on a worker in the fault tests: long enough to be hit mid-task
 
@@ -45,8 +51,9 @@ def ray_cluster():
         ray.cloudpickle.register_pickle_by_value(sys.modules[name])
     # a lost node is declared dead after 2 missed 1 s health checks, not Ray's 5 x 3 s
     system = {"health_check_period_ms": 1000, "health_check_failure_threshold": 2}
-    head = Cluster(initialize_head=True, head_node_args={"num_cpus": 0, "include_dashboard": False,
-                                                         "_system_config": system})
+    head = Cluster(
+        initialize_head=True, head_node_args={"num_cpus": 0, "include_dashboard": False, "_system_config": system}
+    )
     for _ in range(2):
         head.add_node(num_cpus=1)
     head.wait_for_nodes()
@@ -92,6 +99,7 @@ def wait_for_mark(folder: Path, seconds: float = 120, where=lambda node, pid: Tr
 
 def in_thread(target, *args) -> threading.Thread:
     """target(*args) in a thread that keeps its exception (thread.error) for the test to raise."""
+
     def run():
         try:
             target(*args)
@@ -155,14 +163,20 @@ def test_real_climbs_on_two_nodes_equal_the_local_run(runner, tmp_path):
 def test_the_commands_take_the_cluster_from_the_option_or_ray_address(ray_cluster, tmp_path, monkeypatch, capsys):
     """`wallbot sweep --cluster HEAD:PORT` and `RAY_ADDRESS=HEAD:PORT wallbot search`, as a user runs them."""
     path = tmp_path / "s.toml"
-    path.write_text('name = "c"\nsamples = 6\nsampler = "sobol"\ninclinations_deg = [0, 90]\nduration_s = 1.0\n'
-                    'chunk_size = 2\n[design]\ncup_diameter_m = [0.03, 0.05]\nstride_m = [0.02, 0.06]\n')
+    path.write_text(
+        'name = "c"\nsamples = 6\nsampler = "sobol"\ninclinations_deg = [0, 90]\nduration_s = 1.0\n'
+        "chunk_size = 2\n[design]\ncup_diameter_m = [0.03, 0.05]\nstride_m = [0.02, 0.06]\n"
+    )
     monkeypatch.setattr(engines, "choose", lambda name: fake_evaluate)
     assert cli.main(["sweep", str(path), "--out", str(tmp_path / "sweep"), "--cluster", ray_cluster.address]) == 0
     assert "Ray cluster: 3 nodes, 2 CPUs, 0 GPUs" in capsys.readouterr().err
-    assert sum(json.loads((tmp_path / "sweep" / "manifest.json").read_text())["timings"]["chunks_by_node"].values()) == 3
+    assert (
+        sum(json.loads((tmp_path / "sweep" / "manifest.json").read_text())["timings"]["chunks_by_node"].values()) == 3
+    )
     monkeypatch.setenv("RAY_ADDRESS", ray_cluster.address)
-    assert cli.main(["search", str(path), "--out", str(tmp_path / "search"), "--budget", "12", "--method", "sobol"]) == 0
+    assert (
+        cli.main(["search", str(path), "--out", str(tmp_path / "search"), "--budget", "12", "--method", "sobol"]) == 0
+    )
     assert "Ray cluster: 3 nodes" in capsys.readouterr().err
 
 
@@ -195,7 +209,8 @@ def test_a_node_removed_mid_sweep_loses_nothing(ray_cluster, runner, faulty_refe
     assert len(retried) >= 1 and all(r["attempts"][0].endswith(doomed.node_id[:8]) for r in retried)
     assert all(r["node"] != r["attempts"][0] for r in retried)
     assert json.loads((out / "manifest.json").read_text())["timings"]["retries"] == sum(
-        len(r["attempts"]) - 1 for r in records(out).values())
+        len(r["attempts"]) - 1 for r in records(out).values()
+    )
 
 
 @pytest.mark.slow
@@ -248,8 +263,10 @@ def test_a_driver_killed_mid_sweep_resumes_from_its_folder(ray_cluster, runner, 
 def test_without_ray_the_option_is_a_one_line_error_naming_the_extra(tmp_path, monkeypatch, capsys):
     """Also where RAY_ADDRESS asks for a cluster (as `ray start` tells its users to set it)."""
     path = tmp_path / "s.toml"
-    path.write_text('name = "c"\nsamples = 2\nsampler = "lhs"\ninclinations_deg = [90]\nduration_s = 1.0\n'
-                    '[design]\nstride_m = [0.02, 0.06]\n')
+    path.write_text(
+        'name = "c"\nsamples = 2\nsampler = "lhs"\ninclinations_deg = [90]\nduration_s = 1.0\n'
+        "[design]\nstride_m = [0.02, 0.06]\n"
+    )
     monkeypatch.setitem(sys.modules, "ray", None)  # import ray: ImportError, as without the extra
     for argv, env in ((["--cluster", "auto"], None), ([], "127.0.0.1:6379")):
         if env:
@@ -257,5 +274,7 @@ def test_without_ray_the_option_is_a_one_line_error_naming_the_extra(tmp_path, m
         for command in ("sweep", "search"):
             assert cli.main([command, str(path), "--out", str(tmp_path / command), *argv]) == 2
             err = capsys.readouterr().err.strip()
-            assert err == f"wallbot {command}: error: --cluster needs Ray, the optional extra 'cluster': {cluster.EXTRA}"
+            assert (
+                err == f"wallbot {command}: error: --cluster needs Ray, the optional extra 'cluster': {cluster.EXTRA}"
+            )
     assert not (tmp_path / "sweep").exists()

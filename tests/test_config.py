@@ -1,13 +1,13 @@
 """Sweep configs: the shipped ones load; broken ones fail at once, name the key and write nothing."""
 
 import dataclasses
-import tomllib
 from pathlib import Path
 
 import pytest
+import tomllib
 
-from wallbot_mjx.study import config, sampling, sweep
 from wallbot_mjx.robot.design import Design
+from wallbot_mjx.study import config, sampling, sweep
 
 SWEEPS = Path(__file__).parent.parent / "sweeps"
 
@@ -66,51 +66,60 @@ def test_seed_changes_draws():
 
 
 BROKEN = [
-    ('samples = 9', 'samples = 9\nsample = 3', "sample: unknown key"),
+    ("samples = 9", "samples = 9\nsample = 3", "sample: unknown key"),
     ('name = "t"', 'name = "../t"', "name:"),
-    ('samples = 9', 'samples = "9"', "samples: expected a whole number"),
-    ('samples = 9', 'samples = 9.5', "samples: expected a whole number"),
-    ('samples = 9', 'samples = true', "samples: expected a whole number"),
+    ("samples = 9", 'samples = "9"', "samples: expected a whole number"),
+    ("samples = 9", "samples = 9.5", "samples: expected a whole number"),
+    ("samples = 9", "samples = true", "samples: expected a whole number"),
     ('sampler = "sobol"', 'sampler = "halton"', "sampler: expected one of grid, random, sobol, lhs"),
-    ('inclinations_deg = [0, 90]', 'inclinations_deg = [0, 200]', "inclinations_deg[1]: must be <= 180"),
-    ('inclinations_deg = [0, 90]', 'inclinations_deg = []', "inclinations_deg: expected a non-empty list"),
-    ('inclinations_deg = [0, 90]', 'inclinations_deg = [90, 90]', "inclinations_deg: angles repeat"),
-    ('duration_s = 12.0', 'duration_s = 0', "duration_s: must be > 0"),
-    ('duration_s = 12.0', 'duration_s = nan', "duration_s: expected a number"),
-    ('duration_s = 12.0', 'duration_s = 1e9', "duration_s: must be <= 3600"),
-    ('samples = 9', 'samples = 1000000000000', "samples: must be <= 1000000"),
-    ('samples = 9', 'samples = -3', "samples: must be >= 2"),
-    ('[design]', 'seed = -1\n[design]', "seed: must be >= 0"),
-    ('[design]', 'chunk_size = 100000000\n[design]', "chunk_size: must be <= 65536"),
-    ('inclinations_deg = [0, 90]', 'inclinations_deg = [0, nan]', "inclinations_deg[1]: expected a number"),
-    ('inclinations_deg = [0, 90]', 'inclinations_deg = [-10, 90]', "inclinations_deg[0]: must be >= 0"),
-    ('inclinations_deg = [0, 90]', 'inclinations_deg = 90', "inclinations_deg: expected a non-empty list"),
-    ('a1_m = [0.05, 0.09]', 'a1_m = [-0.05, 0.09]', "design.a1_m: range min -0.05: a1_m: must be > 0"),
-    ('a1_m = [0.05, 0.09]', 'a1_m = [0.05, inf]', "design.a1_m[1]: expected a number"),
-    ('a1_m = [0.05, 0.09]', 'a1_m = [0.05, 0.09]\nreach_fraction = [0.5, 1.5]',
-     "design.reach_fraction: range max 1.5: reach_fraction: must be within [0.05, 0.99]"),
-    ('n_pumps = [1, 3]', 'n_pumps = [0, 3]', "design.n_pumps: range min 0: n_pumps: must be within [1, 8]"),
-    ('payload_kg = 0.1', 'payload_kg = -0.1', "design.payload_kg: payload_kg: must be >= 0"),
-    ('payload_kg = 0.1', 'vacuum_kpa = 90.0', "design.vacuum_kpa: vacuum_kpa: 90.0 exceeds"),
-    ('payload_kg = 0.1', 'link_wall_m = 0.02', "design.link_wall_m: link_wall_m: 0.02 leaves no hollow"),
-    ('duration_s = 12.0\n', '', "duration_s: required key is missing"),
-    ('a1_m = [0.05, 0.09]', 'a1_m = [0.09, 0.05]', "design.a1_m: range min 0.09 must be below max 0.05"),
-    ('a1_m = [0.05, 0.09]', 'a1_m = [0.05, 0.07, 0.09]', "design.a1_m: a range is [min, max]"),
-    ('a1_m = [0.05, 0.09]', 'a1_m = ["a", 0.09]', "design.a1_m[0]: expected a number"),
-    ('a1_m = [0.05, 0.09]', 'a1_m = "long"', "design.a1_m: expected a number"),
-    ('n_pumps = [1, 3]', 'n_pumps = [1, 2.5]', "design.n_pumps[1]: expected a whole number"),
-    ('a1_m = [0.05, 0.09]', 'a9_m = [0.05, 0.09]', "design.a9_m: unknown design field"),
+    ("inclinations_deg = [0, 90]", "inclinations_deg = [0, 200]", "inclinations_deg[1]: must be <= 180"),
+    ("inclinations_deg = [0, 90]", "inclinations_deg = []", "inclinations_deg: expected a non-empty list"),
+    ("inclinations_deg = [0, 90]", "inclinations_deg = [90, 90]", "inclinations_deg: angles repeat"),
+    ("duration_s = 12.0", "duration_s = 0", "duration_s: must be > 0"),
+    ("duration_s = 12.0", "duration_s = nan", "duration_s: expected a number"),
+    ("duration_s = 12.0", "duration_s = 1e9", "duration_s: must be <= 3600"),
+    ("samples = 9", "samples = 1000000000000", "samples: must be <= 1000000"),
+    ("samples = 9", "samples = -3", "samples: must be >= 2"),
+    ("[design]", "seed = -1\n[design]", "seed: must be >= 0"),
+    ("[design]", "chunk_size = 100000000\n[design]", "chunk_size: must be <= 65536"),
+    ("inclinations_deg = [0, 90]", "inclinations_deg = [0, nan]", "inclinations_deg[1]: expected a number"),
+    ("inclinations_deg = [0, 90]", "inclinations_deg = [-10, 90]", "inclinations_deg[0]: must be >= 0"),
+    ("inclinations_deg = [0, 90]", "inclinations_deg = 90", "inclinations_deg: expected a non-empty list"),
+    ("a1_m = [0.05, 0.09]", "a1_m = [-0.05, 0.09]", "design.a1_m: range min -0.05: a1_m: must be > 0"),
+    ("a1_m = [0.05, 0.09]", "a1_m = [0.05, inf]", "design.a1_m[1]: expected a number"),
+    (
+        "a1_m = [0.05, 0.09]",
+        "a1_m = [0.05, 0.09]\nreach_fraction = [0.5, 1.5]",
+        "design.reach_fraction: range max 1.5: reach_fraction: must be within [0.05, 0.99]",
+    ),
+    ("n_pumps = [1, 3]", "n_pumps = [0, 3]", "design.n_pumps: range min 0: n_pumps: must be within [1, 8]"),
+    ("payload_kg = 0.1", "payload_kg = -0.1", "design.payload_kg: payload_kg: must be >= 0"),
+    ("payload_kg = 0.1", "vacuum_kpa = 90.0", "design.vacuum_kpa: vacuum_kpa: 90.0 exceeds"),
+    ("payload_kg = 0.1", "link_wall_m = 0.02", "design.link_wall_m: link_wall_m: 0.02 leaves no hollow"),
+    ("duration_s = 12.0\n", "", "duration_s: required key is missing"),
+    ("a1_m = [0.05, 0.09]", "a1_m = [0.09, 0.05]", "design.a1_m: range min 0.09 must be below max 0.05"),
+    ("a1_m = [0.05, 0.09]", "a1_m = [0.05, 0.07, 0.09]", "design.a1_m: a range is [min, max]"),
+    ("a1_m = [0.05, 0.09]", 'a1_m = ["a", 0.09]', "design.a1_m[0]: expected a number"),
+    ("a1_m = [0.05, 0.09]", 'a1_m = "long"', "design.a1_m: expected a number"),
+    ("n_pumps = [1, 3]", "n_pumps = [1, 2.5]", "design.n_pumps[1]: expected a whole number"),
+    ("a1_m = [0.05, 0.09]", "a9_m = [0.05, 0.09]", "design.a9_m: unknown design field"),
     ('"carbon_fibre"]', '"balsa"]', "design.material[1]: unknown choice 'balsa'"),
     ('"carbon_fibre"]', '"aluminium_6061"]', "design.material: expected two or more distinct choices"),
-    ('payload_kg = 0.1', 'servo = 7', "design.servo: expected a non-empty string"),
-    ('[design]', 'chunk_size = 0\n[design]', "chunk_size: must be >= 1"),
-    ('[design]', 'aggregate = "median"\n[design]', "aggregate: expected one of mean, worst"),
-    ('[design]', 'objectives = {climb_speed_m_s = "min", mean_power_w = "min"}\n[design]',
-     "objectives: the sweep optimises"),
-    ('[design]', 'constraints = {no_fall = "yes"}\n[design]', "constraints.no_fall: expected true or false"),
-    ('[design]', 'constraints = {peak_torque_ratio_below = "1"}\n[design]',
-     "constraints.peak_torque_ratio_below: expected a number"),
-    ('[design]', 'constraints = {adhesion_margin = 2.0}\n[design]', "constraints.adhesion_margin: unknown key"),
+    ("payload_kg = 0.1", "servo = 7", "design.servo: expected a non-empty string"),
+    ("[design]", "chunk_size = 0\n[design]", "chunk_size: must be >= 1"),
+    ("[design]", 'aggregate = "median"\n[design]', "aggregate: expected one of mean, worst"),
+    (
+        "[design]",
+        'objectives = {climb_speed_m_s = "min", mean_power_w = "min"}\n[design]',
+        "objectives: the sweep optimises",
+    ),
+    ("[design]", 'constraints = {no_fall = "yes"}\n[design]', "constraints.no_fall: expected true or false"),
+    (
+        "[design]",
+        'constraints = {peak_torque_ratio_below = "1"}\n[design]',
+        "constraints.peak_torque_ratio_below: expected a number",
+    ),
+    ("[design]", "constraints = {adhesion_margin = 2.0}\n[design]", "constraints.adhesion_margin: unknown key"),
 ]
 
 
@@ -157,10 +166,13 @@ def _never(*_):
     raise AssertionError("a broken config must not reach the simulator")
 
 
-@pytest.mark.parametrize("space, duration, shortest", [
-    ("", 4.0, 8.0),  # the baseline's 4 s cycle: one of warm-up, one measured
-    ("period_s = [3.0, 6.0]\n", 10.0, 12.0),  # the range's slowest end sets it
-])
+@pytest.mark.parametrize(
+    "space, duration, shortest",
+    [
+        ("", 4.0, 8.0),  # the baseline's 4 s cycle: one of warm-up, one measured
+        ("period_s = [3.0, 6.0]\n", 10.0, 12.0),  # the range's slowest end sets it
+    ],
+)
 def test_a_duration_that_measures_nothing_is_refused_naming_the_shortest(space, duration, shortest, tmp_path):
     """The first gait cycle is warm-up (fold.window): a shorter run measures nothing, and its metrics
     would all be None. The shortest duration is the gait's own arithmetic (gait.timing)."""

@@ -31,15 +31,26 @@ def test_carbon_fibre_is_lighter_by_what_the_densities_say():
 def test_mass_budget_adds_up_to_the_model():
     d = Design.baseline().replace(payload_kg=0.3, battery="lipo_3s_5000")
     budget = mass.budget(Params.from_designs(d))
-    assert sum(float(v) for v in budget.values()) == pytest.approx(float(np.sum(spec.compile_model(d).body_mass)),
-                                                                   rel=1e-4)
+    assert sum(float(v) for v in budget.values()) == pytest.approx(
+        float(np.sum(spec.compile_model(d).body_mass)), rel=1e-4
+    )
 
 
-@pytest.mark.parametrize("changes, field", [
-    ({"a1_m": -0.05}, "a1_m"), ({"vacuum_kpa": -5}, "vacuum_kpa"), ({"material": "wood"}, "material"),
-    ({"surface": "ice"}, "surface"), ({"effector": "glue"}, "effector"), ({"wingspan_m": 1.0}, "wingspan_m"), ({"vacuum_kpa": 90}, "vacuum_kpa"),
-    ({"cup_area_factor": 1.5}, "cup_area_factor"), ({"n_pumps": 1.5}, "n_pumps"), ({"period_s": math.nan}, "period_s"),
-])
+@pytest.mark.parametrize(
+    "changes, field",
+    [
+        ({"a1_m": -0.05}, "a1_m"),
+        ({"vacuum_kpa": -5}, "vacuum_kpa"),
+        ({"material": "wood"}, "material"),
+        ({"surface": "ice"}, "surface"),
+        ({"effector": "glue"}, "effector"),
+        ({"wingspan_m": 1.0}, "wingspan_m"),
+        ({"vacuum_kpa": 90}, "vacuum_kpa"),
+        ({"cup_area_factor": 1.5}, "cup_area_factor"),
+        ({"n_pumps": 1.5}, "n_pumps"),
+        ({"period_s": math.nan}, "period_s"),
+    ],
+)
 def test_bad_design_values_name_the_field(changes, field):
     with pytest.raises(ValueError, match=field):
         Design.from_dict(changes)
@@ -52,14 +63,24 @@ def test_design_toml_round_trip(tmp_path):
     assert Design.from_toml(path) == d
 
 
-@pytest.mark.parametrize("argv, field", [
-    (["--set", "bogus_key=1"], "bogus_key"), (["--set", "a3_m=-0.1"], "a3_m"),
-    (["--set", "vacuum_kpa=-1"], "vacuum_kpa"), (["--inclination", "200"], "inclination"),
-    (["--heading", "400"], "heading_deg"), (["--turn", "-120"], "turn_deg_s"),
-])
+@pytest.mark.parametrize(
+    "argv, field",
+    [
+        (["--set", "bogus_key=1"], "bogus_key"),
+        (["--set", "a3_m=-0.1"], "a3_m"),
+        (["--set", "vacuum_kpa=-1"], "vacuum_kpa"),
+        (["--inclination", "200"], "inclination"),
+        (["--heading", "400"], "heading_deg"),
+        (["--turn", "-120"], "turn_deg_s"),
+    ],
+)
 def test_simulate_bad_input_is_a_one_line_error(argv, field, tmp_path):
-    run = subprocess.run([sys.executable, "-m", "wallbot_mjx.cli", "simulate", "--out", str(tmp_path), *argv],
-                         capture_output=True, text=True, timeout=120)
+    run = subprocess.run(
+        [sys.executable, "-m", "wallbot_mjx.cli", "simulate", "--out", str(tmp_path), *argv],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert run.returncode == 2
     lines = [line for line in run.stderr.splitlines() if line.strip() and "warp" not in line]
     assert len(lines) == 1 and field in lines[0] and "Traceback" not in run.stderr, run.stderr

@@ -7,9 +7,9 @@ import sys
 
 import numpy as np
 
-from wallbot_mjx.robot.design import Design
 from wallbot_mjx.engines.fold import RunConfig
 from wallbot_mjx.engines.mjx import simulate_batch
+from wallbot_mjx.robot.design import Design
 
 DESIGNS = [Design.baseline().replace(a1_m=0.06 + 0.005 * i, cup_diameter_m=0.035 + 0.002 * i) for i in range(6)]
 CONFIG = RunConfig(duration_s=0.4, hold=True)
@@ -27,8 +27,13 @@ print(json.dumps({"devices": len(jax.local_devices()), **{k: np.asarray(v).tolis
 
 def test_four_device_sharding_equals_one_device():
     env = dict(os.environ, XLA_FLAGS=os.environ.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count=4")
-    run = subprocess.run([sys.executable, "-c", SHARDED_RUN, json.dumps([d.to_dict() for d in DESIGNS])],
-                         capture_output=True, text=True, env=env, timeout=900)
+    run = subprocess.run(
+        [sys.executable, "-c", SHARDED_RUN, json.dumps([d.to_dict() for d in DESIGNS])],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=900,
+    )
     assert run.returncode == 0, run.stderr[-3000:]
     sharded = json.loads(run.stdout.strip().splitlines()[-1])
     assert sharded.pop("devices") == 4
@@ -66,8 +71,15 @@ def start_workers(tmp_path, out, delays):
     from pathlib import Path
 
     script = WORKER.format(tests=str(Path(__file__).parent), coordinator=f"127.0.0.1:{free_port()}", out=str(out))
-    return [subprocess.Popen([sys.executable, "-c", script, str(i), str(delay)], stdout=subprocess.PIPE,
-                             stderr=subprocess.PIPE, text=True) for i, delay in enumerate(delays)]
+    return [
+        subprocess.Popen(
+            [sys.executable, "-c", script, str(i), str(delay)],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for i, delay in enumerate(delays)
+    ]
 
 
 def final_files(folder):
@@ -86,7 +98,6 @@ def test_two_hosts_equal_one_and_a_killed_host_loses_nothing(tmp_path):
     import dataclasses
 
     from helpers import FAKE, fake_evaluate
-
     from wallbot_mjx.study import sweep
 
     config = dataclasses.replace(FAKE, chunk_size=8)
@@ -103,7 +114,7 @@ def test_two_hosts_equal_one_and_a_killed_host_loses_nothing(tmp_path):
     # Host 1 (chunks 1, 3) is killed after its first chunk; host 0 finishes its own. A later
     # run on one host computes only chunk 3, and the files equal the reference.
     out = tmp_path / "killed"
-    chunk = lambda k: out / "chunks" / f"chunk_{k:05d}.csv"  # noqa: E731
+    chunk = lambda k: out / "chunks" / f"chunk_{k:05d}.csv"
     workers = start_workers(tmp_path, out, [0.0, 4.0])
     wait_for([chunk(1)])
     workers[1].kill()

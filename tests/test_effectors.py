@@ -7,10 +7,9 @@ Physics: MuJoCo C holds (all four effectors on, no gait), 2 s each, one batch of
 and a plain-MuJoCo replay of an exported magnet gait.
 """
 
-import tomllib
-
 import numpy as np
 import pytest
+import tomllib
 
 from wallbot_mjx.engines import mujoco_c
 from wallbot_mjx.engines.fold import RunConfig
@@ -49,8 +48,11 @@ def weight_n(d: Design) -> float:
 @pytest.fixture(scope="module")
 def holds() -> dict:
     out, _ = mujoco_c.simulate_batch(list(HOLDS.values()), list(ANGLES), HOLD)
-    return {(*key, angle): {k: float(np.asarray(v)[i, j]) for k, v in out.items()}
-            for i, key in enumerate(HOLDS) for j, angle in enumerate(ANGLES)}
+    return {
+        (*key, angle): {k: float(np.asarray(v)[i, j]) for k, v in out.items()}
+        for i, key in enumerate(HOLDS)
+        for j, angle in enumerate(ANGLES)
+    }
 
 
 def test_the_default_surface_keeps_the_earlier_defaults():
@@ -83,10 +85,17 @@ def test_suction_holds_where_the_lip_leak_lets_the_pumps_win():
     """The data file's Poiseuille figures: two 370 pumps hold a 40 mm cup's lip to a gap of
     ~11 um and lose it by ~15 um; the gap is 0.7 Ra. So glass, paint, wood and smooth concrete
     (Ra <= 10 um, gap <= 7 um) hold the set point; rough concrete (35 um) and bark cannot."""
-    held = {s: float(adhesion.held_vacuum_fraction(Params.from_designs(BASE.replace(surface=s))))
-            for s in components.choices("surface")}
+    held = {
+        s: float(adhesion.held_vacuum_fraction(Params.from_designs(BASE.replace(surface=s))))
+        for s in components.choices("surface")
+    }
     assert {s for s, f in held.items() if f >= adhesion.LOAD_VACUUM} == {
-        "glass", "painted_steel", "painted_wall", "wood", "smooth_concrete"}
+        "glass",
+        "painted_steel",
+        "painted_wall",
+        "wood",
+        "smooth_concrete",
+    }
     assert held["rough_concrete_brick"] < 0.5 and held["tree_bark"] < 0.5
 
 
@@ -106,9 +115,12 @@ def test_capacity_by_direction_follows_the_sources():
 def test_effectors_replace_the_cup_its_pumps_and_valves():
     """A claw or magnet weighs what the data file says; the pumps and valves stay behind."""
     cup, claw = Params.from_designs(BASE), Params.from_designs(CLAW)
-    expected = (4 * (float(mass.cup_mass_kg(cup)) - 0.03)
-                + float(cup.n_pumps * cup.pump_mass_kg) + 4 * float(cup.valve_mass_kg))
-    diff = float(mass.total_mass_kg(cup)) - float(mass.total_mass_kg(Params.from_designs(BASE.replace(effector="claw"))))
+    expected = (
+        4 * (float(mass.cup_mass_kg(cup)) - 0.03) + float(cup.n_pumps * cup.pump_mass_kg) + 4 * float(cup.valve_mass_kg)
+    )
+    diff = float(mass.total_mass_kg(cup)) - float(
+        mass.total_mass_kg(Params.from_designs(BASE.replace(effector="claw")))
+    )
     assert diff == pytest.approx(expected, rel=1e-5)  # float32 sums of ~2 kg
     assert float(claw.pump_power_w) == float(claw.valve_power_w) == 0.0
 
@@ -117,8 +129,11 @@ def test_the_gait_dwells_follow_the_effector():
     """With short design dwells the attach dwell is the effector's time to 90 % of its hold (the
     cup's pump-down, a claw's or magnet's engage time x 0.9) and the release its decay to 10 %."""
     quick = dict(attach_dwell_s=0.01, release_dwell_s=0.01)
-    for effector, attach, release in (("magnet", 0.9 * 0.05, 0.005 * np.log(10)), ("claw", 0.9 * 0.2, 0.05 * np.log(10)),
-                                      ("suction_cup", None, 0.03 * np.log(10))):
+    for effector, attach, release in (
+        ("magnet", 0.9 * 0.05, 0.005 * np.log(10)),
+        ("claw", 0.9 * 0.2, 0.05 * np.log(10)),
+        ("suction_cup", None, 0.03 * np.log(10)),
+    ):
         p = Params.from_designs(BASE.replace(effector=effector, **quick))
         tm = gait.timing(p)
         want = float(adhesion.load_wait_s(p)) if attach is None else attach
@@ -126,7 +141,8 @@ def test_the_gait_dwells_follow_the_effector():
 
 
 def test_surface_effector_and_payload_are_sweep_axes():
-    cfg = config.parse(tomllib.loads("""
+    cfg = config.parse(
+        tomllib.loads("""
 name = "s"
 samples = 9
 sampler = "grid"
@@ -136,7 +152,8 @@ duration_s = 8.0
 surface = ["glass", "painted_steel"]
 effector = ["suction_cup", "magnet"]
 payload_kg = [0.0, 0.5]
-"""))
+""")
+    )
     points = sampling.points(cfg)[1:]  # after the baseline, design 0
     combos = {(q["surface"], q["effector"]) for q in points}
     assert combos == {(s, e) for s in ("glass", "painted_steel") for e in ("suction_cup", "magnet")}
@@ -187,8 +204,9 @@ def test_max_payload_is_the_closed_form_of_the_margins(holds):
     m = weight_n(d) / G
     pull_off_only = 4 * 79.0 / (components.constant("safety_factors", "pull_off") * G) - m
     assert 0.0 < run["max_payload_kg"] <= pull_off_only * (1 + 5e-3)  # 5e-3: the pull-off margin's, above
-    expected = limits.max_payload_kg(Params.from_designs(d), run["min_shear_margin"], run["min_pull_off_margin"],
-                                     run["min_adhesion_margin"])
+    expected = limits.max_payload_kg(
+        Params.from_designs(d), run["min_shear_margin"], run["min_pull_off_margin"], run["min_adhesion_margin"]
+    )
     assert run["max_payload_kg"] == pytest.approx(float(expected), rel=1e-5)
 
 
@@ -198,8 +216,14 @@ def test_carrying_the_max_payload_leaves_the_margins_at_the_safety_factors(holds
     keys = [("magnet", "painted_steel", 180.0), ("magnet", "painted_steel", 90.0)]
     loaded = [HOLDS[k[:2]].replace(payload_kg=holds[k]["max_payload_kg"]) for k in keys]
     out, _ = mujoco_c.simulate_batch(loaded, [90.0, 180.0], HOLD)
-    factors = {m: components.constant("safety_factors", f) for m, f in (
-        ("min_shear_margin", "shear"), ("min_pull_off_margin", "pull_off"), ("min_adhesion_margin", "combined"))}
+    factors = {
+        m: components.constant("safety_factors", f)
+        for m, f in (
+            ("min_shear_margin", "shear"),
+            ("min_pull_off_margin", "pull_off"),
+            ("min_adhesion_margin", "combined"),
+        )
+    }
     for i, (_, _, angle) in enumerate(keys):
         j = [90.0, 180.0].index(angle)
         worst = min(float(np.asarray(out[m])[i, j]) / s for m, s in factors.items())
@@ -214,9 +238,15 @@ def _export(design: Design, folder, duration_s: float) -> None:
     table = open_loop(Params.from_designs(design), RunConfig(duration_s=duration_s).n_steps)
     scene = mjcf.scene_spec(design, 90.0, table)
     robot_xml, scene_xml = mjcf.mjcf(scene)
-    layout.write(folder, {layout.ROBOT_XML: robot_xml, layout.SCENE_XML: scene_xml,
-                          layout.GAIT_CSV: layout.gait_csv([a.name for a in scene.actuators], table),
-                          layout.DESIGN_TOML: design.to_toml()})
+    layout.write(
+        folder,
+        {
+            layout.ROBOT_XML: robot_xml,
+            layout.SCENE_XML: scene_xml,
+            layout.GAIT_CSV: layout.gait_csv([a.name for a in scene.actuators], table),
+            layout.DESIGN_TOML: design.to_toml(),
+        },
+    )
 
 
 def test_an_exported_magnet_gait_climbs_steel_in_plain_mujoco(tmp_path):
@@ -246,12 +276,23 @@ def mjx_holds() -> dict:
 
 
 @pytest.mark.slow  # one MJX compile (~1.5 min on 2 cores)
-@pytest.mark.parametrize("key", [
-    ("magnet", "painted_steel"), ("claw", "glass"),
-    pytest.param(("claw", "rough_concrete_brick"), marks=pytest.mark.xfail(strict=True, reason=(
-        "MJX-JAX lets a foot held by only a few newtons (the claw's 4 N; 8 N on bark) float off the "
-        "wall and slide, where MuJoCo C and the export hold it; 20 N holds in both (measured)"))),
-])
+@pytest.mark.parametrize(
+    "key",
+    [
+        ("magnet", "painted_steel"),
+        ("claw", "glass"),
+        pytest.param(
+            ("claw", "rough_concrete_brick"),
+            marks=pytest.mark.xfail(
+                strict=True,
+                reason=(
+                    "MJX-JAX lets a foot held by only a few newtons (the claw's 4 N; 8 N on bark) float off the "
+                    "wall and slide, where MuJoCo C and the export hold it; 20 N holds in both (measured)"
+                ),
+            ),
+        ),
+    ],
+)
 def test_mjx_holds_the_effectors_as_mujoco_c_does(holds, mjx_holds, key):
     """The MJX engine applies an effector's force and friction as the MuJoCo C one does
     (adhesion.wrench against the native actuator; the pairs' friction from Params)."""

@@ -28,14 +28,27 @@ _spec = importlib.util.spec_from_file_location("explorer_load", _BENCHMARK)
 load = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(load)
 
-SMALL = config.parse({
-    "name": "small", "samples": 40, "sampler": "sobol", "inclinations_deg": [0, 45, 90], "duration_s": 1.0,
-    "chunk_size": 16,
-    # link width and wall each make valid designs alone, not together: some draws fail validation
-    "design": {"a1_m": [0.05, 0.09], "a2_m": [0.05, 0.09], "link_width_m": [0.012, 0.03],
-               "link_wall_m": [0.001, 0.0095], "cup_diameter_m": [0.025, 0.05], "stride_m": [0.02, 0.06],
-               "material": ["aluminium_6061", "carbon_fibre"], "servo": ["mg996r", "ds3218"]},
-})
+SMALL = config.parse(
+    {
+        "name": "small",
+        "samples": 40,
+        "sampler": "sobol",
+        "inclinations_deg": [0, 45, 90],
+        "duration_s": 1.0,
+        "chunk_size": 16,
+        # link width and wall each make valid designs alone, not together: some draws fail validation
+        "design": {
+            "a1_m": [0.05, 0.09],
+            "a2_m": [0.05, 0.09],
+            "link_width_m": [0.012, 0.03],
+            "link_wall_m": [0.001, 0.0095],
+            "cup_diameter_m": [0.025, 0.05],
+            "stride_m": [0.02, 0.06],
+            "material": ["aluminium_6061", "carbon_fibre"],
+            "servo": ["mg996r", "ds3218"],
+        },
+    }
+)
 # The page's float32 columns in display units against the CSV's float64 SI values: float32 keeps
 # 24 bits (6e-8 relative); the card prints 4 significant digits (5e-4 relative).
 FLOAT32 = 1e-6
@@ -87,7 +100,7 @@ def decoded(column: dict) -> np.ndarray:
 def embedded(page: str) -> dict:
     """The data a written explorer page carries."""
     start = page.index('<script id="wallbot-data" type="application/json">')
-    return json.loads(page[page.index(">", start) + 1:page.index("</script>", start)])
+    return json.loads(page[page.index(">", start) + 1 : page.index("</script>", start)])
 
 
 def test_units_are_the_designers():
@@ -225,8 +238,9 @@ def test_the_report_links_to_the_explorer(small):
     assert "](../small/explorer.html)" in report.render(small, out=beside)
 
 
-@pytest.mark.parametrize("sweep_file", sorted((Path(__file__).parents[1] / "sweeps").glob("*.toml")),
-                         ids=lambda path: path.stem)
+@pytest.mark.parametrize(
+    "sweep_file", sorted((Path(__file__).parents[1] / "sweeps").glob("*.toml")), ids=lambda path: path.stem
+)
 def test_every_sweep_file_gets_an_explorer(sweep_file, tmp_path):
     """quick, full and the facade mission, each cut to 12 designs: the page names its angles (a
     mission: its legs), objectives and varied fields as the sweep file does."""

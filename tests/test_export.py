@@ -17,21 +17,24 @@ import mujoco
 import numpy as np
 import pytest
 
+from helpers import AGREEMENT, BASELINE_FOLDER, CARBON, DURATION_S, SEARCHED_FOLDER
 from wallbot_mjx import cli
 from wallbot_mjx.engines import fold
 from wallbot_mjx.export import layout, mjcf, render, replay, report
 from wallbot_mjx.robot import mass, spec
-from wallbot_mjx.study import tables
 from wallbot_mjx.robot.design import FIELD_TYPES, Design, Params
-from helpers import AGREEMENT, BASELINE_FOLDER, CARBON, DURATION_S, SEARCHED_FOLDER
+from wallbot_mjx.study import tables
 
 DESIGNS = {"baseline": Design.baseline(), "searched": Design.from_toml(SEARCHED_FOLDER / "design.toml")}
 COMMITTED = {"baseline": BASELINE_FOLDER, "searched": SEARCHED_FOLDER}
 
+
 @pytest.fixture(scope="module")
 def exported(tmp_path_factory) -> dict[str, Path]:
-    return {name: layout.write(tmp_path_factory.mktemp(name), mjcf.files(design, 90.0, DURATION_S))
-            for name, design in DESIGNS.items()}
+    return {
+        name: layout.write(tmp_path_factory.mktemp(name), mjcf.files(design, 90.0, DURATION_S))
+        for name, design in DESIGNS.items()
+    }
 
 
 # What an export reproduces on any x86-64 machine. design.toml is exact. The XML's and
@@ -50,10 +53,18 @@ def exported(tmp_path_factory) -> dict[str, Path]:
 # absolute tolerances a few times that.
 XML_RTOL, GAIT_RTOL, GAIT_ATOL = 2e-5, 1e-6, 1e-5
 PREDICTION_TOLERANCES = {  # metric: (rtol, atol)
-    "climb_speed_m_s": (0.03, 0.0), "speed_m_s": (0.03, 0.0), "energy_per_m_j": (0.03, 0.0),
-    "cost_of_transport": (0.03, 0.0), "climb_height_per_charge_m": (0.03, 0.0), "mean_power_w": (0.01, 0.0),
-    "servo_power_w": (0.02, 0.0), "endurance_s": (0.01, 0.0), "slip_m": (0.0, 5e-4),
-    "lateral_drift_m_s": (0.0, 2e-4), "heading_error_deg": (0.0, 3.0), "yaw_rate_deg_s": (0.0, 0.05),
+    "climb_speed_m_s": (0.03, 0.0),
+    "speed_m_s": (0.03, 0.0),
+    "energy_per_m_j": (0.03, 0.0),
+    "cost_of_transport": (0.03, 0.0),
+    "climb_height_per_charge_m": (0.03, 0.0),
+    "mean_power_w": (0.01, 0.0),
+    "servo_power_w": (0.02, 0.0),
+    "endurance_s": (0.01, 0.0),
+    "slip_m": (0.0, 5e-4),
+    "lateral_drift_m_s": (0.0, 2e-4),
+    "heading_error_deg": (0.0, 3.0),
+    "yaw_rate_deg_s": (0.0, 0.05),
 }
 DESIGN_NUMBERS = ("mass_kg", "cup_force_n", "cycle_period_s", "measured_s")  # no physics in these: 1e-5
 CONTACT_RTOL = 0.05  # every other metric comes from the contact forces and torques
@@ -75,8 +86,13 @@ def test_exporting_again_reproduces_the_committed_models(exported, name):
     assert (fresh / layout.DESIGN_TOML).read_text() == (committed / layout.DESIGN_TOML).read_text()
     for file in (layout.ROBOT_XML, layout.SCENE_XML):
         assert_same_numbers((fresh / file).read_text(), (committed / file).read_text(), XML_RTOL, file)
-    assert_same_numbers((fresh / layout.GAIT_CSV).read_text(), (committed / layout.GAIT_CSV).read_text(),
-                        GAIT_RTOL, layout.GAIT_CSV, GAIT_ATOL)
+    assert_same_numbers(
+        (fresh / layout.GAIT_CSV).read_text(),
+        (committed / layout.GAIT_CSV).read_text(),
+        GAIT_RTOL,
+        layout.GAIT_CSV,
+        GAIT_ATOL,
+    )
     (new,), (old,) = (json.loads((folder / layout.METRICS_JSON).read_text()) for folder in (fresh, committed))
     assert new.keys() == old.keys() and new["design"] == old["design"] and new["engine"] == old["engine"]
     for key in fold.METRICS:
@@ -140,11 +156,14 @@ def metrics_of(folder: Path) -> dict:
     return row
 
 
-@pytest.mark.parametrize("override, message", [
-    ("cup_diameter_m=-0.04", "cup_diameter_m"),  # fails validation
-    ("stride_m=0.3", "unreachable"),  # the gait's footholds are out of reach
-    ("vacuum_kpa=10", "falls"),  # cups too weak: the prediction falls
-])
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("cup_diameter_m=-0.04", "cup_diameter_m"),  # fails validation
+        ("stride_m=0.3", "unreachable"),  # the gait's footholds are out of reach
+        ("vacuum_kpa=10", "falls"),  # cups too weak: the prediction falls
+    ],
+)
 def test_infeasible_export_says_so_and_writes_nothing(tmp_path, capsys, override, message):
     out = tmp_path / "model"
     assert cli.main(["export", "--set", override, "--out", str(out), "--duration", str(DURATION_S)]) == 2
@@ -163,8 +182,26 @@ def test_export_chooses_a_pareto_row(tmp_path):
 def test_render_png_shows_the_robot(tmp_path):
     out = tmp_path / "frame.png"
     env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
-    subprocess.run([sys.executable, "-m", "wallbot_mjx.cli", "render", str(BASELINE_FOLDER), "--out", str(out),
-                    "--time", "1.0", "--width", "160", "--height", "120"], check=True, env=env, timeout=300)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "wallbot_mjx.cli",
+            "render",
+            str(BASELINE_FOLDER),
+            "--out",
+            str(out),
+            "--time",
+            "1.0",
+            "--width",
+            "160",
+            "--height",
+            "120",
+        ],
+        check=True,
+        env=env,
+        timeout=300,
+    )
     from PIL import Image
 
     image = np.asarray(Image.open(out))
@@ -187,13 +224,35 @@ def fake_results(folder: Path) -> Path:
     for design_id, (design, speed, watts) in enumerate([(Design.baseline(), 0.0035, 49.6), (CARBON, 0.0052, 38.2)]):
         p = Params.from_designs(design)
         values = {m: 0.0 for m in fold.METRICS}
-        values.update({m: False for m in tables.FLAGS}, reachable=True, finite=True,
-                      mass_kg=float(mass.total_mass_kg(p)), climb_speed_m_s=speed, mean_power_w=watts)
+        values.update(
+            {m: False for m in tables.FLAGS},
+            reachable=True,
+            finite=True,
+            mass_kg=float(mass.total_mass_kg(p)),
+            climb_speed_m_s=speed,
+            mean_power_w=watts,
+        )
         for angle in (45.0, 90.0):
-            rows.append({"design_id": design_id, "inclination_deg": angle, **design.to_dict(), **values,
-                         "feasible": True, "reason": ""})
-        designs.append({"design_id": design_id, **design.to_dict(), **values, "feasible": True,
-                        "pareto_rank": 1 - design_id, "reason": ""})
+            rows.append(
+                {
+                    "design_id": design_id,
+                    "inclination_deg": angle,
+                    **design.to_dict(),
+                    **values,
+                    "feasible": True,
+                    "reason": "",
+                }
+            )
+        designs.append(
+            {
+                "design_id": design_id,
+                **design.to_dict(),
+                **values,
+                "feasible": True,
+                "pareto_rank": 1 - design_id,
+                "reason": "",
+            }
+        )
     folder.mkdir(parents=True)
     (folder / "results.csv").write_text(tables.to_csv(rows, tables.RESULT_COLUMNS))
     (folder / "designs.csv").write_text(tables.to_csv(designs, tables.DESIGN_COLUMNS))
@@ -208,9 +267,16 @@ def test_report_of_the_fastest_design_on_the_front(tmp_path):
     assert cli.main(["report", str(folder)]) == 0
     text = (folder / report.REPORT_MD).read_text()
     assert text.startswith("# Design 1 of `quick`")
-    for section in ("Why this design", "Beside the runner-up and the baseline", "Where it sits on the front",
-                    "Parameters", "Mass budget", "Metrics per inclination", "The export: render and replay check",
-                    "Plots"):
+    for section in (
+        "Why this design",
+        "Beside the runner-up and the baseline",
+        "Where it sits on the front",
+        "Parameters",
+        "Mass budget",
+        "Metrics per inclination",
+        "The export: render and replay check",
+        "Plots",
+    ):
         assert f"## {section}" in text
     assert "| this design (1) | baseline (0) |" in text  # the front holds no other design: no runner-up
     assert "number 1 of 1 by climb speed" in text and "--row 0" in text
@@ -238,14 +304,32 @@ def test_designs_keep_margins_and_payload_at_the_worst_angle():
     worst angle's margins and payload, and the mean of speed and power (aggregate = "mean")."""
     from wallbot_mjx.study import config as sweep_config
 
-    cfg = sweep_config.parse({"name": "t", "samples": 2, "sampler": "random", "inclinations_deg": [45, 90],
-                              "duration_s": 8.0, "design": {"a1_m": [0.05, 0.09]}})
+    cfg = sweep_config.parse(
+        {
+            "name": "t",
+            "samples": 2,
+            "sampler": "random",
+            "inclinations_deg": [45, 90],
+            "duration_s": 8.0,
+            "design": {"a1_m": [0.05, 0.09]},
+        }
+    )
     values = {m: 1.0 for m in fold.METRICS}
     values.update({m: False for m in tables.FLAGS}, reachable=True, finite=True)
-    rows = [{"design_id": 0, "inclination_deg": angle, **Design.baseline().to_dict(), **values,
-             "min_adhesion_margin": margin, "max_payload_kg": payload, "climb_speed_m_s": speed,
-             "feasible": True, "reason": ""}
-            for angle, margin, payload, speed in ((45.0, 3.0, 1.7, 0.006), (90.0, 1.6, 0.25, 0.004))]
+    rows = [
+        {
+            "design_id": 0,
+            "inclination_deg": angle,
+            **Design.baseline().to_dict(),
+            **values,
+            "min_adhesion_margin": margin,
+            "max_payload_kg": payload,
+            "climb_speed_m_s": speed,
+            "feasible": True,
+            "reason": "",
+        }
+        for angle, margin, payload, speed in ((45.0, 3.0, 1.7, 0.006), (90.0, 1.6, 0.25, 0.004))
+    ]
     (design,) = tables.designs(rows, cfg)
     assert design["min_adhesion_margin"] == np.float32(1.6) and design["max_payload_kg"] == np.float32(0.25)
     assert design["climb_speed_m_s"] == np.float32(0.005)

@@ -7,8 +7,11 @@ import pytest
 from wallbot_mjx.robot import adhesion, gait
 from wallbot_mjx.robot.design import Design, Params
 
-DESIGNS = [Design.baseline(), Design.baseline().replace(period_s=1.0, cup_diameter_m=0.07, n_pumps=1),
-           Design.baseline().replace(stride_m=0.08, release_dwell_s=0.4, attach_dwell_s=0.0)]
+DESIGNS = [
+    Design.baseline(),
+    Design.baseline().replace(period_s=1.0, cup_diameter_m=0.07, n_pumps=1),
+    Design.baseline().replace(stride_m=0.08, release_dwell_s=0.4, attach_dwell_s=0.0),
+]
 
 
 _commands = jax.jit(jax.vmap(gait.command, in_axes=(None, 0)))
@@ -48,7 +51,9 @@ def test_attach_dwell_waits_for_the_vacuum(design):
 
 
 HEADINGS = [Design.baseline().replace(heading_deg=h) for h in (90.0, 180.0, -135.0)] + [
-    Design.baseline().replace(stride_m=0.0, turn_deg_s=3.0), Design.baseline().replace(heading_deg=45.0, turn_deg_s=-2.0)]
+    Design.baseline().replace(stride_m=0.0, turn_deg_s=3.0),
+    Design.baseline().replace(heading_deg=45.0, turn_deg_s=-2.0),
+]
 
 
 @pytest.mark.parametrize("design", DESIGNS + HEADINGS)
@@ -57,10 +62,14 @@ def test_body_travels_one_stride_along_the_heading_per_cycle_and_feet_keep_their
     cycle = float(gait.timing(p).cycle)
     heading = np.radians(design.heading_deg)
     # float32 arithmetic of a few slots: 1e-6 m
-    np.testing.assert_allclose(np.asarray(gait.command(p, 3 * cycle).body_xy),
-                               3 * design.stride_m * np.array([np.sin(heading), np.cos(heading)]), atol=1e-6)
-    assert float(gait.command(p, 3 * cycle).body_yaw) == pytest.approx(np.radians(3 * cycle * design.turn_deg_s),
-                                                                       abs=1e-6)
+    np.testing.assert_allclose(
+        np.asarray(gait.command(p, 3 * cycle).body_xy),
+        3 * design.stride_m * np.array([np.sin(heading), np.cos(heading)]),
+        atol=1e-6,
+    )
+    assert float(gait.command(p, 3 * cycle).body_yaw) == pytest.approx(
+        np.radians(3 * cycle * design.turn_deg_s), abs=1e-6
+    )
     mean_feet = commands(p, np.linspace(0, cycle, 400, endpoint=False)).feet.mean(axis=0)
     # The feet swing +-3/8 of a stride (or of the cycle's turn at the hip) about the nominal
     # foothold; sampling 400 instants of one smoothstep cycle leaves ~1 mm on the mean.
@@ -95,5 +104,9 @@ def test_cups_that_hold_stay_put_on_the_wall(design):
         for run in runs:
             if loaded[run[0], leg]:
                 # float32 rotations of ~0.2 m vectors: 1e-6 m
-                np.testing.assert_allclose(places[run, leg], np.broadcast_to(places[run[0], leg], (len(run), 2)),
-                                           atol=2e-6, err_msg=f"leg {leg}")
+                np.testing.assert_allclose(
+                    places[run, leg],
+                    np.broadcast_to(places[run[0], leg], (len(run), 2)),
+                    atol=2e-6,
+                    err_msg=f"leg {leg}",
+                )

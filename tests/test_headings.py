@@ -9,12 +9,12 @@ import json
 import numpy as np
 import pytest
 
+from helpers import AGREEMENT, DURATION_S
 from wallbot_mjx.engines import mujoco_c
 from wallbot_mjx.engines.fold import RunConfig
 from wallbot_mjx.export import layout, mjcf, replay
-from wallbot_mjx.robot.design import Design, Params
 from wallbot_mjx.robot import gait
-from helpers import AGREEMENT, DURATION_S
+from wallbot_mjx.robot.design import Design, Params
 
 FOLLOWING = Design.baseline().replace(foothold_feedback=1.0)
 HEADINGS = (0.0, 90.0, 180.0, -90.0)
@@ -42,8 +42,9 @@ def test_every_heading_on_a_vertical_wall_follows_the_plan(walks):
     # Sideways 2e-5 m/s and 0.13 deg at worst here.
     assert np.abs(walks["lateral_drift_m_s"][:n]).max() < 3e-4
     assert np.abs(walks["heading_error_deg"][:n]).max() < 2.0
-    np.testing.assert_allclose(walks["climb_speed_m_s"][:n], planned_speed(FOLLOWING) * np.cos(np.radians(HEADINGS)),
-                               atol=3e-4)
+    np.testing.assert_allclose(
+        walks["climb_speed_m_s"][:n], planned_speed(FOLLOWING) * np.cos(np.radians(HEADINGS)), atol=3e-4
+    )
 
 
 def test_turning_in_place_turns_at_the_rate_asked(walks):
@@ -57,8 +58,10 @@ def test_turning_in_place_turns_at_the_rate_asked(walks):
 @pytest.fixture(scope="module")
 def exported(tmp_path_factory) -> dict:
     """The open-loop baseline descending, and turning in place, exported and replayed in plain MuJoCo."""
-    designs = {"descend": Design.baseline().replace(heading_deg=180.0),
-               "turn": Design.baseline().replace(stride_m=0.0, turn_deg_s=TURN_DEG_S)}
+    designs = {
+        "descend": Design.baseline().replace(heading_deg=180.0),
+        "turn": Design.baseline().replace(stride_m=0.0, turn_deg_s=TURN_DEG_S),
+    }
     out = {}
     for name, design in designs.items():
         folder = layout.write(tmp_path_factory.mktemp(name), mjcf.files(design, 90.0, DURATION_S))

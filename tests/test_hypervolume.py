@@ -35,5 +35,6 @@ def test_hypervolume_matches_moocore_and_pymoo(seed):
 @pytest.mark.parametrize("seed", range(6))
 def test_pareto_ranks_match_moocore(seed):
     values = cloud(seed)
-    np.testing.assert_array_equal(pareto.ranks(values, [True, False]),
-                                  moocore.pareto_rank(values, maximise=[True, False]))
+    np.testing.assert_array_equal(
+        pareto.ranks(values, [True, False]), moocore.pareto_rank(values, maximise=[True, False])
+    )

@@ -13,10 +13,17 @@ POSITION_TOL_M = 2e-5
 
 def random_design(rng) -> Design:
     return Design.baseline().replace(
-        a1_m=rng.uniform(0.05, 0.11), a2_m=rng.uniform(0.05, 0.11), a3_m=rng.uniform(0.04, 0.08),
-        a4_m=rng.uniform(0.04, 0.08), approach_angle_deg=rng.uniform(40, 80), standoff_m=rng.uniform(0.05, 0.09),
-        body_length_m=rng.uniform(0.15, 0.25), body_width_m=rng.uniform(0.1, 0.2),
-        cup_height_m=rng.uniform(0.008, 0.02), reach_fraction=rng.uniform(0.4, 0.8))
+        a1_m=rng.uniform(0.05, 0.11),
+        a2_m=rng.uniform(0.05, 0.11),
+        a3_m=rng.uniform(0.04, 0.08),
+        a4_m=rng.uniform(0.04, 0.08),
+        approach_angle_deg=rng.uniform(40, 80),
+        standoff_m=rng.uniform(0.05, 0.09),
+        body_length_m=rng.uniform(0.15, 0.25),
+        body_width_m=rng.uniform(0.1, 0.2),
+        cup_height_m=rng.uniform(0.008, 0.02),
+        reach_fraction=rng.uniform(0.4, 0.8),
+    )
 
 
 def cup_faces_in_body_frame(design: Design, theta: np.ndarray) -> np.ndarray:
@@ -36,7 +43,8 @@ def test_ik_lands_each_cup_on_its_target(seed):
     p = Params.from_designs(design)
     # Targets around the stance footholds, lifted up to 2 cm: inside the workspace.
     feet = np.asarray(ik.stance_feet(p)) + np.column_stack(
-        [rng.uniform(-0.02, 0.02, 4), rng.uniform(-0.02, 0.02, 4), rng.uniform(0.0, 0.02, 4)])
+        [rng.uniform(-0.02, 0.02, 4), rng.uniform(-0.02, 0.02, 4), rng.uniform(0.0, 0.02, 4)]
+    )
     angles = ik.solve_legs(p, feet)
     assert np.all(np.asarray(angles.reachable))
     np.testing.assert_allclose(cup_faces_in_body_frame(design, np.asarray(angles.theta)), feet, atol=POSITION_TOL_M)
@@ -46,8 +54,12 @@ def test_forward_kinematics_matches_mujoco():
     design = random_design(np.random.default_rng(42))
     p = Params.from_designs(design)
     theta = np.asarray(ik.stance_angles(p)) + np.random.default_rng(1).uniform(-0.2, 0.2, (4, 4))
-    ours = np.stack([np.asarray(ik.hip_position(p, leg)) + _hip_to_body(leg, np.asarray(ik.forward(p, theta[leg])))
-                     for leg in range(4)])
+    ours = np.stack(
+        [
+            np.asarray(ik.hip_position(p, leg)) + _hip_to_body(leg, np.asarray(ik.forward(p, theta[leg])))
+            for leg in range(4)
+        ]
+    )
     np.testing.assert_allclose(cup_faces_in_body_frame(design, theta), ours, atol=POSITION_TOL_M)
 
 
@@ -68,7 +80,9 @@ def test_targets_beyond_the_servo_range_are_flagged():
     p = Params.from_designs(Design.baseline())
     feet = np.array(ik.stance_feet(p))
     # Straight in across the body: M1 would have to turn ~180° from its stance angle.
-    feet[0, :2] = np.asarray(ik.hip_position(p, 0))[:2] - 0.15 * np.array([np.cos(ik.LEG_YAWS[0]), np.sin(ik.LEG_YAWS[0])])
+    feet[0, :2] = np.asarray(ik.hip_position(p, 0))[:2] - 0.15 * np.array(
+        [np.cos(ik.LEG_YAWS[0]), np.sin(ik.LEG_YAWS[0])]
+    )
     assert not bool(np.asarray(ik.solve_legs(p, feet).reachable)[0])
 
 

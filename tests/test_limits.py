@@ -32,8 +32,11 @@ CAP = adhesion.LOAD_FACTOR_CAP
 @pytest.fixture(scope="module")
 def holds() -> dict:
     out, _ = mujoco_c.simulate_batch(list(DESIGNS.values()), list(ANGLES), HOLD)
-    return {(name, angle): {k: np.asarray(v)[i, j] for k, v in out.items()}
-            for i, name in enumerate(DESIGNS) for j, angle in enumerate(ANGLES)}
+    return {
+        (name, angle): {k: np.asarray(v)[i, j] for k, v in out.items()}
+        for i, name in enumerate(DESIGNS)
+        for j, angle in enumerate(ANGLES)
+    }
 
 
 def weight_n(d: Design) -> float:
@@ -147,12 +150,14 @@ def test_hold_currents_follow_torques_power_and_ratings(holds, key):
     battery = components.spec("battery", d.battery)
     assert run["regulator_peak_ratio"] == pytest.approx(run["servo_current_peak_a"] / regulator["peak_current_a"])
     assert run["regulator_continuous_ratio"] == pytest.approx(
-        run["servo_current_rms_a"] / regulator["continuous_current_a"])
+        run["servo_current_rms_a"] / regulator["continuous_current_a"]
+    )
     others = run["pump_power_w"] + run["valve_power_w"] + run["electronics_power_w"]
     drawn = (volts * run["servo_current_peak_a"] / efficiency + others) / battery["voltage_v"]
     assert run["battery_current_peak_a"] == pytest.approx(drawn, rel=0.01)  # constants, 1 %: as above
     assert run["battery_current_ratio"] == pytest.approx(
-        run["battery_current_peak_a"] / battery["max_continuous_discharge_a"])
+        run["battery_current_peak_a"] / battery["max_continuous_discharge_a"]
+    )
 
 
 # --- the fold on synthetic steps -------------------------------------------------------------
@@ -167,16 +172,26 @@ def fold_metrics(d: Design, servo_force: np.ndarray, servo_speed=None) -> dict:
     n = len(servo_force)
     cup = np.tile(np.array([[30.0, 3.0, 0.0]], np.float32), (4, 1))
     values = dict(
-        t=T[:n], torso_pos=np.tile([0.0, 0.0, float(p.standoff_m)], (n, 1)), torso_up=np.ones(n),
+        t=T[:n],
+        torso_pos=np.tile([0.0, 0.0, float(p.standoff_m)], (n, 1)),
+        torso_up=np.ones(n),
         torso_yaw=np.zeros(n),
-        finite=np.ones(n, bool), servo_force=servo_force,
+        finite=np.ones(n, bool),
+        servo_force=servo_force,
         servo_speed=np.zeros((n, 16)) if servo_speed is None else servo_speed,
-        faces=np.zeros((n, 4, 3)), axis_cos=np.ones((n, 4)), cup_force=np.tile(cup, (n, 1, 1)),
-        applied=np.full((n, 4), float(adhesion.cup_force_n(p))), vacuum=np.ones((n, 4)),
-        valve_open=np.ones((n, 4), bool), loaded=np.ones((n, 4), bool), body_xy=np.zeros((n, 2)),
-        reachable=np.ones((n, 4), bool))
-    steps = fold.Observation(**{k: jnp.asarray(v, jnp.float32 if np.asarray(v).dtype.kind == "f" else None)
-                                for k, v in values.items()})
+        faces=np.zeros((n, 4, 3)),
+        axis_cos=np.ones((n, 4)),
+        cup_force=np.tile(cup, (n, 1, 1)),
+        applied=np.full((n, 4), float(adhesion.cup_force_n(p))),
+        vacuum=np.ones((n, 4)),
+        valve_open=np.ones((n, 4), bool),
+        loaded=np.ones((n, 4), bool),
+        body_xy=np.zeros((n, 2)),
+        reachable=np.ones((n, 4), bool),
+    )
+    steps = fold.Observation(
+        **{k: jnp.asarray(v, jnp.float32 if np.asarray(v).dtype.kind == "f" else None) for k, v in values.items()}
+    )
     first = fold.initial_accumulator(jnp.zeros((4, 3)), jnp.ones(4, bool))
     acc = jax.lax.scan(lambda a, o: (fold.accumulate(p, HOLD, a, o)[0], None), first, steps)[0]
     return {k: float(v) for k, v in fold.summarize(p, acc, *fold.window(p, HOLD)).items()}
@@ -214,9 +229,11 @@ def test_time_above_joins_the_window_ends_and_is_inf_when_never_below():
 
     dt = spec.TIMESTEP_S
     assert fold_metrics(d, runs((0.5, 0.6), (1.0, 1.2), (1.8, 2.0)))["time_above_continuous_s"] == (
-        pytest.approx(0.3, abs=dt / 2))  # ends joined: 0.1 + 0.2 beat the middle 0.2
+        pytest.approx(0.3, abs=dt / 2)
+    )  # ends joined: 0.1 + 0.2 beat the middle 0.2
     assert fold_metrics(d, runs((0.5, 0.55), (1.0, 1.4), (1.9, 2.0)))["time_above_continuous_s"] == (
-        pytest.approx(0.4, abs=dt / 2))  # the middle run, longer than the joined ends (0.15)
+        pytest.approx(0.4, abs=dt / 2)
+    )  # the middle run, longer than the joined ends (0.15)
     assert fold_metrics(d, runs((0.0, 2.0)))["time_above_continuous_s"] == np.inf
     assert fold_metrics(d, runs())["time_above_continuous_s"] == 0.0
 
@@ -236,7 +253,8 @@ def test_current_is_the_sum_of_torque_over_k_t_plus_idle():
     battery = components.spec("battery", d.battery)
     efficiency = components.constant("electronics", "servo_converter_efficiency")
     assert out["battery_current_peak_a"] == pytest.approx(
-        (servo["voltage_v"] * expected / efficiency + others) / battery["voltage_v"], rel=1e-5)
+        (servo["voltage_v"] * expected / efficiency + others) / battery["voltage_v"], rel=1e-5
+    )
     # The shear and pull-off margins of these cups: mu F / 3 N and F / (F - 30 N)
     force = float(adhesion.cup_force_n(Params.from_designs(d)))
     assert out["min_shear_margin"] == pytest.approx(float(Params.from_designs(d).friction) * force / 3.0, rel=1e-5)
@@ -260,6 +278,7 @@ def test_a_backdriven_servo_draws_more_and_a_regenerating_one_only_idle():
 
 
 # --- data, constraints and objectives ---------------------------------------------------------
+
 
 def test_limits_come_from_the_data_file():
     data = components.catalogue()
@@ -300,11 +319,23 @@ def test_the_regulator_is_a_component_with_mass():
         Design.baseline().replace(regulator="nope")
 
 
-PASSING = {"finite": True, "measured_s": 8.0, "fell": False, "peeled": False, "reachable": True,
-           "peak_torque_ratio": 0.5, "min_adhesion_margin": 3.0, "min_shear_margin": 3.0,
-           "min_pull_off_margin": 3.0, "rms_torque_ratio": 0.5, "time_above_continuous_s": 1.0,
-           "regulator_peak_ratio": 0.5, "regulator_continuous_ratio": 0.5, "battery_current_ratio": 0.2,
-           "climb_height_per_charge_m": 0.0}
+PASSING = {
+    "finite": True,
+    "measured_s": 8.0,
+    "fell": False,
+    "peeled": False,
+    "reachable": True,
+    "peak_torque_ratio": 0.5,
+    "min_adhesion_margin": 3.0,
+    "min_shear_margin": 3.0,
+    "min_pull_off_margin": 3.0,
+    "rms_torque_ratio": 0.5,
+    "time_above_continuous_s": 1.0,
+    "regulator_peak_ratio": 0.5,
+    "regulator_continuous_ratio": 0.5,
+    "battery_current_ratio": 0.2,
+    "climb_height_per_charge_m": 0.0,
+}
 BREAKS = {  # metric: (a value past its default limit, the reason's name)
     "min_shear_margin": (1.99, "shear margin"),
     "min_pull_off_margin": (1.99, "pull-off margin"),
@@ -326,8 +357,14 @@ def test_each_limit_is_a_named_constraint():
     assert mission.violations({**PASSING, "climb_height_per_charge_m": 10.0}) == []
 
 
-BASE_SWEEP = {"name": "t", "samples": 4, "sampler": "random", "inclinations_deg": [90], "duration_s": 8.0,
-              "design": {"a1_m": [0.05, 0.09]}}
+BASE_SWEEP = {
+    "name": "t",
+    "samples": 4,
+    "sampler": "random",
+    "inclinations_deg": [90],
+    "duration_s": 8.0,
+    "design": {"a1_m": [0.05, 0.09]},
+}
 
 
 def test_the_second_objective_is_power_or_range():
@@ -336,9 +373,12 @@ def test_the_second_objective_is_power_or_range():
     assert farther.objectives == {"climb_speed_m_s": "max", "climb_height_per_charge_m": "max"}  # speed first
     parsed = config.parse({**BASE_SWEEP, "constraints": {"climb_height_per_charge_at_least_m": 50.0}})
     assert parsed.constraints.climb_height_per_charge_at_least_m == 50.0
-    for bad in ({"climb_speed_m_s": "max", "climb_height_per_charge_m": "min"},
-                {"climb_speed_m_s": "max", "mean_power_w": "min", "climb_height_per_charge_m": "max"},
-                {"climb_speed_m_s": "max", "mass_kg": "min"}, {"climb_speed_m_s": "max"}):
+    for bad in (
+        {"climb_speed_m_s": "max", "climb_height_per_charge_m": "min"},
+        {"climb_speed_m_s": "max", "mean_power_w": "min", "climb_height_per_charge_m": "max"},
+        {"climb_speed_m_s": "max", "mass_kg": "min"},
+        {"climb_speed_m_s": "max"},
+    ):
         with pytest.raises(ValueError, match="objectives: the sweep optimises"):
             config.parse({**BASE_SWEEP, "objectives": bad})
 
@@ -351,10 +391,25 @@ def test_front_and_search_follow_the_chosen_objective():
     rows = []
     for i, (speed, watts, height) in enumerate([(0.012, 40.0, 30.0), (0.006, 20.0, 25.0), (0.010, 45.0, 60.0)]):
         metrics = {m: np.float32(1.0) for m in fold.METRICS}
-        metrics.update(fell=False, peeled=False, reachable=True, finite=True, climb_speed_m_s=speed,
-                       mean_power_w=watts, climb_height_per_charge_m=height)
-        rows.append({"design_id": i, "inclination_deg": 90.0, **Design.baseline().to_dict(), **metrics,
-                     "feasible": True, "reason": ""})
+        metrics.update(
+            fell=False,
+            peeled=False,
+            reachable=True,
+            finite=True,
+            climb_speed_m_s=speed,
+            mean_power_w=watts,
+            climb_height_per_charge_m=height,
+        )
+        rows.append(
+            {
+                "design_id": i,
+                "inclination_deg": 90.0,
+                **Design.baseline().to_dict(),
+                **metrics,
+                "feasible": True,
+                "reason": "",
+            }
+        )
     by_power = tables.designs(rows, config.parse(BASE_SWEEP))
     by_range = tables.designs(rows, farther)
     assert [d["pareto_rank"] for d in by_power] == [0, 0, 1]
@@ -363,4 +418,6 @@ def test_front_and_search_follow_the_chosen_objective():
     assert scalarise.ideal.tolist() == pytest.approx([0.012, 60.0])  # the best of each, both maximised
     assert scalarise(by_range[2], 0.0) < scalarise(by_range[0], 0.0)  # all weight on range: the far one
     assert scalarise(by_range[0], 1.0) < scalarise(by_range[2], 1.0)  # all on speed: the fast one
-    assert optimisers.Scalarise(by_power, config.OBJECTIVES).ideal.tolist() == pytest.approx([0.012, 20.0])  # the default pair
+    assert optimisers.Scalarise(by_power, config.OBJECTIVES).ideal.tolist() == pytest.approx(
+        [0.012, 20.0]
+    )  # the default pair

@@ -7,20 +7,27 @@ import functools
 import numpy as np
 import pytest
 
+from helpers import fake_evaluate
 from wallbot_mjx.engines import mujoco_c
 from wallbot_mjx.engines.fold import RunConfig
 from wallbot_mjx.robot import gait
 from wallbot_mjx.robot.design import Design, Params
 from wallbot_mjx.study import config, mission, pareto, sweep, tables
-from helpers import fake_evaluate
 
 LEGS = [
     {"name": "up", "inclination_deg": 90, "distance_m": 1.0, "surface": "painted_steel"},
     {"name": "turn", "inclination_deg": 90, "turn_deg": -30, "turn_deg_s": 2.0},
     {"name": "across", "inclination_deg": 45, "distance_m": 0.5, "surface": "glass", "heading_deg": 90},
 ]
-MISSION = {"name": "m", "samples": 20, "sampler": "sobol", "duration_s": 10.0, "chunk_size": 8,
-           "design": {"stride_m": [0.02, 0.06], "period_s": [3.0, 5.0]}, "mission": LEGS}
+MISSION = {
+    "name": "m",
+    "samples": 20,
+    "sampler": "sobol",
+    "duration_s": 10.0,
+    "chunk_size": 8,
+    "design": {"stride_m": [0.02, 0.06], "period_s": [3.0, 5.0]},
+    "mission": LEGS,
+}
 SLOW_BELOW_STRIDE_M = 0.025  # the fake engine has these designs go nowhere
 
 
@@ -73,8 +80,9 @@ def test_mission_time_and_energy_are_the_legs_sums(fake_mission):
         # closed form: distance / speed on each straight leg, angle / rate on the turn (float32 cells)
         expected = [1.0 / speed, 30.0 / 2.0, 0.5 / speed]
         np.testing.assert_allclose([r["leg_time_s"] for r in mine], expected, rtol=1e-6)
-        np.testing.assert_allclose([r["leg_energy_j"] for r in mine],
-                                   np.array(expected) * [r["mean_power_w"] for r in mine], rtol=1e-6)
+        np.testing.assert_allclose(
+            [r["leg_energy_j"] for r in mine], np.array(expected) * [r["mean_power_w"] for r in mine], rtol=1e-6
+        )
         assert design["mission_time_s"] == pytest.approx(sum(expected), rel=1e-6)
     front = tables.read_csv(out / "pareto.csv")
     assert front and [float(r["mission_time_s"]) for r in front] == sorted(float(r["mission_time_s"]) for r in front)
@@ -88,22 +96,33 @@ def broken(change) -> dict:
     return data
 
 
-@pytest.mark.parametrize("data, message", [
-    (broken(lambda d: d.update(inclinations_deg=[90])), "inclinations_deg: give the climb angles, or a [[mission]]"),
-    (broken(lambda d: d.update(mission=[])), "mission: expected one [[mission]] table per leg"),
-    (broken(lambda d: d["mission"][0].update(speed=1)), "mission[0].speed: unknown key"),
-    (broken(lambda d: d["mission"][0].pop("inclination_deg")), "mission[0].inclination_deg: required key"),
-    (broken(lambda d: d["mission"][0].update(turn_deg=5)), "mission[0]: give distance_m (a straight leg) or turn_deg"),
-    (broken(lambda d: d["mission"][1].pop("turn_deg_s")), "mission[1].turn_deg_s: a turn needs its yaw rate"),
-    (broken(lambda d: d["mission"][1].update(heading_deg=90)), "mission[1].heading_deg: a turn in place sets no"),
-    (broken(lambda d: d["mission"][0].update(distance_m=-1)), "mission[0].distance_m: must be >= 0.0"),
-    (broken(lambda d: d["mission"][0].update(distance_m=0)), "mission[0]: a leg must go somewhere"),
-    (broken(lambda d: d["mission"][0].update(surface="ice")), "mission[0].surface: unknown choice 'ice'"),
-    (broken(lambda d: d["mission"][0].update(inclination_deg=200)), "mission[0].inclination_deg: must be <= 180"),
-    (broken(lambda d: d["mission"][0].update(payload_kg=-1.0)), "mission[0]: payload_kg: must be >= 0"),
-    (broken(lambda d: d.update(objectives={"climb_speed_m_s": "max", "mean_power_w": "min"})),
-     "objectives: a mission sweep optimises mission_time_s"),
-])
+@pytest.mark.parametrize(
+    "data, message",
+    [
+        (
+            broken(lambda d: d.update(inclinations_deg=[90])),
+            "inclinations_deg: give the climb angles, or a [[mission]]",
+        ),
+        (broken(lambda d: d.update(mission=[])), "mission: expected one [[mission]] table per leg"),
+        (broken(lambda d: d["mission"][0].update(speed=1)), "mission[0].speed: unknown key"),
+        (broken(lambda d: d["mission"][0].pop("inclination_deg")), "mission[0].inclination_deg: required key"),
+        (
+            broken(lambda d: d["mission"][0].update(turn_deg=5)),
+            "mission[0]: give distance_m (a straight leg) or turn_deg",
+        ),
+        (broken(lambda d: d["mission"][1].pop("turn_deg_s")), "mission[1].turn_deg_s: a turn needs its yaw rate"),
+        (broken(lambda d: d["mission"][1].update(heading_deg=90)), "mission[1].heading_deg: a turn in place sets no"),
+        (broken(lambda d: d["mission"][0].update(distance_m=-1)), "mission[0].distance_m: must be >= 0.0"),
+        (broken(lambda d: d["mission"][0].update(distance_m=0)), "mission[0]: a leg must go somewhere"),
+        (broken(lambda d: d["mission"][0].update(surface="ice")), "mission[0].surface: unknown choice 'ice'"),
+        (broken(lambda d: d["mission"][0].update(inclination_deg=200)), "mission[0].inclination_deg: must be <= 180"),
+        (broken(lambda d: d["mission"][0].update(payload_kg=-1.0)), "mission[0]: payload_kg: must be >= 0"),
+        (
+            broken(lambda d: d.update(objectives={"climb_speed_m_s": "max", "mean_power_w": "min"})),
+            "objectives: a mission sweep optimises mission_time_s",
+        ),
+    ],
+)
 def test_broken_missions_fail_before_anything_runs(data, message):
     with pytest.raises(ValueError) as err:
         config.parse(data)
@@ -114,13 +133,14 @@ def test_a_mission_in_mujoco_c_takes_the_planned_time():
     """Two legs of the baseline with foothold feedback on a vertical wall, in MuJoCo C: its legs'
     times follow the gait's plan (a stride per cycle; the turn at its rate)."""
     design = Design.baseline().replace(foothold_feedback=1.0)
-    legs = mission.parse([{"inclination_deg": 90, "distance_m": 0.1}, {"inclination_deg": 90, "turn_deg": 10,
-                                                                        "turn_deg_s": 3.0}],
-                         lambda where, value, low, high: float(value), lambda where, key, value: value)
+    legs = mission.parse(
+        [{"inclination_deg": 90, "distance_m": 0.1}, {"inclination_deg": 90, "turn_deg": 10, "turn_deg_s": 3.0}],
+        lambda where, value, low, high: float(value),
+        lambda where, key, value: value,
+    )
     out = mission.simulate([design], legs, RunConfig(duration_s=12.0), mujoco_c.simulate_batch)
     planned = design.stride_m / float(gait.timing(Params.from_designs(design)).cycle)
     # tests/test_headings.py: the speed within 3 % of the plan, the yaw rate within 10 %
     assert out["leg_time_s"][0, 0] == pytest.approx(0.1 / planned, rel=0.03)
     assert out["leg_time_s"][0, 1] == pytest.approx(10.0 / 3.0, rel=0.1)
     assert out["leg_energy_j"][0] == pytest.approx(out["leg_time_s"][0] * out["mean_power_w"][0], rel=1e-6)
-

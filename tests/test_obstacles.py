@@ -96,8 +96,9 @@ def test_the_baseline_reaches_over_the_step_and_the_short_design_cannot():
         assert bool(sol.reachable)
         reached.append(np.asarray(ik.forward(p, sol.theta)))
     # 1e-5 m: float32 trigonometry over ~0.2 m of links
-    np.testing.assert_allclose(np.array(reached), np.asarray(jax.vmap(lambda f: ik.body_to_hip(leg, f - hip))(feet)),
-                               atol=1e-5)
+    np.testing.assert_allclose(
+        np.array(reached), np.asarray(jax.vmap(lambda f: ik.body_to_hip(leg, f - hip))(feet)), atol=1e-5
+    )
     apex = feet[:, 2].max() + CROSSER.standoff_m  # above the wall plane: the body has not risen yet
     assert apex >= STEP_M + CROSSER.lift_height_m - 1e-6
 
@@ -116,13 +117,15 @@ def test_a_cup_seals_only_on_a_flat_patch():
     p = Params.from_designs(CROSSER.replace(obstacle_at_m=0.25))
     r = CROSSER.cup_diameter_m / 2
     level = np.ones(4)
-    faces = np.array([[0.0, 0.10, 0.001], [0.0, 0.30, STEP_M + 0.001], [0.0, 0.25 + r / 2, STEP_M],
-                      [0.0, 0.30, STEP_M + 0.005]])
+    faces = np.array(
+        [[0.0, 0.10, 0.001], [0.0, 0.30, STEP_M + 0.001], [0.0, 0.25 + r / 2, STEP_M], [0.0, 0.30, STEP_M + 0.005]]
+    )
     # low and clear of the edge; on the top; straddling the edge; 5 mm above the top (past the 2 mm lip)
     np.testing.assert_array_equal(np.asarray(fold.sealed_on_wall(p, faces, level)), [True, True, False, False])
     crack = Params.from_designs(CROSSER.replace(obstacle="crack", obstacle_height_m=0.0, obstacle_width_m=0.03))
-    faces = np.array([[0.0, 0.26, 0.0], [0.0, 0.25 + 0.03 + r + 0.001, 0.0], [0.0, 0.25 - r - 0.001, 0.0],
-                      [0.0, 0.25, 0.0]])
+    faces = np.array(
+        [[0.0, 0.26, 0.0], [0.0, 0.25 + 0.03 + r + 0.001, 0.0], [0.0, 0.25 - r - 0.001, 0.0], [0.0, 0.25, 0.0]]
+    )
     # over the crack; past it; before it; straddling its near edge
     np.testing.assert_array_equal(np.asarray(fold.sealed_on_wall(crack, faces, level)), [False, True, True, False])
 
@@ -133,12 +136,15 @@ def test_no_obstacle_leaves_the_scene_alone():
     assert m.npair == 9  # the body plate and 4 x (cup, seal) against the wall: a flat wall adds no pairs
 
 
-@pytest.mark.parametrize("changes, message", [
-    ({"obstacle": "wall"}, "obstacle: unknown choice"),
-    ({"obstacle": "step"}, "obstacle_height_m: a step needs a height > 0"),
-    ({"obstacle": "ridge", "obstacle_height_m": 0.02}, "obstacle_width_m: a ridge needs a width > 0"),
-    ({"obstacle_at_m": -0.1}, "obstacle_at_m: must be >= 0"),
-])
+@pytest.mark.parametrize(
+    "changes, message",
+    [
+        ({"obstacle": "wall"}, "obstacle: unknown choice"),
+        ({"obstacle": "step"}, "obstacle_height_m: a step needs a height > 0"),
+        ({"obstacle": "ridge", "obstacle_height_m": 0.02}, "obstacle_width_m: a ridge needs a width > 0"),
+        ({"obstacle_at_m": -0.1}, "obstacle_at_m: must be >= 0"),
+    ],
+)
 def test_bad_obstacles_are_refused(changes, message):
     with pytest.raises(ValueError, match=message):
         Design.from_dict(changes)
@@ -151,8 +157,9 @@ def test_the_mjx_engines_refuse_obstacles():
 
 def test_the_baseline_crosses_a_20_mm_step_the_short_design_cannot():
     """MuJoCo C at 90 deg: the baseline crosses; the short design climbs the flat wall, but falls at the step."""
-    out, _ = mujoco_c.simulate_batch([CROSSER, SHORT, SHORT.replace(obstacle="none")], [90.0],
-                                     RunConfig(duration_s=CROSSING_S))
+    out, _ = mujoco_c.simulate_batch(
+        [CROSSER, SHORT, SHORT.replace(obstacle="none")], [90.0], RunConfig(duration_s=CROSSING_S)
+    )
     crossed, short, flat = ({k: np.asarray(v)[i, 0] for k, v in out.items()} for i in range(3))
     assert crossed["crossed"] and not crossed["fell"] and crossed["min_attached_cups"] == 3
     # obstacle_at_m is measured from the body's centre: 0.25 m puts the step 14 mm ahead of the front

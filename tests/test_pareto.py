@@ -3,17 +3,20 @@
 import numpy as np
 import pytest
 
-from wallbot_mjx.study import config, pareto, tables
-from wallbot_mjx.robot.design import Design
 from wallbot_mjx.engines.fold import METRICS
+from wallbot_mjx.robot.design import Design
+from wallbot_mjx.study import config, pareto, tables
 
 
 def brute_front(values, maximize) -> set[int]:
     """Indices of rows that no other row dominates, straight from the definition."""
     sign = np.where(maximize, 1.0, -1.0)
     v = values * sign
-    return {i for i in range(len(v))
-            if not any(np.all(v[j] >= v[i]) and np.any(v[j] > v[i]) for j in range(len(v)) if j != i)}
+    return {
+        i
+        for i in range(len(v))
+        if not any(np.all(v[j] >= v[i]) and np.any(v[j] > v[i]) for j in range(len(v)) if j != i)
+    }
 
 
 def brute_ranks(values, maximize) -> np.ndarray:
@@ -48,21 +51,37 @@ def test_small_cases():
 
 def _row(design_id, speed, power, feasible, angle):
     metrics = {m: np.float32(1.0) for m in METRICS}
-    metrics.update(fell=False, peeled=False, reachable=True, finite=True,
-                   climb_speed_m_s=speed, mean_power_w=power)
-    return {"design_id": design_id, "inclination_deg": angle, **Design.baseline().to_dict(), **metrics,
-            "feasible": feasible, "reason": "" if feasible else "fell"}
+    metrics.update(fell=False, peeled=False, reachable=True, finite=True, climb_speed_m_s=speed, mean_power_w=power)
+    return {
+        "design_id": design_id,
+        "inclination_deg": angle,
+        **Design.baseline().to_dict(),
+        **metrics,
+        "feasible": feasible,
+        "reason": "" if feasible else "fell",
+    }
 
 
 def test_design_ranks_only_among_feasible_designs():
-    cfg = config.parse({"name": "t", "samples": 2, "sampler": "random", "inclinations_deg": [0, 90],
-                        "duration_s": 8.0, "design": {"a1_m": [0.05, 0.09]}})
+    cfg = config.parse(
+        {
+            "name": "t",
+            "samples": 2,
+            "sampler": "random",
+            "inclinations_deg": [0, 90],
+            "duration_s": 8.0,
+            "design": {"a1_m": [0.05, 0.09]},
+        }
+    )
     rng = np.random.default_rng(0)
     n = 40
     speeds, powers = rng.random((n, 2)), 10 + rng.random((n, 2))
     feasible = rng.random(n) > 0.3
-    rows = [_row(i, float(speeds[i, k]), float(powers[i, k]), bool(feasible[i]) or k == 0, angle)
-            for i in range(n) for k, angle in enumerate(cfg.inclinations_deg)]
+    rows = [
+        _row(i, float(speeds[i, k]), float(powers[i, k]), bool(feasible[i]) or k == 0, angle)
+        for i in range(n)
+        for k, angle in enumerate(cfg.inclinations_deg)
+    ]
     table = tables.designs(rows, cfg)
     assert [d["feasible"] for d in table] == list(feasible)  # infeasible at one angle: infeasible
     assert all(d["pareto_rank"] is None for d in table if not d["feasible"])
@@ -78,8 +97,17 @@ def test_design_ranks_only_among_feasible_designs():
 
 
 def test_worst_aggregate_and_flags():
-    cfg = config.parse({"name": "t", "samples": 2, "sampler": "random", "inclinations_deg": [0, 90],
-                        "duration_s": 8.0, "aggregate": "worst", "design": {"a1_m": [0.05, 0.09]}})
+    cfg = config.parse(
+        {
+            "name": "t",
+            "samples": 2,
+            "sampler": "random",
+            "inclinations_deg": [0, 90],
+            "duration_s": 8.0,
+            "aggregate": "worst",
+            "design": {"a1_m": [0.05, 0.09]},
+        }
+    )
     rows = [_row(0, 0.02, 10.0, True, 0.0), _row(0, 0.01, 30.0, True, 90.0)]
     rows[1].update(fell=True, reachable=False, min_adhesion_margin=1.2, peak_torque_ratio=0.9)
     (design,) = tables.designs(rows, cfg)

@@ -3,12 +3,11 @@
 import numpy as np
 import pytest
 
+from wallbot_mjx.engines import fold
+from wallbot_mjx.engines.fold import HOLD_SETTLE_S, RunConfig
+from wallbot_mjx.engines.mjx import simulate, simulate_batch
 from wallbot_mjx.robot import adhesion, components, spec
 from wallbot_mjx.robot.design import Design, Params
-from wallbot_mjx.engines import fold
-from wallbot_mjx.engines.fold import RunConfig
-from wallbot_mjx.engines.fold import HOLD_SETTLE_S
-from wallbot_mjx.engines.mjx import simulate, simulate_batch
 
 HOLD_S = 5.0
 BASE = Design.baseline()
@@ -39,7 +38,9 @@ HOLD_DESIGNS = {
 
 @pytest.fixture(scope="module")
 def holds():
-    out, _ = simulate_batch(list(HOLD_DESIGNS.values()), [90.0], RunConfig(duration_s=HOLD_SETTLE_S + HOLD_S, hold=True))
+    out, _ = simulate_batch(
+        list(HOLD_DESIGNS.values()), [90.0], RunConfig(duration_s=HOLD_SETTLE_S + HOLD_S, hold=True)
+    )
     return {name: {k: v[i, 0] for k, v in out.items()} for i, name in enumerate(HOLD_DESIGNS)}
 
 
@@ -73,7 +74,9 @@ def test_without_suction_it_falls_and_the_metrics_say_so(holds):
 
 
 def test_holding_power_is_above_zero_and_grows_with_mass(holds):
-    idle_w = 16 * components.spec("servo", BASE.servo)["voltage_v"] * components.spec("servo", BASE.servo)["idle_current_a"]
+    idle_w = (
+        16 * components.spec("servo", BASE.servo)["voltage_v"] * components.spec("servo", BASE.servo)["idle_current_a"]
+    )
     light, heavy = holds["ample"], holds["heavier"]
     assert light["servo_power_w"] > 2 * idle_w
     assert heavy["servo_power_w"] > light["servo_power_w"]

@@ -32,12 +32,14 @@ def test_the_tracked_tree_stays_small():
     largest = sorted(files, key=lambda f: f.stat().st_size)[-5:]
     assert total <= MAX_TRACKED_BYTES, (
         f"tracked files take {total / 2**20:.1f} MB (limit {MAX_TRACKED_BYTES / 2**20:.0f} MB); largest: "
-        + ", ".join(f"{f.relative_to(ROOT)} ({f.stat().st_size / 1e3:.0f} kB)" for f in reversed(largest)))
+        + ", ".join(f"{f.relative_to(ROOT)} ({f.stat().st_size / 1e3:.0f} kB)" for f in reversed(largest))
+    )
 
 
 def test_the_data_page_is_generated_from_the_data_file():
-    check = subprocess.run([sys.executable, str(ROOT / "scripts" / "data_doc.py"), "--check"], capture_output=True,
-                           text=True)
+    check = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "data_doc.py"), "--check"], capture_output=True, text=True
+    )
     assert check.returncode == 0, check.stderr
 
 
@@ -52,9 +54,13 @@ def documented_commands() -> list[tuple[str, list[str]]]:
     for page in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]:
         text = page.read_text()
         blocks = re.findall(r"```(?:bash|sh|console)?\n(.*?)```", text, re.S)
-        inline = [" ".join(span.split()) for span in re.findall(r"(?<!`)`(wallbot [^`]+)`(?!`)", re.sub(r"```.*?```", "", text, flags=re.S))
-                  if not TEMPLATE.search(span.replace("MUJOCO_GL", ""))
-                  and span.split()[2:3] != [] and not span.split()[2].startswith("-")]  # `wallbot x --opt v`: an option named
+        inline = [
+            " ".join(span.split())
+            for span in re.findall(r"(?<!`)`(wallbot [^`]+)`(?!`)", re.sub(r"```.*?```", "", text, flags=re.S))
+            if not TEMPLATE.search(span.replace("MUJOCO_GL", ""))
+            and span.split()[2:3] != []
+            and not span.split()[2].startswith("-")
+        ]  # `wallbot x --opt v`: an option named
         for block in [*blocks, "\n".join(inline)]:
             for line in block.replace("\\\n", " ").splitlines():
                 words = shlex.split(line, comments=True)

@@ -9,21 +9,31 @@ import numpy as np
 import optax
 import pytest
 
+from helpers import fake_evaluate, final_files
 from wallbot_mjx import cli
 from wallbot_mjx.export.report import render
 from wallbot_mjx.study import es, optimisers, pareto, robust, sampling, search, sweep, tables
 from wallbot_mjx.study.config import parse
 
-from helpers import fake_evaluate, final_files
-
 PEERS_FIGURES = Path(__file__).parents[1] / "benchmarks" / "results" / "search_peers" / "figures.json"
 
-CONFIG = parse({
-    "name": "search-test", "samples": 8, "sampler": "sobol", "seed": 3, "inclinations_deg": [0, 90],
-    "duration_s": 12.0, "chunk_size": 16,
-    "design": {"stride_m": [0.02, 0.06], "period_s": [3.0, 6.0], "cup_diameter_m": [0.02, 0.05],
-               "material": ["aluminium_6061", "carbon_fibre"]},
-})
+CONFIG = parse(
+    {
+        "name": "search-test",
+        "samples": 8,
+        "sampler": "sobol",
+        "seed": 3,
+        "inclinations_deg": [0, 90],
+        "duration_s": 12.0,
+        "chunk_size": 16,
+        "design": {
+            "stride_m": [0.02, 0.06],
+            "period_s": [3.0, 6.0],
+            "cup_diameter_m": [0.02, 0.05],
+            "material": ["aluminium_6061", "carbon_fibre"],
+        },
+    }
+)
 # A generation of 3 x (2 x 2 + 1) = 15 designs; 8 initial + 4 generations + 2 of a fifth.
 OPTIONS = search.SearchOptions(method="es", budget=70, members=3, pairs=2, sigma=0.1, learning_rate=0.1)
 
@@ -73,7 +83,7 @@ def test_every_method_spends_the_budget_deterministically(method, tmp_path):
 @pytest.mark.parametrize("method", ["tpe", "pymoo-nsga2"])
 def test_each_generation_is_one_batch(method, tmp_path):
     calls = []
-    run_counting = lambda d, a, c: (calls.append(len(d)), fake_evaluate(d, a, c))[1]  # noqa: E731
+    run_counting = lambda d, a, c: (calls.append(len(d)), fake_evaluate(d, a, c))[1]
     options = search.SearchOptions(**{**OPTIONS.__dict__, "method": method})
     search.run_search(CONFIG, tmp_path, options, evaluate=run_counting)
     assert calls == [8, 15, 15, 15, 15, 2]  # the initial sample, four generations, the budget's last 2
@@ -100,8 +110,12 @@ def test_a_killed_search_resumes_to_the_same_files(method, tmp_path, monkeypatch
         search.run_search(CONFIG, tmp_path / "killed", options, evaluate=dies_in_generation_three)
     assert len(list((tmp_path / "killed" / "generations").glob("*.csv"))) == 3
     resumed = []
-    search.run_search(CONFIG, tmp_path / "killed", options,
-                      evaluate=lambda d, a, c: (resumed.append(len(d)), fake_evaluate(d, a, c))[1])
+    search.run_search(
+        CONFIG,
+        tmp_path / "killed",
+        options,
+        evaluate=lambda d, a, c: (resumed.append(len(d)), fake_evaluate(d, a, c))[1],
+    )
     assert sum(resumed) == OPTIONS.budget - 8 - 2 * options.batch  # only the missing generations ran
     assert final_files(tmp_path / "killed") == final_files(tmp_path / "whole")
 
@@ -111,7 +125,7 @@ def _with_cell(text: str, column: str, value: str) -> str:
     header, first, *rest = text.splitlines(keepends=True)
     cells = first.rstrip("\r\n").split(",")
     cells[header.rstrip("\r\n").split(",").index(column)] = value
-    return header + ",".join(cells) + first[len(first.rstrip("\r\n")):] + "".join(rest)
+    return header + ",".join(cells) + first[len(first.rstrip("\r\n")) :] + "".join(rest)
 
 
 @pytest.mark.parametrize("damage", ["cut mid-row", "cut at a row", "not a number", "other columns"])
@@ -123,10 +137,12 @@ def test_a_damaged_generation_file_is_simulated_again(damage, searched, tmp_path
     path = copy / "generations" / "generation_00002.csv"
     text = path.read_text()
     lines = text.splitlines(keepends=True)
-    damaged = {"cut mid-row": text[: len(text) - len(lines[-1]) // 2],
-               "cut at a row": "".join(lines[:-1]),
-               "not a number": _with_cell(text, "climb_speed_m_s", "oops"),
-               "other columns": text.replace("variant", "variety", 1)}[damage]
+    damaged = {
+        "cut mid-row": text[: len(text) - len(lines[-1]) // 2],
+        "cut at a row": "".join(lines[:-1]),
+        "not a number": _with_cell(text, "climb_speed_m_s", "oops"),
+        "other columns": text.replace("variant", "variety", 1),
+    }[damage]
     path.write_text(damaged)
     with pytest.warns(sweep.DamagedChunkWarning, match="generation_00002.csv"):
         run(copy)
@@ -139,7 +155,7 @@ def test_a_larger_budget_goes_on_to_the_files_of_a_search_of_that_budget(method,
     run(tmp_path / "whole", method)
     run(tmp_path / "longer", method, budget=60)  # ends inside the fourth generation (8 + 3 x 15 + 7)
     computed = []
-    run_counting = lambda d, a, c: (computed.append(len(d)), fake_evaluate(d, a, c))[1]  # noqa: E731
+    run_counting = lambda d, a, c: (computed.append(len(d)), fake_evaluate(d, a, c))[1]
     options = search.SearchOptions(**{**OPTIONS.__dict__, "method": method})
     search.run_search(CONFIG, tmp_path / "longer", options, evaluate=run_counting)
     assert sum(computed) == OPTIONS.budget - 60  # the cut generation completed, nothing run twice
@@ -160,7 +176,8 @@ def test_the_search_improves_on_its_initial_sample(searched):
     reference = pareto.reference_point(table, CONFIG.objectives)
     initial = [d for d in table if d["design_id"] < CONFIG.samples]
     assert pareto.table_hypervolume(front, CONFIG.objectives, reference) > pareto.table_hypervolume(
-        initial, CONFIG.objectives, reference)
+        initial, CONFIG.objectives, reference
+    )
 
 
 def test_tpe_es_asks_as_tpe_then_starts_es_on_every_design_told(tmp_path, monkeypatch):
@@ -168,7 +185,7 @@ def test_tpe_es_asks_as_tpe_then_starts_es_on_every_design_told(tmp_path, monkey
     run(tmp_path / "tpe", "tpe")
     run(tmp_path / "both", "tpe-es")
     tpe, both = read(tmp_path / "tpe"), read(tmp_path / "both")
-    fields = lambda table: [{f: d[f] for f in CONFIG.varied} for d in table]  # noqa: E731
+    fields = lambda table: [{f: d[f] for f in CONFIG.varied} for d in table]
     assert fields(both[:23]) == fields(tpe[:23])
     assert fields(both[23:]) != fields(tpe[23:])
     # Each es member's first centre is the told design that scores best for its weights (a
@@ -185,13 +202,26 @@ def test_tpe_es_asks_as_tpe_then_starts_es_on_every_design_told(tmp_path, monkey
 
 @pytest.mark.parametrize("method", ["es", "tpe-es"])
 def test_a_design_space_without_numeric_ranges_is_refused_before_any_simulation(method, tmp_path):
-    choices_only = parse({"name": "choices", "samples": 4, "sampler": "sobol", "seed": 0, "inclinations_deg": [90],
-                          "duration_s": 8.0, "chunk_size": 4,
-                          "design": {"material": ["aluminium_6061", "carbon_fibre"]}})
+    choices_only = parse(
+        {
+            "name": "choices",
+            "samples": 4,
+            "sampler": "sobol",
+            "seed": 0,
+            "inclinations_deg": [90],
+            "duration_s": 8.0,
+            "chunk_size": 4,
+            "design": {"material": ["aluminium_6061", "carbon_fibre"]},
+        }
+    )
     calls = []
     with pytest.raises(ValueError, match="at least one numeric range"):
-        search.run_search(choices_only, tmp_path, search.SearchOptions(method=method, budget=40),
-                          evaluate=lambda d, a, c: (calls.append(len(d)), fake_evaluate(d, a, c))[1])
+        search.run_search(
+            choices_only,
+            tmp_path,
+            search.SearchOptions(method=method, budget=40),
+            evaluate=lambda d, a, c: (calls.append(len(d)), fake_evaluate(d, a, c))[1],
+        )
     assert calls == []
 
 
@@ -214,7 +244,7 @@ def test_a_library_backed_method_refuses_an_older_state(name):
     """Optuna and pymoo mutate their own state: going on from an older state must raise, not ask
     from the library's newer one."""
     points = sampling.points(CONFIG)
-    row = lambda k: {"climb_speed_m_s": 0.01 * k, "mean_power_w": 20.0 + k, "feasible": True, "finite": True}  # noqa: E731
+    row = lambda k: {"climb_speed_m_s": 0.01 * k, "mean_power_w": 20.0 + k, "feasible": True, "finite": True}
     chosen = search.method(search.SearchOptions(method=name, budget=70))
     first = chosen.init(optimisers.Problem(CONFIG, points, [row(k) for k in range(len(points))], 4, CONFIG.seed))
     second, asked = chosen.ask(first)
@@ -238,17 +268,24 @@ def test_the_es_elite_never_worsens():
 
 def test_members_start_apart():
     weights = np.array([0.5, 0.5, 0.5])  # one weight thrice: the same best design would start all three
-    table = [{"climb_speed_m_s": s, "mean_power_w": 20.0, "feasible": True, "finite": True, "fell": False,
-              "reason": ""} for s in (0.01, 0.02, 0.03, 0.04)]
+    table = [
+        {"climb_speed_m_s": s, "mean_power_w": 20.0, "feasible": True, "finite": True, "fell": False, "reason": ""}
+        for s in (0.01, 0.02, 0.03, 0.04)
+    ]
     assert optimisers.distinct_starts(table, weights, optimisers.Scalarise(table, CONFIG.objectives)) == [3, 2, 1]
 
 
 def test_scalarisation_is_scaled_by_feasible_designs_not_by_a_fall():
     # A fallen robot's "climb speed" is its slide (m/s): scaled by it, every real speed
     # difference would vanish and the search would minimise power alone.
-    row = lambda speed, watts, ok, fell=False: {"climb_speed_m_s": speed, "mean_power_w": watts,  # noqa: E731
-                                                 "feasible": ok, "finite": True, "fell": fell,
-                                                 "reason": "" if ok else "fell"}
+    row = lambda speed, watts, ok, fell=False: {
+        "climb_speed_m_s": speed,
+        "mean_power_w": watts,
+        "feasible": ok,
+        "finite": True,
+        "fell": fell,
+        "reason": "" if ok else "fell",
+    }
     table = [row(0.010, 20.0, True), row(0.014, 30.0, True), row(-40.0, 25.0, False, fell=True)]
     scalarise = optimisers.Scalarise(table, CONFIG.objectives)
     assert scalarise.ideal.tolist() == pytest.approx([0.014, 20.0])
@@ -280,8 +317,10 @@ def test_the_robust_objective_is_the_worst_case_over_the_variants(robust_search)
     folder, front = robust_search
     table = read(folder)
     assert len(table) == 100 // (1 + robust.PERTURBED_VARIANTS)
-    rows = [tables.typed({k: v for k, v in r.items() if k != "variant"}) | {"variant": int(r["variant"])}
-            for r in tables.read_csv(folder / search.ROBUST_RESULTS_CSV)]
+    rows = [
+        tables.typed({k: v for k, v in r.items() if k != "variant"}) | {"variant": int(r["variant"])}
+        for r in tables.read_csv(folder / search.ROBUST_RESULTS_CSV)
+    ]
     per_variant = search.variant_tables(rows, 1 + robust.PERTURBED_VARIANTS, CONFIG)
     for k, d in enumerate(table):
         group = [t[k] for t in per_variant]

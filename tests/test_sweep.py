@@ -22,13 +22,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wallbot_mjx import engines
-from wallbot_mjx.study import config, pareto, sweep, tables
-from wallbot_mjx.robot.design import Design
-from wallbot_mjx.engines.fold import METRICS
-from wallbot_mjx.engines.fold import RunConfig
-from wallbot_mjx.engines.mjx import simulate, simulate_batch
 from helpers import FAKE, NAN_ABOVE_A1_M, fake_evaluate, final_files
+from wallbot_mjx import engines
+from wallbot_mjx.engines.fold import METRICS, RunConfig
+from wallbot_mjx.engines.mjx import simulate, simulate_batch
+from wallbot_mjx.robot.design import Design
+from wallbot_mjx.study import config, pareto, sweep, tables
+
 
 @pytest.fixture(scope="module")
 def fake_run(tmp_path_factory):
@@ -53,11 +53,14 @@ def test_rows_flagged_and_baseline_first(fake_run):
     assert len(designs) == 40 and list(designs[0]) == list(tables.DESIGN_COLUMNS)
     assert {k: tables.typed(designs[0])[k] for k in Design.baseline().to_dict()} == Design.baseline().to_dict()
     invalid = [d for d in table if d["link_wall_m"] * 2 >= d["link_width_m"]]
-    assert invalid and all(not d["feasible"] and d["reason"].startswith("invalid design: link_wall_m")
-                           and d["climb_speed_m_s"] is None for d in invalid)
+    assert invalid and all(
+        not d["feasible"] and d["reason"].startswith("invalid design: link_wall_m") and d["climb_speed_m_s"] is None
+        for d in invalid
+    )
     diverged = [d for d in table if d["a1_m"] > NAN_ABOVE_A1_M and d not in invalid]
-    assert diverged and all(not d["finite"] and not d["feasible"] and "not finite at 0, 45, 90 deg" in d["reason"]
-                            for d in diverged)
+    assert diverged and all(
+        not d["finite"] and not d["feasible"] and "not finite at 0, 45, 90 deg" in d["reason"] for d in diverged
+    )
     unmeasured = [d for d in table if d["finite"] and d["measured_s"] == 0]
     assert unmeasured and all("not measured at 0, 45, 90 deg" in d["reason"] for d in unmeasured)
     slipped = [d for d in table if d["finite"] and not d["feasible"] and d not in unmeasured]
@@ -99,8 +102,13 @@ def test_manifest_and_plots(fake_run):
         assert record["sha256"] == hashlib.sha256(data).hexdigest() and record["attempts"] == [record["node"]]
     assert manifest["timings"]["retries"] == 0 and manifest["timings"]["chunks_damaged"] == []
     pngs = sorted(p.name for p in (out / "plots").iterdir())
-    assert pngs == ["pareto.png", "power_by_parameter.png", "power_vs_angle.png", "speed_by_parameter.png",
-                    "speed_vs_angle.png"]
+    assert pngs == [
+        "pareto.png",
+        "power_by_parameter.png",
+        "power_vs_angle.png",
+        "speed_by_parameter.png",
+        "speed_vs_angle.png",
+    ]
     assert all((out / "plots" / p).read_bytes()[:4] == b"\x89PNG" for p in pngs)
 
 
@@ -131,14 +139,14 @@ def test_resume_after_kill_gives_identical_files(fake_run, tmp_path):
 
     calls = []
     sweep.run_sweep(FAKE, out, evaluate=functools.partial(fake_evaluate, calls=calls))
-    assert calls == reference_calls[len(finished):]  # finished chunks are not computed again
+    assert calls == reference_calls[len(finished) :]  # finished chunks are not computed again
     assert not list((out / "chunks").glob("*.tmp"))
     assert final_files(out) == final_files(reference)
 
 
 def _cut_short(path: Path) -> None:
     data = path.read_bytes()
-    path.write_bytes(data[:len(data) // 2])  # mid-row, as a disk filled up or a copy stopped
+    path.write_bytes(data[: len(data) // 2])  # mid-row, as a disk filled up or a copy stopped
 
 
 def _edited(path: Path) -> None:
@@ -161,11 +169,17 @@ def _not_a_number_without_record(path: Path) -> None:
     path.write_text(path.read_text().replace(",True,", ",yes,", 1).replace(",0.0,", ",zero,", 1))
 
 
-@pytest.mark.parametrize("damage, why", [
-    (_cut_short, "whole rows of 48"), (_edited, "SHA-256"), (_other_columns, "columns are not this sweep's"),
-    (_cut_short_without_record, "whole rows of 48"), (_not_a_number_without_record, "not a number"),
-    (lambda path: path.write_bytes(b""), "not a CSV file"),
-])
+@pytest.mark.parametrize(
+    "damage, why",
+    [
+        (_cut_short, "whole rows of 48"),
+        (_edited, "SHA-256"),
+        (_other_columns, "columns are not this sweep's"),
+        (_cut_short_without_record, "whole rows of 48"),
+        (_not_a_number_without_record, "not a number"),
+        (lambda path: path.write_bytes(b""), "not a CSV file"),
+    ],
+)
 def test_a_damaged_chunk_is_simulated_again(fake_run, tmp_path, damage, why):
     """A chunk file damaged on disk is found on resume against its record (or, without one, the
     sweep's shape), named in a warning and simulated again: the folder ends as the undisturbed run's."""
@@ -181,7 +195,8 @@ def test_a_damaged_chunk_is_simulated_again(fake_run, tmp_path, damage, why):
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["timings"]["chunks_damaged"] == ["chunk_00001.csv"]
     assert manifest["chunks"] == json.loads((reference / "manifest.json").read_text())["chunks"] | {
-        "chunk_00001.csv": manifest["chunks"]["chunk_00001.csv"]}
+        "chunk_00001.csv": manifest["chunks"]["chunk_00001.csv"]
+    }
 
 
 def test_a_sound_chunk_without_a_record_is_kept(fake_run, tmp_path):
@@ -213,8 +228,10 @@ def test_cli_runs_a_sweep_and_prints_the_best(tmp_path, monkeypatch, capsys):
     from wallbot_mjx import cli
 
     path = tmp_path / "s.toml"
-    path.write_text('name = "cli"\nsamples = 6\nsampler = "lhs"\ninclinations_deg = [0, 90]\nduration_s = 8.0\n'
-                    '[design]\ncup_diameter_m = [0.03, 0.05]\nstride_m = [0.02, 0.06]\n')
+    path.write_text(
+        'name = "cli"\nsamples = 6\nsampler = "lhs"\ninclinations_deg = [0, 90]\nduration_s = 8.0\n'
+        "[design]\ncup_diameter_m = [0.03, 0.05]\nstride_m = [0.02, 0.06]\n"
+    )
     monkeypatch.chdir(tmp_path)
     monkeypatch.setattr(engines, "choose", lambda name: fake_evaluate)
     assert cli.main(["sweep", str(path)]) == 0
@@ -226,11 +243,22 @@ def test_cli_runs_a_sweep_and_prints_the_best(tmp_path, monkeypatch, capsys):
 
 # ---- real MJX, kept short: each distinct batch shape costs one jit compile (~1 min here) ----
 
-VARIANTS = config.parse({
-    "name": "variants", "samples": 64, "sampler": "sobol", "inclinations_deg": [90], "duration_s": 8.0,
-    "design": {"a1_m": [0.06, 0.08], "cup_diameter_m": [0.035, 0.05], "stride_m": [0.03, 0.05],
-               "material": ["aluminium_6061", "carbon_fibre"], "servo": ["mg996r", "ds3218"]},
-})
+VARIANTS = config.parse(
+    {
+        "name": "variants",
+        "samples": 64,
+        "sampler": "sobol",
+        "inclinations_deg": [90],
+        "duration_s": 8.0,
+        "design": {
+            "a1_m": [0.06, 0.08],
+            "cup_diameter_m": [0.035, 0.05],
+            "stride_m": [0.03, 0.05],
+            "material": ["aluminium_6061", "carbon_fibre"],
+            "servo": ["mg996r", "ds3218"],
+        },
+    }
+)
 HOLD = RunConfig(duration_s=1.0, hold=True)  # on the wall, cups loaded, no gait: quasi-static
 
 
@@ -260,17 +288,32 @@ def test_a_batch_of_64_variants_runs_on_the_cpu(variants):
 # and on another x86-64 machine, while the 64 designs' drifts spread 7e-5 m/s), so the drift and
 # what divides by it are checked as a verdict: the robot holds, both ways. The drift's other
 # components (along the heading, across it, its direction, the yaw) are the same noise.
-DRIFT_METRICS = ("climb_speed_m_s", "slip_m", "climb_height_per_charge_m", "energy_per_m_j", "cost_of_transport",
-                 "speed_m_s", "lateral_drift_m_s", "heading_error_deg", "yaw_rate_deg_s")
+DRIFT_METRICS = (
+    "climb_speed_m_s",
+    "slip_m",
+    "climb_height_per_charge_m",
+    "energy_per_m_j",
+    "cost_of_transport",
+    "speed_m_s",
+    "lateral_drift_m_s",
+    "heading_error_deg",
+    "yaw_rate_deg_s",
+)
 HOLD_DRIFT_M_S = 5e-4  # 4x the largest batch-vs-alone difference seen; a slipping cup drifts > 1e-3 m/s
 HOLD_SLIP_M = 1e-4  # over the 0.5 s window; slip differences measured < 2e-6 m
-CONTACT_RTOL = {"peak_torque_ratio": 1e-2, "min_adhesion_margin": 1e-2,
-                "mean_power_w": 1e-2, "servo_power_w": 2e-2,  # design 17: 26.60 vs 26.68 W (0.3 %) here
-                # the limits' contact-force and torque metrics, as the margin and peak torque: 8 designs
-                # measured 0.48 % (pull-off), 0.31 % (shear), 0.29 % (RMS torque); currents 0.05 %
-                "min_shear_margin": 1e-2, "min_pull_off_margin": 1e-2, "rms_torque_ratio": 1e-2,
-                # from the margins, m (margin / S - 1): design 17 measured 0.13 % (3.073 vs 3.069 kg)
-                "max_payload_kg": 1e-2}
+CONTACT_RTOL = {
+    "peak_torque_ratio": 1e-2,
+    "min_adhesion_margin": 1e-2,
+    "mean_power_w": 1e-2,
+    "servo_power_w": 2e-2,  # design 17: 26.60 vs 26.68 W (0.3 %) here
+    # the limits' contact-force and torque metrics, as the margin and peak torque: 8 designs
+    # measured 0.48 % (pull-off), 0.31 % (shear), 0.29 % (RMS torque); currents 0.05 %
+    "min_shear_margin": 1e-2,
+    "min_pull_off_margin": 1e-2,
+    "rms_torque_ratio": 1e-2,
+    # from the margins, m (margin / S - 1): design 17 measured 0.13 % (3.073 vs 3.069 kg)
+    "max_payload_kg": 1e-2,
+}
 # time_above_continuous_s is 0 or inf for a held servo away from its rating (designs 0, 17, 42: inf,
 # 0, 0) and equal so; next to the rating it counts steps of a flickering crossing (design 50, at
 # 1.0005 of its rating: 0.280 s alone vs 0.286 s in the batch), so no design near it is checked.
@@ -288,15 +331,21 @@ def test_batch_gives_each_design_its_own_metrics(variants):
             if batch[m].dtype == bool or m == "min_attached_cups":
                 assert alone[m][0] == batch[m][i, 0], (i, m)
             else:
-                np.testing.assert_allclose(alone[m][0], batch[m][i, 0], rtol=CONTACT_RTOL.get(m, 1e-3),
-                                           err_msg=f"design {i}: {m}")
+                np.testing.assert_allclose(
+                    alone[m][0], batch[m][i, 0], rtol=CONTACT_RTOL.get(m, 1e-3), err_msg=f"design {i}: {m}"
+                )
 
 
 QUICK_LIKE = dataclasses.replace(
     config.load(Path(__file__).parent.parent / "sweeps" / "quick.toml"),
-    name="quick_like", samples=9, sampler="grid", inclinations_deg=(0.0, 90.0),
+    name="quick_like",
+    samples=9,
+    sampler="grid",
+    inclinations_deg=(0.0, 90.0),
     ranges={"cup_diameter_m": (0.025, 0.046), "stride_m": (0.03, 0.05)},
-    choices={"material": ("aluminium_6061", "carbon_fibre")}, fixed={"servo": "ds3218", "period_s": 5.0})
+    choices={"material": ("aluminium_6061", "carbon_fibre")},
+    fixed={"servo": "ds3218", "period_s": 5.0},
+)
 
 
 def test_quick_like_sweep_follows_the_physics(tmp_path):
@@ -307,7 +356,7 @@ def test_quick_like_sweep_follows_the_physics(tmp_path):
     On the engine the quick sweep runs on here (`--engine auto` on a CPU: MuJoCo C)."""
     table = sweep.run_sweep(QUICK_LIKE, tmp_path, evaluate=engines.choose("auto"))
     rows = [tables.typed(r) for r in tables.read_csv(tmp_path / "results.csv")]
-    geometry = lambda d: (d["cup_diameter_m"], d["stride_m"])  # noqa: E731
+    geometry = lambda d: (d["cup_diameter_m"], d["stride_m"])
     carbon = {geometry(d): d for d in table[1:] if d["material"] == "carbon_fibre"}
     for al in (d for d in table[1:] if d["material"] == "aluminium_6061"):
         cf = carbon[geometry(al)]
@@ -329,6 +378,7 @@ def test_quick_like_sweep_follows_the_physics(tmp_path):
 def test_manifest_of_a_source_tree_run(tmp_path, monkeypatch):
     """Run from a checkout on PYTHONPATH (not pip-installed), the package has no version: the
     manifest says so instead of failing a finished sweep (seen on the GPU host's CPU)."""
+
     def not_installed(name):
         raise tables.metadata.PackageNotFoundError(name)
 

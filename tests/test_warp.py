@@ -11,10 +11,10 @@ import pytest
 
 pytest.importorskip("warp", reason="the warp engine needs warp-lang (pip install warp-lang==1.18.0)")
 
+from helpers import CARBON  # noqa: E402
 from wallbot_mjx.engines import mjx, warp  # noqa: E402
 from wallbot_mjx.engines.fold import RunConfig  # noqa: E402
 from wallbot_mjx.robot.design import Design  # noqa: E402
-from helpers import CARBON  # noqa: E402
 
 DESIGNS = [Design.baseline(), CARBON]  # aluminium and carbon fibre with shorter links: far apart
 ANGLES = [90.0, 45.0]
@@ -66,8 +66,9 @@ def test_two_design_batches_of_one_shape_share_one_compile(monkeypatch):
     warp.batched_rollout.cache_clear()
     cfg = RunConfig(duration_s=0.6, hold=True)  # measured over [0.5, 0.6) s
     a, _ = warp.simulate_batch(DESIGNS, [90.0], cfg)
-    b, _ = warp.simulate_batch([CARBON.replace(cup_diameter_m=0.045), Design.baseline().replace(a1_m=0.08)],
-                               [90.0], cfg)
+    b, _ = warp.simulate_batch(
+        [CARBON.replace(cup_diameter_m=0.045), Design.baseline().replace(a1_m=0.08)], [90.0], cfg
+    )
     warp.batched_rollout.cache_clear()  # the counting trace stays behind otherwise
     assert len(traces) == 1
     assert not np.allclose(a["mean_power_w"], b["mean_power_w"], rtol=1e-3)  # new designs reached the model

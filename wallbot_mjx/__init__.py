@@ -25,7 +25,10 @@ def _make_cpu_safe() -> None:
             warnings.warn(
                 "wallbot_mjx was imported after JAX started its backend, so XLA_FLAGS can no longer "
                 f"be changed; set XLA_FLAGS={_SAFE_CPU_FLAG}=false before importing jax or batched "
-                "CPU rollouts may deadlock", RuntimeWarning, stacklevel=3)
+                "CPU rollouts may deadlock",
+                RuntimeWarning,
+                stacklevel=3,
+            )
             return
     os.environ["XLA_FLAGS"] = f"{flags} {_SAFE_CPU_FLAG}=false".strip()
 

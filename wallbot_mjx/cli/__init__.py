@@ -23,13 +23,18 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from wallbot_mjx.robot.design import Design
 
-DESCRIPTION = ("Design search for a four-legged suction-cup wall-climbing robot in MuJoCo: simulate a design, "
-               "sweep or search a design space, export the chosen design as MJCF. "
-               "`wallbot COMMAND --help` tells more.")
+DESCRIPTION = (
+    "Design search for a four-legged suction-cup wall-climbing robot in MuJoCo: simulate a design, "
+    "sweep or search a design space, export the chosen design as MJCF. "
+    "`wallbot COMMAND --help` tells more."
+)
 COMMANDS = {  # name: (module, one line of help); one line per command
     "simulate": ("wallbot_mjx.cli.simulate", "run one design at one or more inclinations"),
     "sweep": ("wallbot_mjx.cli.sweep", "run a design sweep from a sweeps/*.toml config"),
-    "search": ("wallbot_mjx.cli.search", "search a sweep's design space at a budget of simulations (TPE, NSGA-II, ...)"),
+    "search": (
+        "wallbot_mjx.cli.search",
+        "search a sweep's design space at a budget of simulations (TPE, NSGA-II, ...)",
+    ),
     "export": ("wallbot_mjx.cli.export", "write a design as MJCF with its gait for plain MuJoCo"),
     "replay": ("wallbot_mjx.cli.replay", "run an exported model and its gait.csv in MuJoCo C"),
     "render": ("wallbot_mjx.cli.render", "render an exported model climbing to a GIF, MP4 or PNG"),
@@ -77,8 +82,7 @@ def parser(command: str | None = None) -> argparse.ArgumentParser:
     top = _Parser(prog="wallbot", description=DESCRIPTION)
     sub = top.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, (module, help_text) in COMMANDS.items():
-        command_parser = sub.add_parser(name, help=help_text, description=help_text,
-                                        formatter_class=_Help)
+        command_parser = sub.add_parser(name, help=help_text, description=help_text, formatter_class=_Help)
         if name == command:
             # quietly: a module that imports MJX at the top (bench) would print mujoco.mjx's
             # 'Failed to import warp' where warp is absent (wallbot_mjx.import_mjx_quietly)
@@ -91,15 +95,23 @@ def parser(command: str | None = None) -> argparse.ArgumentParser:
 
 def add_cluster_argument(parser) -> None:
     """Adds --cluster, shared by sweep and search: their chunks as tasks on a Ray cluster."""
-    parser.add_argument("--cluster", metavar="ADDRESS", default=os.environ.get("RAY_ADDRESS") or None,
-                        help="run the chunks on a Ray cluster: auto (the one `ray start` runs here) or HEAD:6379 "
-                             "(default: $RAY_ADDRESS, else on this machine); needs pip install -e '.[cluster]'")
+    parser.add_argument(
+        "--cluster",
+        metavar="ADDRESS",
+        default=os.environ.get("RAY_ADDRESS") or None,
+        help="run the chunks on a Ray cluster: auto (the one `ray start` runs here) or HEAD:6379 "
+        "(default: $RAY_ADDRESS, else on this machine); needs pip install -e '.[cluster]'",
+    )
 
 
 def add_calibration_argument(parser) -> None:
     """Adds --calibration, shared by the commands that simulate."""
-    parser.add_argument("--calibration", type=Path, metavar="CALIBRATION_TOML",
-                        help="run on the numbers `wallbot calibrate` fitted (its [overlay] over data/components.toml)")
+    parser.add_argument(
+        "--calibration",
+        type=Path,
+        metavar="CALIBRATION_TOML",
+        help="run on the numbers `wallbot calibrate` fitted (its [overlay] over data/components.toml)",
+    )
 
 
 def apply_calibration(path: Path | None) -> None:
@@ -109,9 +121,15 @@ def apply_calibration(path: Path | None) -> None:
 
         components.load_overlay(path)
         replaced = components.overlay_record()[-1]["overlay"]
-        print(f"on the calibrated numbers of {path}: " + ", ".join(
-            f"{table}.{name}.{key} = {value:g}" for table, entries in replaced.items()
-            for name, values in entries.items() for key, value in values.items()))
+        print(
+            f"on the calibrated numbers of {path}: "
+            + ", ".join(
+                f"{table}.{name}.{key} = {value:g}"
+                for table, entries in replaced.items()
+                for name, values in entries.items()
+                for key, value in values.items()
+            )
+        )
 
 
 def _persistent_compile_cache() -> None:
@@ -168,18 +186,27 @@ def add_set_argument(parser) -> None:
 
     design.parse_overrides refuses a key given twice.
     """
-    parser.add_argument("--set", action="extend", nargs="+", default=[], metavar="KEY=VALUE",
-                        help="override design fields: --set a1_m=0.08 material=carbon_fibre, or --set repeated; "
-                             "each field once")
+    parser.add_argument(
+        "--set",
+        action="extend",
+        nargs="+",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override design fields: --set a1_m=0.08 material=carbon_fibre, or --set repeated; each field once",
+    )
 
 
 def add_engine_argument(parser, what: str = "") -> None:
     """Adds --engine, shared by the commands that simulate; `what` says what the engine computes there."""
     from wallbot_mjx.engines import ENGINES
 
-    parser.add_argument("--engine", default="auto", choices=("auto", *ENGINES),
-                        help=f"{what}auto: MuJoCo C where JAX runs on the CPU (seconds; the fastest there), "
-                             "Warp on a CUDA GPU where warp is installed, MJX on another accelerator")
+    parser.add_argument(
+        "--engine",
+        default="auto",
+        choices=("auto", *ENGINES),
+        help=f"{what}auto: MuJoCo C where JAX runs on the CPU (seconds; the fastest there), "
+        "Warp on a CUDA GPU where warp is installed, MJX on another accelerator",
+    )
 
 
 # MJX-JAX lets a foot held by fewer newtons than this float off the wall where MuJoCo C holds it
@@ -200,8 +227,11 @@ def starting(engine: str, runs: str) -> float:
     The line says what runs and what its first run costs (the MJX engines compile for minutes on a
     CPU, cached on disk for the next run of the same shapes; MuJoCo C's metrics fold for seconds).
     """
-    cost = {"mujoco_c": "seconds", "mjx": "1-3 min to compile on a CPU the first time, then cached",
-            "warp": "a minute or more of kernel builds the first time"}[engine]
+    cost = {
+        "mujoco_c": "seconds",
+        "mjx": "1-3 min to compile on a CPU the first time, then cached",
+        "warp": "a minute or more of kernel builds the first time",
+    }[engine]
     print(f"simulating {runs} on {engine} ({cost}) ...", file=sys.stderr, flush=True)
     return time.perf_counter()
 
@@ -217,6 +247,9 @@ def warn_weak_hold(design: Design, engine: str) -> None:
 
     hold = float(Params.from_designs(design).effector_hold_n)
     if hold < MJX_WEAK_HOLD_N:
-        print(f"warning: a {design.effector} on {design.surface} holds {hold:.3g} N; MJX-JAX lets a foot held by "
-              f"under {MJX_WEAK_HOLD_N:g} N float off the wall where MuJoCo C holds it: judge it with "
-              "--engine mujoco_c", file=sys.stderr)
+        print(
+            f"warning: a {design.effector} on {design.surface} holds {hold:.3g} N; MJX-JAX lets a foot held by "
+            f"under {MJX_WEAK_HOLD_N:g} N float off the wall where MuJoCo C holds it: judge it with "
+            "--engine mujoco_c",
+            file=sys.stderr,
+        )

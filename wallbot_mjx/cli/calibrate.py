@@ -17,24 +17,51 @@ from wallbot_mjx.study.tables import text_table
 
 def add_arguments(parser) -> None:
     """Adds the calibrate command's arguments (measured, --design, --fit, --front, fit options, --out, engine)."""
-    parser.add_argument("measured", type=Path, help=f"folder of measured runs ({calibrate.RUNS_TOML} and its CSV "
-                                                    "files; docs/calibration.md)")
+    parser.add_argument(
+        "measured",
+        type=Path,
+        help=f"folder of measured runs ({calibrate.RUNS_TOML} and its CSV files; docs/calibration.md)",
+    )
     parser.add_argument("--design", type=Path, help="the prototype's design TOML (default: the baseline)")
-    parser.add_argument("--fit", nargs="+", required=True, choices=tuple(calibrate.KNOBS), metavar="ESTIMATE",
-                        help=f"data-file estimates to fit: {', '.join(calibrate.KNOBS)}")
-    parser.add_argument("--front", type=Path, metavar="RESULTS_DIR",
-                        help="a sweep's or search's folder whose designs to re-run on the fitted numbers: which "
-                             "front designs stay on the front and which leave it")
+    parser.add_argument(
+        "--fit",
+        nargs="+",
+        required=True,
+        choices=tuple(calibrate.KNOBS),
+        metavar="ESTIMATE",
+        help=f"data-file estimates to fit: {', '.join(calibrate.KNOBS)}",
+    )
+    parser.add_argument(
+        "--front",
+        type=Path,
+        metavar="RESULTS_DIR",
+        help="a sweep's or search's folder whose designs to re-run on the fitted numbers: which "
+        "front designs stay on the front and which leave it",
+    )
     parser.add_argument("--bin", type=float, default=calibrate.BIN_S, help="seconds a comparison bin spans")
-    parser.add_argument("--max-iters", type=int, default=calibrate.FitOptions().max_iters,
-                        help="Levenberg-Marquardt iterations at most (each one engine call for its Jacobian)")
-    parser.add_argument("--jitter-runs", type=int, default=calibrate.JITTER_REPLICAS,
-                        help="runs that measure the model's own jitter, at the start and at the fit")
-    parser.add_argument("--restarts", type=int, default=calibrate.RESTARTS,
-                        help="fits started again, from the best of spread points, where the first leaves a run "
-                             "unexplained")
-    parser.add_argument("--out", type=Path, help="folder for calibration.toml and report.html "
-                                                 "(default: results/calibration-<MEASURED_DIR's name>/)")
+    parser.add_argument(
+        "--max-iters",
+        type=int,
+        default=calibrate.FitOptions().max_iters,
+        help="Levenberg-Marquardt iterations at most (each one engine call for its Jacobian)",
+    )
+    parser.add_argument(
+        "--jitter-runs",
+        type=int,
+        default=calibrate.JITTER_REPLICAS,
+        help="runs that measure the model's own jitter, at the start and at the fit",
+    )
+    parser.add_argument(
+        "--restarts",
+        type=int,
+        default=calibrate.RESTARTS,
+        help="fits started again, from the best of spread points, where the first leaves a run unexplained",
+    )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        help="folder for calibration.toml and report.html (default: results/calibration-<MEASURED_DIR's name>/)",
+    )
     add_engine_argument(parser)
     parser.set_defaults(engine="mujoco_c")  # traces come from MuJoCo C and MJX-JAX (not yet from Warp)
 
@@ -62,9 +89,12 @@ def main(args) -> int:
         front = calibrate.front_shift(args.front, config, evaluate)
         calibrate.write_front(out, front, config)
     path = calibration.write(out, cal, args.measured, args.engine, front)
-    print(text_table(["estimate", "entry", "nominal", "fitted", "95 % +-", "low", "high", "identified"],
-                     [[e.name, e.entry, e.nominal, e.value, e.half_width, e.low, e.high, e.identified]
-                      for e in cal.estimates]))
+    print(
+        text_table(
+            ["estimate", "entry", "nominal", "fitted", "95 % +-", "low", "high", "identified"],
+            [[e.name, e.entry, e.nominal, e.value, e.half_width, e.low, e.high, e.identified] for e in cal.estimates],
+        )
+    )
     print(text_table(["run", "travel_rms", "current_rms"], [[r.name, r.travel_rms, r.current_rms] for r in cal.runs]))
     print("\n".join(f"- {f}" for f in cal.findings + ((front.sentence(),) if front else ())))
     print(f"wrote {path} and {out / calibration.REPORT_HTML}")

@@ -9,16 +9,20 @@ from wallbot_mjx.study.config import of_folder
 # The study's readers of a folder: its config, and a robust search's worst case over its variants.
 STUDY = explorer.Study(
     config_of=of_folder,
-    worst_case=lambda rows, variants, config: search.worst_case(search.variant_tables(rows, variants, config), config))
+    worst_case=lambda rows, variants, config: search.worst_case(search.variant_tables(rows, variants, config), config),
+)
 
 
 def add_arguments(parser) -> None:
     """Adds the explore command's arguments (folder, --out, --serve, --port) to its parser."""
     parser.add_argument("folder", help="a results folder of wallbot sweep or search (results/<name>/)")
     parser.add_argument("--out", help=f"HTML file (default: <folder>/{explorer.EXPLORER_HTML})")
-    parser.add_argument("--serve", action="store_true",
-                        help="also serve the folder on 127.0.0.1 and rewrite the page while a sweep or search "
-                             "writes more (the page reloads); Ctrl-C stops it")
+    parser.add_argument(
+        "--serve",
+        action="store_true",
+        help="also serve the folder on 127.0.0.1 and rewrite the page while a sweep or search "
+        "writes more (the page reloads); Ctrl-C stops it",
+    )
     parser.add_argument("--port", type=int, default=8765, help="port for --serve (0: any free one)")
 
 

@@ -14,10 +14,12 @@ def add_arguments(parser) -> None:
     parser.add_argument("--pareto", metavar="CSV", help="a pareto.csv of a sweep or search")
     parser.add_argument("--row", type=int, help="row of --pareto, 0 = fastest")
     cli.add_set_argument(parser)
-    parser.add_argument("--inclination", type=cli.inclination, default=90.0,
-                        help="climb angle, deg (90 = vertical wall)")
-    parser.add_argument("--duration", type=cli.positive, default=12.0,
-                        help="simulated seconds of gait.csv and the prediction")
+    parser.add_argument(
+        "--inclination", type=cli.inclination, default=90.0, help="climb angle, deg (90 = vertical wall)"
+    )
+    parser.add_argument(
+        "--duration", type=cli.positive, default=12.0, help="simulated seconds of gait.csv and the prediction"
+    )
     cli.add_engine_argument(parser, "the prediction in metrics.json; ")
     parser.add_argument("--out", help="output folder (default models/<name>/)")
 

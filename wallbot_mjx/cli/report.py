@@ -14,11 +14,18 @@ def add_arguments(parser) -> None:
     parser.add_argument("folder", help="a results folder (results/<name>/)")
     parser.add_argument("--design", type=int, help="design_id to report (default: the fastest on the front)")
     parser.add_argument("--out", help="Markdown file (default: <folder>/report.md)")
-    parser.add_argument("--export", type=Path, help="the design's export folder, for its render and replay check "
-                                                    "(default: models/<folder name>_<design_id>, if it exists)")
-    parser.add_argument("--robust", action="store_true",
-                        help="first re-run the front at 30, 60, 75 deg and under manufacturing and payload "
-                             f"tolerances ({ROBUSTNESS_CSV}); the report says which designs stay feasible")
+    parser.add_argument(
+        "--export",
+        type=Path,
+        help="the design's export folder, for its render and replay check "
+        "(default: models/<folder name>_<design_id>, if it exists)",
+    )
+    parser.add_argument(
+        "--robust",
+        action="store_true",
+        help="first re-run the front at 30, 60, 75 deg and under manufacturing and payload "
+        f"tolerances ({ROBUSTNESS_CSV}); the report says which designs stay feasible",
+    )
     add_engine_argument(parser, "with --robust, the re-runs; ")
 
 

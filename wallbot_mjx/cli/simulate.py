@@ -13,8 +13,18 @@ from wallbot_mjx.robot.design import Design, parse_overrides
 TRACE_EVERY = 10  # one plot point per 20 ms
 CROSSING = ("crossed", "obstacle_reached_s", "crossing_time_s", "crossing_delay_s")  # shown with an obstacle
 MOTION = ("speed_m_s", "lateral_drift_m_s", "heading_error_deg", "yaw_rate_deg_s")  # shown off the straight climb
-TABLE = ("climb_speed_m_s", "mean_power_w", "servo_power_w", "energy_per_m_j", "slip_m", "fell", "peeled",
-         "peak_torque_ratio", "min_adhesion_margin", "endurance_s")
+TABLE = (
+    "climb_speed_m_s",
+    "mean_power_w",
+    "servo_power_w",
+    "energy_per_m_j",
+    "slip_m",
+    "fell",
+    "peeled",
+    "peak_torque_ratio",
+    "min_adhesion_margin",
+    "endurance_s",
+)
 # The margins against the data file's safety factors ([safety_factors]), as the sweep's constraints hold them.
 MARGINS = {"min_adhesion_margin": "combined", "min_shear_margin": "shear", "min_pull_off_margin": "pull_off"}
 
@@ -23,18 +33,36 @@ def add_arguments(parser):
     """Adds the simulate command's arguments (the design, --set, angles, heading, turn, duration, engine, --out)."""
     parser.add_argument("--design", type=Path, help="design TOML ([design] table); default: the baseline")
     cli.add_set_argument(parser)
-    parser.add_argument("--inclination", nargs="+", type=cli.inclination, default=[90.0],
-                        help="climb angles in degrees: 0 floor, 90 vertical wall, 180 ceiling")
-    parser.add_argument("--heading", type=float, metavar="DEG",
-                        help="direction of travel in the wall plane: 0 up-slope, 90 right, 180 down-slope")
-    parser.add_argument("--turn", type=float, metavar="DEG_PER_S",
-                        help="turn in place about the wall normal at this yaw rate (counter-clockwise > 0)")
-    parser.add_argument("--duration", type=cli.positive, default=12.0,
-                        help="simulated seconds: the first gait cycle is warm-up, then whole cycles are measured")
+    parser.add_argument(
+        "--inclination",
+        nargs="+",
+        type=cli.inclination,
+        default=[90.0],
+        help="climb angles in degrees: 0 floor, 90 vertical wall, 180 ceiling",
+    )
+    parser.add_argument(
+        "--heading",
+        type=float,
+        metavar="DEG",
+        help="direction of travel in the wall plane: 0 up-slope, 90 right, 180 down-slope",
+    )
+    parser.add_argument(
+        "--turn",
+        type=float,
+        metavar="DEG_PER_S",
+        help="turn in place about the wall normal at this yaw rate (counter-clockwise > 0)",
+    )
+    parser.add_argument(
+        "--duration",
+        type=cli.positive,
+        default=12.0,
+        help="simulated seconds: the first gait cycle is warm-up, then whole cycles are measured",
+    )
     parser.add_argument("--hold", action="store_true", help="all cups attached, no gait: report the drift")
     cli.add_engine_argument(parser)
-    parser.add_argument("--out", type=Path, default=Path("results/simulate"),
-                        help="folder for metrics.json, trace.npz and the plots")
+    parser.add_argument(
+        "--out", type=Path, default=Path("results/simulate"), help="folder for metrics.json, trace.npz and the plots"
+    )
     cli.add_calibration_argument(parser)
 
 
@@ -93,11 +121,16 @@ def print_table(rows: list[dict], design: Design) -> None:
         angle = f"{row['inclination_deg']:g}°"
         if row["fell"]:
             notes.append(f"{angle}: fell at {display(row['fell_at_s'])} s: no rates or margins (–)")
-        notes += [f"{angle}: {k} {row[k]:.3g} is below its safety factor {factors[name]:g}"
-                  + (" (!)" if k in shown else "") for k, name in MARGINS.items() if k in low]
+        notes += [
+            f"{angle}: {k} {row[k]:.3g} is below its safety factor {factors[name]:g}" + (" (!)" if k in shown else "")
+            for k, name in MARGINS.items()
+            if k in low
+        ]
     if design.obstacle != "none" and design.foothold_feedback == 0:
-        notes.append("open loop (foothold_feedback = 0) the body lags its plan and its cups miss the footholds "
-                     "planned over the obstacle: --set foothold_feedback=1 crosses it (docs/commands.md)")
+        notes.append(
+            "open loop (foothold_feedback = 0) the body lags its plan and its cups miss the footholds "
+            "planned over the obstacle: --set foothold_feedback=1 crosses it (docs/commands.md)"
+        )
     print(text_table(["incl_deg", *shown], cells))
     for note in notes:
         print(note)

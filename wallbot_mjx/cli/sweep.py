@@ -35,8 +35,10 @@ def main(args) -> int:
     out = Path(args.out or Path("results") / config.name)
     table = run_sweep(config, out, engines.choose(args.engine), cluster.runner(args.cluster))
     if table is None:
-        print(f"this host's chunks are in {out}/chunks/; the tables are written by the run that finishes "
-              "the last chunk (or run the command again once every host is done)")
+        print(
+            f"this host's chunks are in {out}/chunks/; the tables are written by the run that finishes "
+            "the last chunk (or run the command again once every host is done)"
+        )
         return 0
     print(summary(table, config))
     print(f"results in {out}/")

@@ -17,8 +17,18 @@ from mujoco import mjx
 from mujoco.mjx._src import solver as _solver
 from mujoco.mjx._src.smooth import solve_m  # mj_solveM's counterpart: M^-1 x, not exported by mjx
 
-__all__ = ["contact", "efc_force", "actuator_moment", "solve_m", "geom_rbound_hfield",
-           "with_geom_rbound_hfield", "line_search_loop", "solver_iterations", "overflow", "clear_overflow"]
+__all__ = [
+    "contact",
+    "efc_force",
+    "actuator_moment",
+    "solve_m",
+    "geom_rbound_hfield",
+    "with_geom_rbound_hfield",
+    "line_search_loop",
+    "solver_iterations",
+    "overflow",
+    "clear_overflow",
+]
 
 
 def contact(d: mjx.Data):

@@ -88,16 +88,27 @@ def step(mx: mjx.Model, p: Params, idx: Index, cfg: RunConfig, state: State, i) 
 
     faces = d.site_xpos[idx.cup_sites]
     axis_cos = d.site_xmat[idx.cup_sites][:, 2, 2]
-    cups = adhesion.cup_contacts(mjx_private.contact(d), mjx_private.efc_force(d),
-                                 np.stack([idx.cup_geoms, idx.seal_geoms], 1))
+    cups = adhesion.cup_contacts(
+        mjx_private.contact(d), mjx_private.efc_force(d), np.stack([idx.cup_geoms, idx.seal_geoms], 1)
+    )
     obs = Observation(
-        t=t, torso_pos=d.xpos[idx.torso_body], torso_up=d.xmat[idx.torso_body][2, 2],
+        t=t,
+        torso_pos=d.xpos[idx.torso_body],
+        torso_up=d.xmat[idx.torso_body][2, 2],
         torso_yaw=fold.torso_yaw(d.qpos[3:7]),
-        finite=jnp.all(jnp.isfinite(d.qpos)), servo_force=d.actuator_force[idx.servo_actuators],
-        servo_speed=d.qvel[idx.leg_dof.reshape(-1)], faces=faces, axis_cos=axis_cos,
-        cup_force=cups.force.sum(axis=1), applied=vacuum * adhesion.cup_force_n(p),
+        finite=jnp.all(jnp.isfinite(d.qpos)),
+        servo_force=d.actuator_force[idx.servo_actuators],
+        servo_speed=d.qvel[idx.leg_dof.reshape(-1)],
+        faces=faces,
+        axis_cos=axis_cos,
+        cup_force=cups.force.sum(axis=1),
+        applied=vacuum * adhesion.cup_force_n(p),
         vacuum=adhesion.update_vacuum(p, vacuum, cmd.valve_open, fold.sealed_on_wall(p, faces, axis_cos), TIMESTEP_S),
-        valve_open=cmd.valve_open, loaded=cmd.loaded, body_xy=cmd.body_xy, reachable=angles.reachable)
+        valve_open=cmd.valve_open,
+        loaded=cmd.loaded,
+        body_xy=cmd.body_xy,
+        reachable=angles.reachable,
+    )
     acc, attached, watts = fold.accumulate(p, cfg, acc, obs)
     row = (t + TIMESTEP_S, obs.torso_pos, watts, obs.vacuum, attached)
     return State(d, obs.vacuum, acc), row
@@ -129,6 +140,7 @@ def rollout(mx: mjx.Model, p: Params, inclination_deg, idx: Index, cfg: RunConfi
 
     steps = jnp.arange(cfg.n_steps)
     if cfg.trace_every:
+
         def frame(s, frame_steps):
             s, rows = jax.lax.scan(body, s, frame_steps)
             return s, jax.tree.map(lambda r: r[-1], rows)
@@ -139,4 +151,3 @@ def rollout(mx: mjx.Model, p: Params, inclination_deg, idx: Index, cfg: RunConfi
         state, _ = jax.lax.scan(lambda s, i: (body(s, i)[0], None), state, steps, unroll=cfg.unroll)
         trace = None
     return fold.summarize(p, state.acc, *fold.window(p, cfg)), trace
-

@@ -55,26 +55,48 @@ def calibration_toml(cal: Calibration, measured_dir, engine: str, front: FrontSh
         front: how the fitted numbers moved a results folder's front, or None (no [front] table).
     """
     q = json.dumps  # a JSON string is a TOML basic string
-    lines = ["# wallbot calibrate: estimates of data/components.toml fitted to measured climbs (docs/calibration.md).",
-             "# `wallbot sweep|search|simulate --calibration THIS_FILE` runs on its [overlay].", "",
-             "[calibration]", f"measured = {q(str(measured_dir))}", f"engine = {q(engine)}",
-             f"reproduces = {str(cal.reproduces).lower()}",
-             "findings = [\n" + "".join(f"    {q(f)},\n" for f in cal.findings) + "]", ""]
+    lines = [
+        "# wallbot calibrate: estimates of data/components.toml fitted to measured climbs (docs/calibration.md).",
+        "# `wallbot sweep|search|simulate --calibration THIS_FILE` runs on its [overlay].",
+        "",
+        "[calibration]",
+        f"measured = {q(str(measured_dir))}",
+        f"engine = {q(engine)}",
+        f"reproduces = {str(cal.reproduces).lower()}",
+        "findings = [\n" + "".join(f"    {q(f)},\n" for f in cal.findings) + "]",
+        "",
+    ]
     for r in cal.runs:
-        lines += [f"[runs.{q(r.name)}]  # residual RMS over the expected noise (the sensors' and the model's jitter)",
-                  f"travel_rms = {_number(r.travel_rms)}", f"current_rms = {_number(r.current_rms)}", ""]
+        lines += [
+            f"[runs.{q(r.name)}]  # residual RMS over the expected noise (the sensors' and the model's jitter)",
+            f"travel_rms = {_number(r.travel_rms)}",
+            f"current_rms = {_number(r.current_rms)}",
+            "",
+        ]
     for e in cal.estimates:
-        lines += [f"[fit.{e.name}]", f"entry = {q(e.entry)}", f"nominal = {_number(e.nominal)}",
-                  f"value = {_number(e.value)}",
-                  "interval_95 = [{}, {}]".format(*map(_number, e.interval))
-                  + ("" if e.identified else "  # its range: the runs leave it open"),
-                  f"range = [{_number(e.low)}, {_number(e.high)}]", f"identified = {str(e.identified).lower()}", ""]
+        lines += [
+            f"[fit.{e.name}]",
+            f"entry = {q(e.entry)}",
+            f"nominal = {_number(e.nominal)}",
+            f"value = {_number(e.value)}",
+            "interval_95 = [{}, {}]".format(*map(_number, e.interval))
+            + ("" if e.identified else "  # its range: the runs leave it open"),
+            f"range = [{_number(e.low)}, {_number(e.high)}]",
+            f"identified = {str(e.identified).lower()}",
+            "",
+        ]
     for table, entries in cal.overlay.items():
         for name, values in entries.items():
             lines += [f"[overlay.{table}.{q(name)}]"] + [f"{k} = {_number(v)}" for k, v in values.items()] + [""]
     if front is not None:
-        lines += ["[front]", f"folder = {q(front.folder)}", f"stay = {front.stay}", f"leave = {front.leave}",
-                  f"join = {front.join}", ""]
+        lines += [
+            "[front]",
+            f"folder = {q(front.folder)}",
+            f"stay = {front.stay}",
+            f"leave = {front.leave}",
+            f"join = {front.join}",
+            "",
+        ]
     return "\n".join(lines) + "\n" + cal.design.to_toml()
 
 
@@ -98,8 +120,10 @@ def report(cal: Calibration, front: FrontShift | None = None):
 
         def _generate_insights(self):
             first = "success" if cal.reproduces else "warning"
-            mine = [{"type": first if i == 0 else "info", "title": "Verdict" if i == 0 else "Finding", "message": f}
-                    for i, f in enumerate(cal.findings)]
+            mine = [
+                {"type": first if i == 0 else "info", "title": "Verdict" if i == 0 else "Finding", "message": f}
+                for i, f in enumerate(cal.findings)
+            ]
             if front is not None:
                 mine.append({"type": "info", "title": "Front", "message": front.sentence()})
             return mine + [i for i in super()._generate_insights() if i["type"] == "warning"]
@@ -120,12 +144,21 @@ def report(cal: Calibration, front: FrontShift | None = None):
     half = np.array([min(e.half_width, max(e.value - e.low, e.high - e.value)) for e in cal.estimates])
     rb.add_section(ParameterDistribution("95 % intervals", fitted, initial, confidence_intervals=half, anchor="dist"))
     rb.add_section(Covariance("Covariance and correlation", t["covariance"], fitted, anchor="cov"))
-    signals = [SignalReport(f"Run {s.name}", s.gt_model, ts_dict={"measured": m, "nominal": n, "fitted": p})
-               for s, m, n, p in zip(t["sequences"], t["measured"], t["nominal"], t["predicted"])]
+    signals = [
+        SignalReport(f"Run {s.name}", s.gt_model, ts_dict={"measured": m, "nominal": n, "fitted": p})
+        for s, m, n, p in zip(t["sequences"], t["measured"], t["nominal"], t["predicted"])
+    ]
     rb.add_section(GroupSection("Runs: measured, nominal and fitted (bin means)", signals, anchor="runs"))
     extras = t["result"].get("extras", {})
     if extras.get("objective"):
-        rb.add_section(OptimizationTrace("Optimiser", extras["objective"], extras["candidate"],
-                                         bounds=fitted.get_bounds(),
-                                         param_names=fitted.get_non_frozen_parameter_names(), anchor="opt"))
+        rb.add_section(
+            OptimizationTrace(
+                "Optimiser",
+                extras["objective"],
+                extras["candidate"],
+                bounds=fitted.get_bounds(),
+                param_names=fitted.get_non_frozen_parameter_names(),
+                anchor="opt",
+            )
+        )
     return rb

@@ -58,16 +58,47 @@ GENERATION_FRONTS = 8  # fronts drawn in the by-generation view, spread over the
 SAMPLE_SEED = 0
 
 # Per-angle metrics the card lists and the curves draw from (those the folder has).
-DETAIL_METRICS = ("climb_speed_m_s", "speed_m_s", "yaw_rate_deg_s", "leg_time_s", "leg_energy_j", "mean_power_w",
-                  "energy_per_m_j", "slip_m", "min_attached_cups", "peak_torque_ratio", "min_adhesion_margin",
-                  "min_shear_margin", "min_pull_off_margin", "rms_torque_ratio", "time_above_continuous_s",
-                  "regulator_peak_ratio", "regulator_continuous_ratio", "battery_current_ratio",
-                  "climb_height_per_charge_m", "max_payload_kg", "cycle_period_s", "fell", "peeled", "reachable")
+DETAIL_METRICS = (
+    "climb_speed_m_s",
+    "speed_m_s",
+    "yaw_rate_deg_s",
+    "leg_time_s",
+    "leg_energy_j",
+    "mean_power_w",
+    "energy_per_m_j",
+    "slip_m",
+    "min_attached_cups",
+    "peak_torque_ratio",
+    "min_adhesion_margin",
+    "min_shear_margin",
+    "min_pull_off_margin",
+    "rms_torque_ratio",
+    "time_above_continuous_s",
+    "regulator_peak_ratio",
+    "regulator_continuous_ratio",
+    "battery_current_ratio",
+    "climb_height_per_charge_m",
+    "max_payload_kg",
+    "cycle_period_s",
+    "fell",
+    "peeled",
+    "reachable",
+)
 
 # (name ending, unit, factor to the unit): the first that matches; names in UNIT_OF are exceptions.
-UNITS = (("_m_s", "mm/s", 1e3), ("_deg_s", "°/s", 1.0), ("_m", "mm", 1e3), ("_kg", "kg", 1.0), ("_w", "W", 1.0),
-         ("_j", "J", 1.0), ("_deg", "°", 1.0), ("_kpa", "kPa", 1.0), ("_s", "s", 1.0), ("_n", "N", 1.0),
-         ("_a", "A", 1.0))
+UNITS = (
+    ("_m_s", "mm/s", 1e3),
+    ("_deg_s", "°/s", 1.0),
+    ("_m", "mm", 1e3),
+    ("_kg", "kg", 1.0),
+    ("_w", "W", 1.0),
+    ("_j", "J", 1.0),
+    ("_deg", "°", 1.0),
+    ("_kpa", "kPa", 1.0),
+    ("_s", "s", 1.0),
+    ("_n", "N", 1.0),
+    ("_a", "A", 1.0),
+)
 UNIT_OF = {"climb_height_per_charge_m": ("_m", "m", 1.0), "energy_per_m_j": ("_j", "J/m", 1.0)}
 
 
@@ -110,22 +141,38 @@ def constraints_of(config) -> list[Constraint]:
     """
     c = config.constraints
     out = [Constraint("not finite", "finite", "true", None), Constraint("not measured", "measured_s", "positive", None)]
-    out += [Constraint(name, metric, sense, None) for on, name, metric, sense in (
-        (c.no_fall, "fell", "fell", "false"), (c.no_peel, "peeled", "peeled", "false"),
-        (c.reachable, "unreachable", "reachable", "true")) if on]
-    out += [Constraint(name, metric, sense, float(limit)) for name, metric, sense, limit in (
-        ("stalled", "peak_torque_ratio", "below", c.peak_torque_ratio_below),
-        ("adhesion margin", "min_adhesion_margin", "min", c.adhesion_margin_at_least),
-        ("shear margin", "min_shear_margin", "min", c.shear_margin_at_least),
-        ("pull-off margin", "min_pull_off_margin", "min", c.pull_off_margin_at_least),
-        ("servo rms torque", "rms_torque_ratio", "max", c.rms_torque_ratio_at_most),
-        ("servo time above rating", "time_above_continuous_s", "max", c.time_above_continuous_at_most_s),
-        ("regulator peak current", "regulator_peak_ratio", "max", c.regulator_peak_ratio_at_most),
-        ("regulator continuous current", "regulator_continuous_ratio", "max", c.regulator_continuous_ratio_at_most),
-        ("battery current", "battery_current_ratio", "max", c.battery_current_ratio_at_most))]
+    out += [
+        Constraint(name, metric, sense, None)
+        for on, name, metric, sense in (
+            (c.no_fall, "fell", "fell", "false"),
+            (c.no_peel, "peeled", "peeled", "false"),
+            (c.reachable, "unreachable", "reachable", "true"),
+        )
+        if on
+    ]
+    out += [
+        Constraint(name, metric, sense, float(limit))
+        for name, metric, sense, limit in (
+            ("stalled", "peak_torque_ratio", "below", c.peak_torque_ratio_below),
+            ("adhesion margin", "min_adhesion_margin", "min", c.adhesion_margin_at_least),
+            ("shear margin", "min_shear_margin", "min", c.shear_margin_at_least),
+            ("pull-off margin", "min_pull_off_margin", "min", c.pull_off_margin_at_least),
+            ("servo rms torque", "rms_torque_ratio", "max", c.rms_torque_ratio_at_most),
+            ("servo time above rating", "time_above_continuous_s", "max", c.time_above_continuous_at_most_s),
+            ("regulator peak current", "regulator_peak_ratio", "max", c.regulator_peak_ratio_at_most),
+            ("regulator continuous current", "regulator_continuous_ratio", "max", c.regulator_continuous_ratio_at_most),
+            ("battery current", "battery_current_ratio", "max", c.battery_current_ratio_at_most),
+        )
+    ]
     if c.climb_height_per_charge_at_least_m > 0:
-        out.append(Constraint("climb height per charge", "climb_height_per_charge_m", "min",
-                              float(c.climb_height_per_charge_at_least_m)))
+        out.append(
+            Constraint(
+                "climb height per charge",
+                "climb_height_per_charge_m",
+                "min",
+                float(c.climb_height_per_charge_at_least_m),
+            )
+        )
     if config.mission:
         out.append(Constraint("does not get through", "leg_time_s", "finite", None))
     return out
@@ -182,15 +229,19 @@ def read(folder, study: Study) -> Folder:
     folder = Path(folder)
     config = study.config_of(folder)
     # config.json holds a mission's legs as plain tables
-    config = dataclasses.replace(config, mission=tuple(
-        mission.Leg(**leg) if isinstance(leg, dict) else leg for leg in config.mission))
+    config = dataclasses.replace(
+        config, mission=tuple(mission.Leg(**leg) if isinstance(leg, dict) else leg for leg in config.mission)
+    )
     stamp = json.loads((folder / "config.json").read_text())
     options = stamp.get("search")  # a search's stamp holds its options
     partial = sorted((folder / ("generations" if options is not None else "chunks")).glob("*.csv"))
     final = folder / "designs.csv"
     signature = _signature(folder)
-    complete = final.exists() and (folder / "results.csv").exists() and all(
-        p.stat().st_mtime_ns <= final.stat().st_mtime_ns for p in partial)
+    complete = (
+        final.exists()
+        and (folder / "results.csv").exists()
+        and all(p.stat().st_mtime_ns <= final.stat().st_mtime_ns for p in partial)
+    )
     kind = "search" if options is not None else "mission" if config.mission else "sweep"
     if complete:
         designs, results = _columns(final), _columns(folder / "results.csv")
@@ -349,8 +400,11 @@ def binding(folder: Folder, checks: list[Constraint], worst: np.ndarray) -> np.n
     reasons = folder.designs["reason"]
     stated = np.array([r.split("; ")[0].split(" at ")[0].split(" on legs ")[0] for r in reasons], dtype=str)
     feasible = folder.designs["feasible"] == "True"
-    out = np.where(hard_break.any(axis=1), first_hard,
-                   np.where((is_break.any(axis=1) | feasible) & np.isfinite(soft).any(axis=1), nearest, stated))
+    out = np.where(
+        hard_break.any(axis=1),
+        first_hard,
+        np.where((is_break.any(axis=1) | feasible) & np.isfinite(soft).any(axis=1), nearest, stated),
+    )
     return np.where(np.char.startswith(reasons.astype(str), tables.INVALID), "invalid design", out).astype(str)
 
 
@@ -379,8 +433,11 @@ def detail(folder: Folder, worst: np.ndarray, at: np.ndarray, limit: int = DETAI
     rows = np.full(n, -1)
     rows[chosen] = np.arange(len(chosen))
     names = tuple(m for m in DETAIL_METRICS if m in folder.results)
-    values = np.stack([_floats(folder.results[m])[order].reshape(n, per)[chosen] * unit(m).factor for m in names],
-                      axis=-1) if names and per else np.zeros((len(chosen), per, 0))
+    values = (
+        np.stack([_floats(folder.results[m])[order].reshape(n, per)[chosen] * unit(m).factor for m in names], axis=-1)
+        if names and per
+        else np.zeros((len(chosen), per, 0))
+    )
     return Detail(rows, chosen, names, values, worst[chosen], at[chosen])
 
 
@@ -409,37 +466,53 @@ def page_data(folder_path, folder: Folder) -> dict:
         finite = values[np.isfinite(values)]
         if name in config.objectives or (finite.size and finite.min() != finite.max()):
             columns[name] = _encode(values)
-            info[name] = {**unit(name)._asdict(), "categorical": False,
-                          "kind": "objective" if name in config.objectives else "metric"}
+            info[name] = {
+                **unit(name)._asdict(),
+                "categorical": False,
+                "kind": "objective" if name in config.objectives else "metric",
+            }
             shown_metrics.append(name)
     rank = _floats(designs["pareto_rank"])
-    columns.update(design_id=_encode(designs["design_id"].astype(int), "i4"),
-                   feasible=_encode(designs["feasible"] == "True", "u1"),
-                   fell=_encode(designs["fell"] == "True", "u1"),
-                   pareto_rank=_encode(np.where(np.isnan(rank), -1, rank), "i4"),
-                   reason=_categories(designs["reason"]), binding=_categories(bind))
+    columns.update(
+        design_id=_encode(designs["design_id"].astype(int), "i4"),
+        feasible=_encode(designs["feasible"] == "True", "u1"),
+        fell=_encode(designs["fell"] == "True", "u1"),
+        pareto_rank=_encode(np.where(np.isnan(rank), -1, rank), "i4"),
+        reason=_categories(designs["reason"]),
+        binding=_categories(bind),
+    )
     info["pareto_rank"] = {"label": "Pareto rank", "unit": "", "categorical": False, "kind": "metric"}
     more = detail(folder, worst, at)
     folder_arg = Path(folder_path).as_posix()
     return {
         "meta": {
-            "name": config.name, "kind": folder.kind, "folder": folder_arg, "complete": folder.complete,
-            "designs": n, "feasible": int((designs["feasible"] == "True").sum()), "version": folder.signature,
-            "objectives": [[k, v] for k, v in config.objectives.items()], "varied": varied,
-            "metrics": shown_metrics, "aggregate": config.aggregate,
+            "name": config.name,
+            "kind": folder.kind,
+            "folder": folder_arg,
+            "complete": folder.complete,
+            "designs": n,
+            "feasible": int((designs["feasible"] == "True").sum()),
+            "version": folder.signature,
+            "objectives": [[k, v] for k, v in config.objectives.items()],
+            "varied": varied,
+            "metrics": shown_metrics,
+            "aggregate": config.aggregate,
             "angles": [leg.name for leg in config.mission] if config.mission else list(config.inclinations_deg),
             "angle_label": "mission leg" if config.mission else "inclination (°)",
             "fixed": {k: tables.display(v) for k, v in config.fixed.items()},
-            "baseline": _baseline(designs), "detail_limit": DETAIL_LIMIT,
+            "baseline": _baseline(designs),
+            "detail_limit": DETAIL_LIMIT,
             "generated": time.strftime("%Y-%m-%d %H:%M:%S"),
         },
         "columns": columns,
         "info": info,
         "detail": {
-            "rows": _encode(more.rows, "i4"), "metrics": list(more.metrics),
+            "rows": _encode(more.rows, "i4"),
+            "metrics": list(more.metrics),
             "info": {m: unit(m)._asdict() for m in more.metrics},
             # a flag's margin is inf where it holds: kept finite, as non-finite values go as NaN (not simulated)
-            "values": _encode(more.values.ravel()), "worst": _encode(np.minimum(more.worst, 1e30).ravel()),
+            "values": _encode(more.values.ravel()),
+            "worst": _encode(np.minimum(more.worst, 1e30).ravel()),
             "worst_at": _encode(more.worst_at.ravel(), "u1"),
             "constraints": [c._asdict() for c in checks],
             # a run in progress has no table to name a row of: the card's export command sets the fields
@@ -471,8 +544,11 @@ def _export(folder_path, folder: Folder) -> dict:
             rows[place[d]] = k
     base = Design.baseline().to_dict()
     fields = {f: v for f, v in {**base, **folder.config.fixed}.items() if v != base[f]}
-    return {"pareto_rows": _encode(rows, "i4"), "by_row": folder.complete,
-            "fixed_set": [f"{k}={tables.csv_cell(v)}" for k, v in fields.items()]}
+    return {
+        "pareto_rows": _encode(rows, "i4"),
+        "by_row": folder.complete,
+        "fixed_set": [f"{k}={tables.csv_cell(v)}" for k, v in fields.items()],
+    }
 
 
 def _renders(folder: Path) -> dict:
@@ -500,11 +576,21 @@ def _search_figures(folder: Folder) -> dict | None:
     if not folder.history or not folder.ends:
         return None
     hist = folder.history
-    volume = go.Figure(go.Scatter(x=hist["simulations"], y=hist["hypervolume"], mode="lines+markers",
-                                  hovertemplate="%{x} simulations<br>hypervolume %{y:.4g}<extra></extra>"))
-    volume.update_layout(title="Hypervolume of the feasible designs so far", xaxis_title="simulations",
-                         yaxis_title="hypervolume", template="plotly_white",
-                         margin={"l": 60, "r": 20, "t": 40, "b": 50})
+    volume = go.Figure(
+        go.Scatter(
+            x=hist["simulations"],
+            y=hist["hypervolume"],
+            mode="lines+markers",
+            hovertemplate="%{x} simulations<br>hypervolume %{y:.4g}<extra></extra>",
+        )
+    )
+    volume.update_layout(
+        title="Hypervolume of the feasible designs so far",
+        xaxis_title="simulations",
+        yaxis_title="hypervolume",
+        template="plotly_white",
+        margin={"l": 60, "r": 20, "t": 40, "b": 50},
+    )
     (x_name, x_sense), (y_name, y_sense) = folder.config.objectives.items()
     x_unit, y_unit = unit(x_name), unit(y_name)
     x = _floats(folder.designs[x_name]) * x_unit.factor
@@ -521,14 +607,27 @@ def _search_figures(folder: Folder) -> dict | None:
         on = mine[pareto.ranks(np.column_stack([x[mine], y[mine]]), [x_sense == "max", y_sense == "max"]) == 0]
         on = on[np.argsort(x[on])]
         colour = sample_colorscale("Viridis", [g / max(picks[-1], 1)])[0]
-        fronts.add_trace(go.Scatter(
-            x=x[on], y=y[on], mode="lines+markers", line_shape="hv" if x_sense == y_sense else "vh",
-            name=f"generation {g} ({end} designs)", customdata=ids[on],
-            marker={"color": colour}, line={"color": colour},
-            hovertemplate=f"design %{{customdata}}<br>{x_unit.label} %{{x:.4g}}<br>{y_unit.label} %{{y:.4g}}"
-                          f"<extra>generation {g}</extra>"))
-    fronts.update_layout(title="The front by generation", xaxis_title=x_unit.label, yaxis_title=y_unit.label,
-                         template="plotly_white", margin={"l": 60, "r": 20, "t": 40, "b": 50})
+        fronts.add_trace(
+            go.Scatter(
+                x=x[on],
+                y=y[on],
+                mode="lines+markers",
+                line_shape="hv" if x_sense == y_sense else "vh",
+                name=f"generation {g} ({end} designs)",
+                customdata=ids[on],
+                marker={"color": colour},
+                line={"color": colour},
+                hovertemplate=f"design %{{customdata}}<br>{x_unit.label} %{{x:.4g}}<br>{y_unit.label} %{{y:.4g}}"
+                f"<extra>generation {g}</extra>",
+            )
+        )
+    fronts.update_layout(
+        title="The front by generation",
+        xaxis_title=x_unit.label,
+        yaxis_title=y_unit.label,
+        template="plotly_white",
+        margin={"l": 60, "r": 20, "t": 40, "b": 50},
+    )
     return {"history": volume.to_plotly_json(), "generations": fronts.to_plotly_json()}
 
 
@@ -543,9 +642,11 @@ def render_page(folder_path, folder: Folder) -> str:
     data = plotly_json.to_json_plotly(page_data(folder_path, folder))
     page = resources.files("wallbot_mjx.export").joinpath("explorer_page.html").read_text()
     title = html.escape(f"{folder.config.name}: wallbot explorer")
-    return (page.replace("__TITLE__", title)
-            .replace("/*__PLOTLY_JS__*/", get_plotlyjs().replace("</script", "<\\/script"))
-            .replace("__DATA_JSON__", data.replace("</", "<\\/")))
+    return (
+        page.replace("__TITLE__", title)
+        .replace("/*__PLOTLY_JS__*/", get_plotlyjs().replace("</script", "<\\/script"))
+        .replace("__DATA_JSON__", data.replace("</", "<\\/"))
+    )
 
 
 def write(folder, study: Study, out=None) -> Path:

@@ -1,10 +1,10 @@
 """An export folder's files: their names, the gait table's format, writing them.
 
-    robot.xml    the robot, its servos and native adhesion actuators, the `start` keyframe
-    scene.xml    includes robot.xml; the wall, the wall contact pairs, gravity, lights
-    gait.csv     time_s, every actuator's control (actuator order), gravity_scale; a row per step
-    design.toml  the design
-    metrics.json the prediction of the engine export ran (its `engine`), as `wallbot simulate` writes it
+robot.xml    the robot, its servos and native adhesion actuators, the `start` keyframe
+scene.xml    includes robot.xml; the wall, the wall contact pairs, gravity, lights
+gait.csv     time_s, every actuator's control (actuator order), gravity_scale; a row per step
+design.toml  the design
+metrics.json the prediction of the engine export ran (its `engine`), as `wallbot simulate` writes it
 """
 
 from __future__ import annotations
@@ -18,7 +18,12 @@ import numpy as np
 from wallbot_mjx.engines.open_loop import OpenLoop
 
 ROBOT_XML, SCENE_XML, GAIT_CSV, DESIGN_TOML, METRICS_JSON = FILES = (
-    "robot.xml", "scene.xml", "gait.csv", "design.toml", "metrics.json")
+    "robot.xml",
+    "scene.xml",
+    "gait.csv",
+    "design.toml",
+    "metrics.json",
+)
 START_KEY = "start"
 TIME_COLUMN, GRAVITY_COLUMN = "time_s", "gravity_scale"
 

@@ -25,11 +25,11 @@ from wallbot_mjx import engines
 from wallbot_mjx.engines import fold, mujoco_c
 from wallbot_mjx.engines.fold import RunConfig
 from wallbot_mjx.engines.open_loop import OpenLoop, check_reachable, open_loop
+from wallbot_mjx.export.layout import DESIGN_TOML, GAIT_CSV, METRICS_JSON, ROBOT_XML, SCENE_XML, START_KEY, gait_csv
 from wallbot_mjx.robot import spec
 from wallbot_mjx.robot.design import Design, Params
-from wallbot_mjx.export.layout import (DESIGN_TOML, GAIT_CSV, METRICS_JSON, ROBOT_XML, SCENE_XML, START_KEY,
-                                       gait_csv)
 from wallbot_mjx.study import tables
+
 
 def scene_spec(design: Design, inclination_deg: float, table: OpenLoop) -> mujoco.MjSpec:
     """Builds the whole scene as one spec: the robot with its keyframe, the wall, lights."""
@@ -37,15 +37,31 @@ def scene_spec(design: Design, inclination_deg: float, table: OpenLoop) -> mujoc
     start = mujoco_c.start(scene.compile(), table.servo[0])
     scene.add_key(name=START_KEY, qpos=start.qpos.tolist(), ctrl=table.ctrl[0].astype(np.float64).tolist())
 
-    scene.add_texture(name="wall", type=mujoco.mjtTexture.mjTEXTURE_2D, builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
-                     mark=mujoco.mjtMark.mjMARK_EDGE, rgb1=[0.78, 0.78, 0.75], rgb2=[0.7, 0.7, 0.67],
-                     markrgb=[0.5, 0.5, 0.5], width=300, height=300)
+    scene.add_texture(
+        name="wall",
+        type=mujoco.mjtTexture.mjTEXTURE_2D,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+        mark=mujoco.mjtMark.mjMARK_EDGE,
+        rgb1=[0.78, 0.78, 0.75],
+        rgb2=[0.7, 0.7, 0.67],
+        markrgb=[0.5, 0.5, 0.5],
+        width=300,
+        height=300,
+    )
     scene.add_material(name="wall", textures=["", "wall"], texuniform=True, texrepeat=[10, 10])
     scene.geom("wall").material = "wall"
-    scene.add_texture(name="skybox", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
-                     rgb1=[0.3, 0.5, 0.7], rgb2=[0, 0, 0], width=512, height=3072)
-    scene.worldbody.add_light(name="key", pos=[0.3, -0.6, 1.2], dir=[-0.2, 0.5, -1.0],
-                              type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
+    scene.add_texture(
+        name="skybox",
+        type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+        rgb1=[0.3, 0.5, 0.7],
+        rgb2=[0, 0, 0],
+        width=512,
+        height=3072,
+    )
+    scene.worldbody.add_light(
+        name="key", pos=[0.3, -0.6, 1.2], dir=[-0.2, 0.5, -1.0], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
+    )
     scene.visual.headlight.ambient = [0.3, 0.3, 0.3]
     scene.visual.global_.offwidth, scene.visual.global_.offheight = 1280, 960
     return scene
@@ -93,8 +109,9 @@ def mjcf(scene: mujoco.MjSpec) -> tuple[str, str]:
     return robot_xml, ET.tostring(tree, encoding="unicode") + "\n"
 
 
-def files(design: Design, inclination_deg: float = 90.0, duration_s: float = 12.0,
-          engine: str = "mujoco_c") -> dict[str, str]:
+def files(
+    design: Design, inclination_deg: float = 90.0, duration_s: float = 12.0, engine: str = "mujoco_c"
+) -> dict[str, str]:
     """Builds every file of the export folder, name -> text.
 
     Args:

@@ -75,10 +75,17 @@ def _gravity_arrow(scene: mujoco.MjvScene, start: np.ndarray, gravity: np.ndarra
     if scene.ngeom >= scene.maxgeom or not np.linalg.norm(gravity) > 0:
         return
     direction = gravity / np.linalg.norm(gravity)
-    mujoco.mjv_initGeom(scene.geoms[scene.ngeom], mujoco.mjtGeom.mjGEOM_ARROW, np.zeros(3), np.zeros(3),
-                        np.zeros(9), np.array([0.9, 0.2, 0.1, 1.0], np.float32))
-    mujoco.mjv_connector(scene.geoms[scene.ngeom], mujoco.mjtGeom.mjGEOM_ARROW, 0.008, start,
-                         start + GRAVITY_ARROW_M * direction)
+    mujoco.mjv_initGeom(
+        scene.geoms[scene.ngeom],
+        mujoco.mjtGeom.mjGEOM_ARROW,
+        np.zeros(3),
+        np.zeros(3),
+        np.zeros(9),
+        np.array([0.9, 0.2, 0.1, 1.0], np.float32),
+    )
+    mujoco.mjv_connector(
+        scene.geoms[scene.ngeom], mujoco.mjtGeom.mjGEOM_ARROW, 0.008, start, start + GRAVITY_ARROW_M * direction
+    )
     scene.ngeom += 1
 
 
@@ -97,13 +104,21 @@ def _caption(image: np.ndarray, text: str) -> np.ndarray:
 
 def describe(inclination_deg: float) -> str:
     """Names the climb angle as a designer does: '90° wall' and the like."""
-    kind = ("floor" if inclination_deg < 15 else "slope" if inclination_deg < 75 else "wall"
-            if inclination_deg <= 105 else "overhang" if inclination_deg < 165 else "ceiling")
+    kind = (
+        "floor"
+        if inclination_deg < 15
+        else "slope"
+        if inclination_deg < 75
+        else "wall"
+        if inclination_deg <= 105
+        else "overhang"
+        if inclination_deg < 165
+        else "ceiling"
+    )
     return f"{inclination_deg:g}° {kind}"
 
 
-def frames(run: Export, times_s, width: int, height: int,
-           inclination_deg: float | None = None) -> Iterator[np.ndarray]:
+def frames(run: Export, times_s, width: int, height: int, inclination_deg: float | None = None) -> Iterator[np.ndarray]:
     """Renders RGB frames (height, width, 3) of the replayed climb at the given times (s, ascending).
 
     Args:
@@ -124,12 +139,14 @@ def frames(run: Export, times_s, width: int, height: int,
     if wanted.size and not 0 <= wanted.min() <= wanted.max() <= len(run.ctrl):
         raise ValueError(f"time: the gait lasts {len(run.ctrl) * spec.TIMESTEP_S:g} s")
     with mujoco.Renderer(m, height, width) as renderer:
+
         def shot(step: int):
             renderer.update_scene(d)
             _aim(renderer.scene, at)
             _gravity_arrow(renderer.scene, arrow, gravity)
-            return _caption(renderer.render(), f"t = {step * spec.TIMESTEP_S:5.2f} s   {describe(angle)}   "
-                                               "red arrow: gravity")
+            return _caption(
+                renderer.render(), f"t = {step * spec.TIMESTEP_S:5.2f} s   {describe(angle)}   red arrow: gravity"
+            )
 
         pending = list(wanted)
         while pending and pending[0] == 0:
@@ -161,8 +178,25 @@ def save(images, out: Path, fps: float) -> None:
         images = iter(images)
         first = next(images)
         height, width = first.shape[:2]
-        command = [ffmpeg, "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24",
-                   "-s", f"{width}x{height}", "-r", f"{fps:g}", "-i", "-", "-pix_fmt", "yuv420p", str(out)]
+        command = [
+            ffmpeg,
+            "-y",
+            "-loglevel",
+            "error",
+            "-f",
+            "rawvideo",
+            "-pix_fmt",
+            "rgb24",
+            "-s",
+            f"{width}x{height}",
+            "-r",
+            f"{fps:g}",
+            "-i",
+            "-",
+            "-pix_fmt",
+            "yuv420p",
+            str(out),
+        ]
         with subprocess.Popen(command, stdin=subprocess.PIPE) as proc:
             for image in (first, *images):
                 proc.stdin.write(image.tobytes())

@@ -42,8 +42,11 @@ REPLAY_ENGINE = "replay: plain MuJoCo C of scene.xml and gait.csv"  # the `engin
 def load(folder) -> Export:
     """Loads an export folder; ValueError naming what is missing if the folder is not one."""
     folder = Path(folder)
-    missing = [name for name in (layout.SCENE_XML, layout.ROBOT_XML, layout.GAIT_CSV, layout.DESIGN_TOML)
-               if not (folder / name).is_file()]
+    missing = [
+        name
+        for name in (layout.SCENE_XML, layout.ROBOT_XML, layout.GAIT_CSV, layout.DESIGN_TOML)
+        if not (folder / name).is_file()
+    ]
     if missing:
         raise ValueError(f"{folder}: not an export folder of `wallbot export` (no {', '.join(missing)})")
     m = mujoco.MjModel.from_xml_path(str(folder / layout.SCENE_XML))
@@ -59,7 +62,10 @@ def record(run: Export, inclination_deg: float) -> mujoco_c.Recording:
     m, idx = run.model, spec.index(run.model)
     d = run.start()
     first = mujoco_c.observe(m, d, idx)
-    rows = [mujoco_c.observe(m, d, idx) for _ in mujoco_c.play(m, d, run.ctrl, run.gravity_scale, spec.gravity(inclination_deg))]
+    rows = [
+        mujoco_c.observe(m, d, idx)
+        for _ in mujoco_c.play(m, d, run.ctrl, run.gravity_scale, spec.gravity(inclination_deg))
+    ]
     return mujoco_c.Recording(*(np.stack(column) for column in zip(first, *rows)))
 
 

@@ -26,9 +26,19 @@ REPORT_MD = "report.md"
 REPLAY_JSON = "replay.json"  # what `wallbot replay FOLDER --out FOLDER/replay.json` writes into an export
 PICTURES = (".gif", ".png", ".mp4")
 # Beside the runner-up and the baseline: the objectives' kind of figures, then the worst angle's margins.
-COMPARED = ("climb_speed_m_s", "mean_power_w", "energy_per_m_j", "climb_height_per_charge_m", "mass_kg",
-            "min_adhesion_margin", "min_shear_margin", "min_pull_off_margin", "max_payload_kg", "rms_torque_ratio",
-            "peak_torque_ratio")
+COMPARED = (
+    "climb_speed_m_s",
+    "mean_power_w",
+    "energy_per_m_j",
+    "climb_height_per_charge_m",
+    "mass_kg",
+    "min_adhesion_margin",
+    "min_shear_margin",
+    "min_pull_off_margin",
+    "max_payload_kg",
+    "rms_torque_ratio",
+    "peak_torque_ratio",
+)
 
 
 def _table(head: list[str], rows: list[list]) -> list[str]:
@@ -42,11 +52,19 @@ def _why(row: dict, mine: list[dict], constraints: Constraints) -> list[str]:
     out = ["## Why this design", ""]
     if not row["feasible"]:
         out += [f"Infeasible: {row['reason'] or 'see results.csv'}.", ""]
-    flags = [name for name, broken in (("fell", row["fell"]), ("peeled", row["peeled"]),
-                                       ("unreachable", not row["reachable"])) if broken]
+    flags = [
+        name
+        for name, broken in (("fell", row["fell"]), ("peeled", row["peeled"]), ("unreachable", not row["reachable"]))
+        if broken
+    ]
     verdict = ", ".join(flags) if flags else "no fall, no peel, every target in reach"
-    out += [(f"At every angle: {verdict}. The limits, per angle, the closest first (headroom: how far inside "
-             "the limit the worst angle is, as a share of the limit; below 0 it breaks the limit):"), ""]
+    out += [
+        (
+            f"At every angle: {verdict}. The limits, per angle, the closest first (headroom: how far inside "
+            "the limit the worst angle is, as a share of the limit; below 0 it breaks the limit):"
+        ),
+        "",
+    ]
     limits = []
     for limit in constraints.limits():
         values = [r[limit.metric] for r in mine]
@@ -66,16 +84,21 @@ def _side_by_side(row: dict, front: list[dict], table: list[dict], varied: list[
     and the baseline."""
     others = [d for d in front if d["design_id"] != row["design_id"]]
     place = next((i for i, d in enumerate(front) if d["design_id"] == row["design_id"]), None)
-    runner = (others[place] if place is not None and place < len(others) else others[-1] if others else None)
+    runner = others[place] if place is not None and place < len(others) else others[-1] if others else None
     baseline = next((d for d in table if d["design_id"] == 0), None)
-    shown = [("this design", row)] + ([("runner-up", runner)] if runner else []) + (
-        [("baseline", baseline)] if baseline and baseline["design_id"] != row["design_id"] else [])
+    shown = (
+        [("this design", row)]
+        + ([("runner-up", runner)] if runner else [])
+        + ([("baseline", baseline)] if baseline and baseline["design_id"] != row["design_id"] else [])
+    )
     head = ["", *(f"{name} ({d['design_id']})" for name, d in shown)]
     body = [["feasible", *(d["feasible"] for _, d in shown)]]
     body += [[key, *(d[key] for _, d in shown)] for key in COMPARED]
     body += [[f"`{field}`", *(d[field] for _, d in shown)] for field in varied]
-    note = ("Over the angles: speed, power and range are the results folder's aggregate; margins, payload and "
-            "torques the worst angle's.")
+    note = (
+        "Over the angles: speed, power and range are the results folder's aggregate; margins, payload and "
+        "torques the worst angle's."
+    )
     return ["## Beside the runner-up and the baseline", "", note, ""] + _table(head, body)
 
 
@@ -84,17 +107,35 @@ def _front_section(row: dict, front: list[dict], table: list[dict], pareto_csv: 
     out = ["## Where it sits on the front", ""]
     if row["pareto_rank"] == 0:
         place = next(i for i, d in enumerate(front) if d["design_id"] == row["design_id"])
-        out += [(f"On the Pareto front (rank 0): number {place + 1} of {len(front)} by climb speed. "
-                 f"Export it with `wallbot export --pareto {pareto_csv} --row {place}`."), ""]
+        out += [
+            (
+                f"On the Pareto front (rank 0): number {place + 1} of {len(front)} by climb speed. "
+                f"Export it with `wallbot export --pareto {pareto_csv} --row {place}`."
+            ),
+            "",
+        ]
     elif row["feasible"]:
         out += [f"Pareto rank {row['pareto_rank']} (0 is the front).", ""]
     if feasible and row["feasible"]:
         slower = sum(d["climb_speed_m_s"] < row["climb_speed_m_s"] for d in feasible)
         thirstier = sum(d["mean_power_w"] > row["mean_power_w"] for d in feasible)
-        out += [(f"Of {len(feasible)} feasible designs of {len(table)}, it is faster than {slower} "
-                 f"and draws less power than {thirstier}."), ""]
-    rows = [[("**→ %s**" if d["design_id"] == row["design_id"] else "%s") % d["design_id"],
-             d["climb_speed_m_s"], d["mean_power_w"], d["mass_kg"], d["energy_per_m_j"]] for d in front]
+        out += [
+            (
+                f"Of {len(feasible)} feasible designs of {len(table)}, it is faster than {slower} "
+                f"and draws less power than {thirstier}."
+            ),
+            "",
+        ]
+    rows = [
+        [
+            ("**→ %s**" if d["design_id"] == row["design_id"] else "%s") % d["design_id"],
+            d["climb_speed_m_s"],
+            d["mean_power_w"],
+            d["mass_kg"],
+            d["energy_per_m_j"],
+        ]
+        for d in front
+    ]
     return out + _table(["design_id", "climb_speed_m_s", "mean_power_w", "mass_kg", "energy_per_m_j"], rows)
 
 
@@ -103,9 +144,13 @@ def _parameters(design: Design, varied: list[str]) -> list[str]:
     values = design.to_dict()
     shown = [f for f in FIELD_TYPES if f in varied or values[f] != base[f]]
     rows = [[field, values[field], base[field], "" if values[field] == base[field] else "changed"] for field in shown]
-    return (["## Parameters", "", "The fields the results folder varies, and any other this design changes; every "
-             "other field is the baseline's (the whole design: `wallbot export` writes design.toml).", ""]
-            + _table(["field", "value", "baseline", "vs baseline"], rows))
+    return [
+        "## Parameters",
+        "",
+        "The fields the results folder varies, and any other this design changes; every "
+        "other field is the baseline's (the whole design: `wallbot export` writes design.toml).",
+        "",
+    ] + _table(["field", "value", "baseline", "vs baseline"], rows)
 
 
 def _mass_budget(design: Design) -> list[str]:
@@ -117,11 +162,14 @@ def _mass_budget(design: Design) -> list[str]:
 
 
 def _per_inclination(row: dict, mine: list[dict], aggregate: str) -> list[str]:
-    head = (["metric"] + [f"{r['inclination_deg']:g}°" for r in mine]
-            + [f"over the angles ({aggregate}; limits: worst)"])
+    head = ["metric"] + [f"{r['inclination_deg']:g}°" for r in mine] + [f"over the angles ({aggregate}; limits: worst)"]
     body = [[key] + [r[key] for r in mine] + [row[key]] for key in fold.METRICS]
-    return (["## Metrics per inclination", "", "– : no value (after a fall there are no rates or margins; "
-             "see fold.METRICS for each metric).", ""] + _table(head, body))
+    return [
+        "## Metrics per inclination",
+        "",
+        "– : no value (after a fall there are no rates or margins; see fold.METRICS for each metric).",
+        "",
+    ] + _table(head, body)
 
 
 def _robustness(folder: Path) -> list[str]:
@@ -130,13 +178,17 @@ def _robustness(folder: Path) -> list[str]:
     if not (folder / robust.ROBUSTNESS_CSV).exists():
         return []
     rows = robust.read_summary(folder)
-    out = ["## Off the nominal point", "",
-           f"Each front design re-run nominal and at {robust.PERTURBED_VARIANTS} corners of the tolerances (links "
-           f"±{robust.LINK_TOLERANCE_M * 1e3:g} mm, cup force ±{robust.CUP_FORCE_TOLERANCE:.0%}, payload "
-           f"±{robust.PAYLOAD_TOLERANCE:.0%}), at the search's angles and at "
-           f"{', '.join(f'{a:g}' for a in robust.UNSEEN_INCLINATIONS_DEG)}°; worst case over the corners at the "
-           f"search's angles. {sum(r['stays_feasible'] for r in rows)} of {len(rows)} stay feasible at every angle "
-           "and corner.", ""]
+    out = [
+        "## Off the nominal point",
+        "",
+        f"Each front design re-run nominal and at {robust.PERTURBED_VARIANTS} corners of the tolerances (links "
+        f"±{robust.LINK_TOLERANCE_M * 1e3:g} mm, cup force ±{robust.CUP_FORCE_TOLERANCE:.0%}, payload "
+        f"±{robust.PAYLOAD_TOLERANCE:.0%}), at the search's angles and at "
+        f"{', '.join(f'{a:g}' for a in robust.UNSEEN_INCLINATIONS_DEG)}°; worst case over the corners at the "
+        f"search's angles. {sum(r['stays_feasible'] for r in rows)} of {len(rows)} stay feasible at every angle "
+        "and corner.",
+        "",
+    ]
     if not rows:
         return out
     head = [k for k in rows[0] if k != "fails"]
@@ -147,8 +199,11 @@ def _export(export: Path | None, out: Path, command: str) -> list[str]:
     """The export's render and its replay in plain MuJoCo against its prediction, where they exist."""
     lines = ["## The export: render and replay check", ""]
     if export is None or not (export / layout.METRICS_JSON).exists():
-        return lines + [f"Not exported yet: `{command}`, then `wallbot replay FOLDER --out FOLDER/{REPLAY_JSON}` "
-                        "and `wallbot render FOLDER --out FOLDER/climb.gif` put the check and the picture here.", ""]
+        return lines + [
+            f"Not exported yet: `{command}`, then `wallbot replay FOLDER --out FOLDER/{REPLAY_JSON}` "
+            "and `wallbot render FOLDER --out FOLDER/climb.gif` put the check and the picture here.",
+            "",
+        ]
     lines += [f"Export folder `{export}`.", ""]
     for picture in sorted(p for p in export.iterdir() if p.suffix in PICTURES):
         lines += [f"![{picture.stem}]({_relative(picture, out)})", ""]
@@ -160,8 +215,10 @@ def _export(export: Path | None, out: Path, command: str) -> list[str]:
     for replay in replayed:
         match = next((p for p in predicted if p["inclination_deg"] == replay["inclination_deg"]), None)
         if match:
-            body += [[f"{key} at {replay['inclination_deg']:g}°", match.get(key), replay[key]]
-                     for key in ("climb_speed_m_s", "mean_power_w", "min_adhesion_margin", "fell")]
+            body += [
+                [f"{key} at {replay['inclination_deg']:g}°", match.get(key), replay[key]]
+                for key in ("climb_speed_m_s", "mean_power_w", "min_adhesion_margin", "fell")
+            ]
     engine = predicted[0].get("engine", "mjx")
     return lines + _table(["metric", f"prediction ({engine})", "replay (plain MuJoCo C, gait.csv)"], body)
 
@@ -213,16 +270,26 @@ def render(folder, design_id: int | None = None, out: Path | None = None, export
     manifest_path = folder / "manifest.json"
     manifest = json.loads(manifest_path.read_text()) if manifest_path.exists() else {}
     place = next((i for i, d in enumerate(front) if d["design_id"] == design_id), None)
-    command = (f"wallbot export --pareto {folder / 'pareto.csv'} --row {place}" if place is not None
-               else f"wallbot export --design DESIGN.toml --out models/{folder.name}_{design_id}")
+    command = (
+        f"wallbot export --pareto {folder / 'pareto.csv'} --row {place}"
+        if place is not None
+        else f"wallbot export --design DESIGN.toml --out models/{folder.name}_{design_id}"
+    )
     export = export if export is not None else Path("models") / f"{folder.name}_{design_id}"
-    provenance = (f"Results folder `{folder}`; git commit {manifest.get('git_commit', 'unknown')}, "
-                  f"device {manifest.get('device', 'unknown')}, "
-                  f"engine {manifest.get('timings', {}).get('engine', 'unknown')}.")
+    provenance = (
+        f"Results folder `{folder}`; git commit {manifest.get('git_commit', 'unknown')}, "
+        f"device {manifest.get('device', 'unknown')}, "
+        f"engine {manifest.get('timings', {}).get('engine', 'unknown')}."
+    )
     lines = [f"# Design {design_id} of `{folder.name}`", "", provenance, ""]
     explorer_link = Path(os.path.relpath(folder / EXPLORER_HTML, out.parent)).as_posix()
-    lines += [(f"Every design of the folder, interactively: [{EXPLORER_HTML}]({explorer_link}) "
-               f"(`wallbot explore {folder}` writes it)."), ""]
+    lines += [
+        (
+            f"Every design of the folder, interactively: [{EXPLORER_HTML}]({explorer_link}) "
+            f"(`wallbot explore {folder}` writes it)."
+        ),
+        "",
+    ]
     lines += _why(row, mine, constraints)
     lines += _side_by_side(row, front, table, varied)
     lines += _front_section(row, front, table, folder / "pareto.csv")

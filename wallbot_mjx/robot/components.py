@@ -67,8 +67,10 @@ def bounds(field: str, name: str, key: str) -> tuple[float, float]:
     entry = spec(field, name)
     span = entry.get(f"{key}_range")
     if span is None:
-        raise ValueError(f"{CATEGORIES[field]}.{name}.{key}: the data file gives no range to fit it within; "
-                         f"add {key}_range = [low, high] with its source")
+        raise ValueError(
+            f"{CATEGORIES[field]}.{name}.{key}: the data file gives no range to fit it within; "
+            f"add {key}_range = [low, high] with its source"
+        )
     low, high = (float(v) for v in span)
     return low, high
 
@@ -89,16 +91,21 @@ def apply_overlay(overlay: dict, source: str) -> None:
             if not isinstance(entry, dict):
                 raise ValueError(f"{source}: overlay.{table}.{name} is not an entry of the data file")
             for key, value in _mapping(f"{table}.{name}", values).items():
-                if not isinstance(entry.get(key), (int, float)) or isinstance(value, bool) \
-                        or not isinstance(value, (int, float)):
-                    raise ValueError(f"{source}: overlay.{table}.{name}.{key} must replace a number of the data "
-                                     f"file with a number")
+                if (
+                    not isinstance(entry.get(key), (int, float))
+                    or isinstance(value, bool)
+                    or not isinstance(value, (int, float))
+                ):
+                    raise ValueError(
+                        f"{source}: overlay.{table}.{name}.{key} must replace a number of the data file with a number"
+                    )
     for table, entries in overlay.items():
         for name, values in entries.items():
             data[table][name].update({k: float(v) for k, v in values.items()})
     text = repr(sorted((t, n, sorted(v.items())) for t, e in overlay.items() for n, v in e.items()))
-    _APPLIED.append({"source": str(source), "sha256": hashlib.sha256(text.encode()).hexdigest()[:16],
-                     "overlay": overlay})
+    _APPLIED.append(
+        {"source": str(source), "sha256": hashlib.sha256(text.encode()).hexdigest()[:16], "overlay": overlay}
+    )
 
 
 def read_toml(path) -> dict:
@@ -114,8 +121,10 @@ def load_overlay(path) -> None:
     """Applies a calibration file's `[overlay]` (`wallbot calibrate` writes it) through apply_overlay."""
     data = read_toml(path)
     if not data.get("overlay"):
-        raise ValueError(f"{path}: no [overlay] to apply (a calibration whose fit did not reproduce the runs "
-                         "writes none: see its findings)")
+        raise ValueError(
+            f"{path}: no [overlay] to apply (a calibration whose fit did not reproduce the runs "
+            "writes none: see its findings)"
+        )
     apply_overlay(data["overlay"], str(path))
 
 

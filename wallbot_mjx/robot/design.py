@@ -13,9 +13,10 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-import tomllib
 from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING
+
+import tomllib
 
 from wallbot_mjx.robot import components
 
@@ -142,9 +143,19 @@ _BOUNDS = {
     "cup_area_factor": (0.0, 1.0),
     "n_pumps": (1, 8),
 }
-_MAY_BE_ZERO = {"vacuum_kpa", "payload_kg", "cup_press_m", "attach_dwell_s", "release_dwell_s",
-                "cup_area_factor", "approach_angle_deg", "stride_m",
-                "obstacle_height_m", "obstacle_width_m", "obstacle_at_m"}
+_MAY_BE_ZERO = {
+    "vacuum_kpa",
+    "payload_kg",
+    "cup_press_m",
+    "attach_dwell_s",
+    "release_dwell_s",
+    "cup_area_factor",
+    "approach_angle_deg",
+    "stride_m",
+    "obstacle_height_m",
+    "obstacle_width_m",
+    "obstacle_at_m",
+}
 
 
 def _coerce(name: str, value):
@@ -182,8 +193,9 @@ def validate(design: Design) -> Design:
             raise ValueError(f"{name}: must be within [{low}, {high}], got {value}")
     pump = components.spec("pump", design.pump)
     if design.vacuum_kpa > pump["max_vacuum_kpa"]:
-        raise ValueError(f"vacuum_kpa: {design.vacuum_kpa} exceeds the {design.pump} pump's "
-                         f"maximum of {pump['max_vacuum_kpa']} kPa")
+        raise ValueError(
+            f"vacuum_kpa: {design.vacuum_kpa} exceeds the {design.pump} pump's maximum of {pump['max_vacuum_kpa']} kPa"
+        )
     if design.obstacle in ("step", "ridge") and not design.obstacle_height_m > 0:
         raise ValueError(f"obstacle_height_m: a {design.obstacle} needs a height > 0")
     if design.obstacle in ("ridge", "crack") and not design.obstacle_width_m > 0:
@@ -308,7 +320,6 @@ def _register_pytree() -> None:
 def _numbers(d: Design) -> dict:
     from wallbot_mjx.robot import effectors, geometry  # numpy, and JAX for geometry's traced functions
 
-
     servo = components.spec("servo", d.servo)
     battery = components.spec("battery", d.battery)
     regulator = components.spec("regulator", d.regulator)
@@ -345,6 +356,11 @@ def _numbers(d: Design) -> dict:
         valve_mass_kg=valve["mass_kg"],
         release_tau_s=valve["release_time_constant_s"],
     )
-    out.update(effectors.numbers(components.spec("effector", d.effector), components.spec("surface", d.surface),
-                                 components.constant("cups", "lip_gap_over_ra")))
+    out.update(
+        effectors.numbers(
+            components.spec("effector", d.effector),
+            components.spec("surface", d.surface),
+            components.constant("cups", "lip_gap_over_ra"),
+        )
+    )
     return out

@@ -31,7 +31,9 @@ def capacity_n(effector: dict, surface: dict) -> tuple[float, float]:
             return 0.0, effector["sliding_friction"]
         return effector["pull_off_fraction"] * shear, 1.0 / effector["pull_off_fraction"]
     if effector["holds_by"] == "magnetism":
-        pull = float(np.interp(surface["coating_mm"], effector["gap_mm"], effector["pull_n"])) if surface["steel"] else 0.0
+        pull = (
+            float(np.interp(surface["coating_mm"], effector["gap_mm"], effector["pull_n"])) if surface["steel"] else 0.0
+        )
         return pull, effector["friction"]
     raise ValueError(f"effector: holds by {effector['holds_by']}; a cup's force is adhesion.cup_force_n")
 
@@ -40,12 +42,26 @@ def numbers(effector: dict, surface: dict, lip_gap_over_ra: float) -> dict:
     """Returns the Params entries an effector on a surface sets (design._numbers merges them last)."""
     lip_gap_um = lip_gap_over_ra * surface["ra_um"]
     if effector["holds_by"] == "suction":
-        return dict(suction=1.0, friction=surface["friction"], lip_gap_um=lip_gap_um, effector_hold_n=0.0,
-                    effector_mass_kg=0.0, engage_time_s=1.0)  # the cup's pump-down sets its engagement
+        return dict(
+            suction=1.0,
+            friction=surface["friction"],
+            lip_gap_um=lip_gap_um,
+            effector_hold_n=0.0,
+            effector_mass_kg=0.0,
+            engage_time_s=1.0,
+        )  # the cup's pump-down sets its engagement
     hold, friction = capacity_n(effector, surface)
     return dict(
-        suction=0.0, friction=friction, lip_gap_um=lip_gap_um, effector_hold_n=hold,
-        effector_mass_kg=effector["mass_kg"], engage_time_s=effector["engage_time_s"],
+        suction=0.0,
+        friction=friction,
+        lip_gap_um=lip_gap_um,
+        effector_hold_n=hold,
+        effector_mass_kg=effector["mass_kg"],
+        engage_time_s=effector["engage_time_s"],
         release_tau_s=effector["release_time_constant_s"],
         # no pumps or valves on board: the effector's own holding power in the valves' place
-        pump_power_w=0.0, pump_mass_kg=0.0, valve_mass_kg=0.0, valve_power_w=effector["hold_power_w"])
+        pump_power_w=0.0,
+        pump_mass_kg=0.0,
+        valve_mass_kg=0.0,
+        valve_power_w=effector["hold_power_w"],
+    )

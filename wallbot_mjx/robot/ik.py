@@ -81,8 +81,7 @@ def solve_legs(p: Params, feet: jnp.ndarray) -> LegAngles:
 def stance_angles(p: Params) -> jnp.ndarray:
     """Returns the (4, 4) joint angles with every cup on its stance foothold: the middle of each servo's range."""
     feet = stance_feet(p)
-    return jnp.stack([solve(p, leg, body_to_hip(leg, feet[leg] - hip_position(p, leg))).theta
-                      for leg in range(N_LEGS)])
+    return jnp.stack([solve(p, leg, body_to_hip(leg, feet[leg] - hip_position(p, leg))).theta for leg in range(N_LEGS)])
 
 
 def solve(p: Params, leg: int, target: jnp.ndarray) -> LegAngles:

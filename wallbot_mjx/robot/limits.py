@@ -75,8 +75,10 @@ def max_payload_kg(p: Params, shear, pull_off, combined) -> jnp.ndarray:
     Returns:
         The present payload plus the smallest D, at least 0, kg.
     """
-    factor = lambda key: components.constant("safety_factors", key)  # noqa: E731
+    factor = lambda key: components.constant("safety_factors", key)
     carried = mass.total_mass_kg(p) - geometry.N_LEGS * mass.cup_mass_kg(p)
-    extra = carried * jnp.minimum(jnp.minimum(shear / factor("shear") - 1.0, pull_off / factor("pull_off") - 1.0),
-                                     combined / factor("combined") - 1.0)
+    extra = carried * jnp.minimum(
+        jnp.minimum(shear / factor("shear") - 1.0, pull_off / factor("pull_off") - 1.0),
+        combined / factor("combined") - 1.0,
+    )
     return jnp.maximum(p.payload_kg + extra, 0.0)

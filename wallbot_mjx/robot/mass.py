@@ -75,16 +75,27 @@ def _servo(p: Params, x) -> tuple:
 
 def onboard_mass_kg(p: Params) -> jnp.ndarray:
     """Returns what rides on the body: battery, servo regulator, pumps, a valve per cup, electronics and payload."""
-    return (p.battery_mass_kg + p.regulator_mass_kg + p.n_pumps * p.pump_mass_kg + geometry.N_LEGS * p.valve_mass_kg
-            + components.constant("electronics", "mass_kg") + p.payload_kg)
+    return (
+        p.battery_mass_kg
+        + p.regulator_mass_kg
+        + p.n_pumps * p.pump_mass_kg
+        + geometry.N_LEGS * p.valve_mass_kg
+        + components.constant("electronics", "mass_kg")
+        + p.payload_kg
+    )
 
 
 def torso(p: Params) -> Inertial:
     """Returns the torso's inertial: plate + the four M1 servos at the hips + the on-board block at the centre."""
     plate_mass = p.density_kg_m3 * p.body_length_m * p.body_width_m * p.body_thickness_m
     zero = 0.0 * plate_mass
-    parts = [(plate_mass, jnp.stack([zero, zero, zero]),
-              _box(plate_mass, (p.body_width_m, p.body_length_m, p.body_thickness_m)))]
+    parts = [
+        (
+            plate_mass,
+            jnp.stack([zero, zero, zero]),
+            _box(plate_mass, (p.body_width_m, p.body_length_m, p.body_thickness_m)),
+        )
+    ]
     for leg in range(geometry.N_LEGS):
         parts.append((p.servo_mass_kg, geometry.hip_position(p, leg), _box(p.servo_mass_kg, (SERVO_SIZE_M,) * 3)))
     block = onboard_mass_kg(p)
@@ -131,4 +142,3 @@ def budget(p: Params) -> dict:
         "electronics": jnp.asarray(components.constant("electronics", "mass_kg")),
         "payload": p.payload_kg,
     }
-

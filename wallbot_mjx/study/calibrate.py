@@ -63,6 +63,7 @@ def require_toolbox() -> None:
 
 # --- what a builder measured -----------------------------------------------------------------
 
+
 class Event(NamedTuple):
     """What a builder saw a cup do while it had to hold."""
 
@@ -131,8 +132,10 @@ def _read_run(path: Path, i: int, table) -> Run:
         if key not in table:
             raise ValueError(f"{where}: {key} is missing")
     angle, heading = table["inclination_deg"], table.get("heading_deg", 0.0)
-    if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (angle, heading)) \
-            or not 0 <= angle <= 180:
+    if (
+        not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (angle, heading))
+        or not 0 <= angle <= 180
+    ):
         raise ValueError(f"{where}: inclination_deg must be within [0, 180] and heading_deg a number")
     csv_path = path.parent / str(table["file"])
     if not csv_path.exists():
@@ -148,26 +151,47 @@ def _read_run(path: Path, i: int, table) -> Run:
         raise ValueError(f"{csv_path}: every cell must be a finite number")
     if len(t) < 2 or not np.all(np.diff(t) > 0) or t[-1] <= START_S + BIN_S:
         raise ValueError(f"{csv_path}: time_s must increase and run past {START_S + BIN_S:g} s")
-    return Run(str(table["name"]), float(angle), float(heading), t, travel, current,
-               tuple(_event(where, e) for e in table.get("event", [])))
+    return Run(
+        str(table["name"]),
+        float(angle),
+        float(heading),
+        t,
+        travel,
+        current,
+        tuple(_event(where, e) for e in table.get("event", [])),
+    )
 
 
 def _event(where: str, table) -> Event:
-    if not isinstance(table, dict) or table.get("cup") not in CUPS or table.get("kind") not in EVENTS \
-            or not isinstance(table.get("time_s"), (int, float)):
-        raise ValueError(f"{where}: an event needs time_s, cup (one of {', '.join(CUPS)}) and kind "
-                         f"(one of {', '.join(EVENTS)})")
+    if (
+        not isinstance(table, dict)
+        or table.get("cup") not in CUPS
+        or table.get("kind") not in EVENTS
+        or not isinstance(table.get("time_s"), (int, float))
+    ):
+        raise ValueError(
+            f"{where}: an event needs time_s, cup (one of {', '.join(CUPS)}) and kind (one of {', '.join(EVENTS)})"
+        )
     return Event(float(table["time_s"]), table["cup"], table["kind"])
 
 
 def write_measured(folder, measured: Measured) -> Path:
     """Writes `measured` in the format read_measured reads (a synthetic bench, an example)."""
     folder = Path(folder)
-    lines = [f"travel_noise_m = {measured.travel_noise_m!r}", f"current_noise_a = {measured.current_noise_a!r}",
-             f"slip_seen_m = {measured.slip_seen_m!r}"]
+    lines = [
+        f"travel_noise_m = {measured.travel_noise_m!r}",
+        f"current_noise_a = {measured.current_noise_a!r}",
+        f"slip_seen_m = {measured.slip_seen_m!r}",
+    ]
     for run in measured.runs:
-        lines += ["", "[[run]]", f'name = "{run.name}"', f'file = "{run.name}.csv"',
-                  f"inclination_deg = {run.inclination_deg!r}", f"heading_deg = {run.heading_deg!r}"]
+        lines += [
+            "",
+            "[[run]]",
+            f'name = "{run.name}"',
+            f'file = "{run.name}.csv"',
+            f"inclination_deg = {run.inclination_deg!r}",
+            f"heading_deg = {run.heading_deg!r}",
+        ]
         for e in run.events:
             lines += ["[[run.event]]", f"time_s = {e.time_s!r}", f'cup = "{e.cup}"', f'kind = "{e.kind}"']
         rows = [dict(zip(COLUMNS, values)) for values in zip(run.time_s, run.travel_m, run.current_a)]
@@ -177,6 +201,7 @@ def write_measured(folder, measured: Measured) -> Path:
 
 
 # --- the estimates a calibration may fit -----------------------------------------------------
+
 
 @dataclasses.dataclass(frozen=True)
 class Knob:
@@ -225,16 +250,28 @@ def _friction(s: mujoco.MjSpec, design: Design, mu: float) -> None:
 
 KNOBS = {
     "full_torque_error_deg": Knob(
-        "servo", "full_torque_error_deg", "hang a known torque on one servo's horn (a weight on a lever) and read "
+        "servo",
+        "full_torque_error_deg",
+        "hang a known torque on one servo's horn (a weight on a lever) and read "
         "how far it turns off its target: the error at full torque is that angle x stall torque / the torque",
-        _servo_gain),
+        _servo_gain,
+    ),
     "friction": Knob(
-        "surface", "friction", "pull one attached cup along the wall with a spring scale until it slides: "
-        "friction = the pull at which it slides / the cup's holding force", _friction),
+        "surface",
+        "friction",
+        "pull one attached cup along the wall with a spring scale until it slides: "
+        "friction = the pull at which it slides / the cup's holding force",
+        _friction,
+    ),
     # Acts on the engine's vacuum (the lip's leak, adhesion.py), which the MjSpec does not hold.
     "lip_gap_um": Knob(
-        "surface", "ra_um", "a vacuum gauge on one cup held on the wall with the pumps running: the vacuum it "
-        "reaches is the pumps' flow against the lip's leak", None, ("cups", "lip_gap_over_ra")),
+        "surface",
+        "ra_um",
+        "a vacuum gauge on one cup held on the wall with the pumps running: the vacuum it "
+        "reaches is the pumps' flow against the lip's leak",
+        None,
+        ("cups", "lip_gap_over_ra"),
+    ),
 }
 
 
@@ -254,8 +291,7 @@ def parameters(design: Design, names) -> sysid.ParameterDict:
         nominal = knob.nominal(design)
         if not low < nominal < high:
             raise ValueError(f"{knob.entry(design)}: its value {nominal:g} is not inside its range [{low:g}, {high:g}]")
-        modify = None if knob.modifier is None else (
-            lambda s, p, k=knob: k.modifier(s, design, float(p.value[0])))
+        modify = None if knob.modifier is None else (lambda s, p, k=knob: k.modifier(s, design, float(p.value[0])))
         out.add(sysid.Parameter(name, nominal, low, high, modifier=modify))
     return out
 
@@ -286,6 +322,7 @@ def candidates(design: Design, names: list[str], columns: np.ndarray):
 
 
 # --- the toolbox's hooks ------------------------------------------------------------------------
+
 
 class Outcome(NamedTuple):
     """Every run of every candidate: (C candidates, R runs, n steps) traces and (C, R) metrics."""
@@ -318,19 +355,29 @@ def simulate(design: Design, names: list[str], columns: np.ndarray, runs, durati
     if trace is None:
         raise ValueError("the engine returns no trace rows (cfg.trace_every); calibrate with --engine mujoco_c or mjx")
     cells = [(headings.index(r.heading_deg), angles.index(r.inclination_deg)) for r in runs]
-    pick = lambda a: np.stack([np.stack([a[c * len(headings) + h, k] for h, k in cells])  # noqa: E731
-                               for c in range(len(columns))])
+    pick = lambda a: np.stack([np.stack([a[c * len(headings) + h, k] for h, k in cells]) for c in range(len(columns))])
     pos = pick(np.asarray(trace.body_pos, float))
     heading = np.radians([r.heading_deg for r in runs])[None, :, None]
     travel = pos[..., 0] * np.sin(heading) + pos[..., 1] * np.cos(heading)
     volts = float(Params.from_designs(design).battery_voltage_v)
-    return Outcome(travel, pick(np.asarray(trace.power_w, float)) / volts, np.asarray(trace.time_s[0, 0], float),
-                   {k: pick(np.asarray(v)) for k, v in metrics.items()})
+    return Outcome(
+        travel,
+        pick(np.asarray(trace.power_w, float)) / volts,
+        np.asarray(trace.time_s[0, 0], float),
+        {k: pick(np.asarray(v)) for k, v in metrics.items()},
+    )
 
 
-def synthesize(design: Design, truth: dict[str, float], runs: list[tuple[str, float, float]], duration_s: float,
-               noise: tuple[float, float], rng: np.random.Generator, evaluate, sample_hz: float = 50.0
-               ) -> tuple[Measured, dict]:
+def synthesize(
+    design: Design,
+    truth: dict[str, float],
+    runs: list[tuple[str, float, float]],
+    duration_s: float,
+    noise: tuple[float, float],
+    rng: np.random.Generator,
+    evaluate,
+    sample_hz: float = 50.0,
+) -> tuple[Measured, dict]:
     """Measures a synthetic prototype: `design` whose estimates are `truth`, run as `runs`.
 
     Each run lasts duration_s, sampled at sample_hz with Gaussian noise (travel m, current A: one
@@ -354,10 +401,14 @@ def synthesize(design: Design, truth: dict[str, float], runs: list[tuple[str, fl
     asked = [Run(name, float(a), float(h), placeholder, placeholder, placeholder) for name, a, h in runs]
     out = simulate(design, list(truth), np.array([list(truth.values())]), asked, duration_s, evaluate)
     rows = slice(every - 1, None, every)
-    measured = tuple(run._replace(time_s=out.time_s[rows],
-                                  travel_m=out.travel_m[0, k, rows] + rng.normal(0, noise[0], out.time_s[rows].shape),
-                                  current_a=out.current_a[0, k, rows] + rng.normal(0, noise[1], out.time_s[rows].shape))
-                     for k, run in enumerate(asked))
+    measured = tuple(
+        run._replace(
+            time_s=out.time_s[rows],
+            travel_m=out.travel_m[0, k, rows] + rng.normal(0, noise[0], out.time_s[rows].shape),
+            current_a=out.current_a[0, k, rows] + rng.normal(0, noise[1], out.time_s[rows].shape),
+        )
+        for k, run in enumerate(asked)
+    )
     return Measured(measured, *noise), {k: v[0] for k, v in out.metrics.items()}
 
 
@@ -389,12 +440,18 @@ class Rollouts:
         run = int(models[0].numeric(RUN_NUMERIC).data[0])
         out = self.outcome(np.stack([p.as_vector() for p in param_dicts]))
         mapping = _mapping()
-        return [sysid.SystemTrajectory(
-            model=m, control=control, initial_state=state,
-            sensordata=sysid.TimeSeries(out.time_s, np.stack([out.travel_m[c, run], out.current_a[c, run]], 1),
-                                        mapping),
-            state=sysid.TimeSeries(out.time_s, out.time_s[:, None]))  # the engines return traces, not MjStates
-            for c, (m, control, state) in enumerate(zip(models, control_signal, initial_states))]
+        return [
+            sysid.SystemTrajectory(
+                model=m,
+                control=control,
+                initial_state=state,
+                sensordata=sysid.TimeSeries(
+                    out.time_s, np.stack([out.travel_m[c, run], out.current_a[c, run]], 1), mapping
+                ),
+                state=sysid.TimeSeries(out.time_s, out.time_s[:, None]),
+            )  # the engines return traces, not MjStates
+            for c, (m, control, state) in enumerate(zip(models, control_signal, initial_states))
+        ]
 
 
 def _mapping() -> dict:
@@ -415,7 +472,7 @@ class Bins(NamedTuple):
 
     def split(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Splits features (..., f) into (travel (..., b - 1), current (..., b))."""
-        return values[..., : len(self.centres) - 1], values[..., len(self.centres) - 1:]
+        return values[..., : len(self.centres) - 1], values[..., len(self.centres) - 1 :]
 
 
 def bin_means(edges: np.ndarray, t: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -464,7 +521,7 @@ class Jitter(NamedTuple):
 
 def _blocks(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     out = np.zeros((len(a) + len(b),) * 2)
-    out[: len(a), : len(a)], out[len(a):, len(a):] = a, b
+    out[: len(a), : len(a)], out[len(a) :, len(a) :] = a, b
     return out
 
 
@@ -472,8 +529,14 @@ JITTER_STEP = 1e-3  # of each estimate's range: its physics moves the runs < 0.1
 JITTER_REPLICAS = 8
 
 
-def jitter(rollouts: Rollouts, x: np.ndarray, low: np.ndarray, high: np.ndarray, bins: list[Bins],
-           replicas: int = JITTER_REPLICAS) -> list[Jitter]:
+def jitter(
+    rollouts: Rollouts,
+    x: np.ndarray,
+    low: np.ndarray,
+    high: np.ndarray,
+    bins: list[Bins],
+    replicas: int = JITTER_REPLICAS,
+) -> list[Jitter]:
     """Measures each run's Jitter at the estimates x from `replicas` runs a JITTER_STEP apart (one engine call).
 
     Args:
@@ -510,8 +573,12 @@ def run_jitter(out: Outcome, k: int, b: Bins, rows) -> Jitter:
         b: the run's bins.
         rows: the candidates of `out` to measure over.
     """
-    feats = np.stack([b.features(bin_means(b.edges, out.time_s, np.stack([out.travel_m[c, k], out.current_a[c, k]],
-                                                                            1))[0]) for c in rows])
+    feats = np.stack(
+        [
+            b.features(bin_means(b.edges, out.time_s, np.stack([out.travel_m[c, k], out.current_a[c, k]], 1))[0])
+            for c in rows
+        ]
+    )
     travel, current = b.split(feats)
     steps = np.diff(np.concatenate([np.zeros((len(feats), 1)), travel], 1), axis=1)
     return Jitter(float(np.var(steps, axis=0, ddof=1).mean()), float(np.var(current, axis=0, ddof=1).mean()))
@@ -550,14 +617,16 @@ class Residual:
         res = np.linalg.solve(self.chol[k], b.features(means) - b.features(b.measured))
         means[:, 0] -= means[0, 0]
         # A run that went NaN (diverged) counts as far off, so the optimiser steps back from it.
-        return (np.nan_to_num(res, nan=1e3, posinf=1e3, neginf=-1e3),
-                sysid.TimeSeries(b.centres, means, predicted.signal_mapping),
-                sysid.TimeSeries(b.centres, b.measured, measured.signal_mapping))
+        return (
+            np.nan_to_num(res, nan=1e3, posinf=1e3, neginf=-1e3),
+            sysid.TimeSeries(b.centres, means, predicted.signal_mapping),
+            sysid.TimeSeries(b.centres, b.measured, measured.signal_mapping),
+        )
 
     def split(self, run: int, res: np.ndarray) -> tuple[float, float]:
         """Returns the (travel, current) RMS of run `run`'s whitened residual: 1 is the expected noise."""
         travel, current = self.bins[run].split(res)
-        return float(np.sqrt(np.mean(travel ** 2))), float(np.sqrt(np.mean(current ** 2)))
+        return float(np.sqrt(np.mean(travel**2))), float(np.sqrt(np.mean(current**2)))
 
 
 def sequences(design: Design, measured: Measured, duration_s: float) -> list:
@@ -579,14 +648,21 @@ def sequences(design: Design, measured: Measured, duration_s: float) -> list:
         gait = open_loop(Params.from_designs(walked), n)
         qpos = m.qpos0.copy()
         qpos[spec.index(m).leg_qpos.reshape(-1)] = gait.servo[0]
-        out.append(sysid.ModelSequences(
-            run.name, s, run.name, sysid.create_initial_state(m, qpos),
-            sysid.TimeSeries(gait.time_s, gait.ctrl), sysid.TimeSeries(
-                run.time_s, np.stack([run.travel_m, run.current_a], 1), _mapping())))
+        out.append(
+            sysid.ModelSequences(
+                run.name,
+                s,
+                run.name,
+                sysid.create_initial_state(m, qpos),
+                sysid.TimeSeries(gait.time_s, gait.ctrl),
+                sysid.TimeSeries(run.time_s, np.stack([run.travel_m, run.current_a], 1), _mapping()),
+            )
+        )
     return out
 
 
 # --- the fit and what it can tell ---------------------------------------------------------------
+
 
 class Estimate(NamedTuple):
     """One fitted estimate: its data-file entry, value, 95 % interval half-width, range."""
@@ -671,8 +747,9 @@ class FitOptions(NamedTuple):
     restarts: int = RESTARTS  # fits started again where the first leaves a run unexplained
 
 
-def calibrate(design: Design, measured: Measured, names: list[str], evaluate, options: FitOptions = FitOptions()
-              ) -> Calibration:
+def calibrate(
+    design: Design, measured: Measured, names: list[str], evaluate, options: FitOptions = FitOptions()
+) -> Calibration:
     """Fits the estimates `names` (KNOBS) of `design` to the measured runs from their data-file values.
 
     The engine `evaluate` is an engine's simulate_batch that returns trace rows.
@@ -692,18 +769,20 @@ def calibrate(design: Design, measured: Measured, names: list[str], evaluate, op
     bins = [run_bins(r, measured, duration, options.bin_s) for r in measured.runs]
     low, high = initial.get_bounds()
     residual = Residual(bins, jitter(rollouts, initial.as_vector(), low, high, bins, options.replicas))
-    residual_fn = sysid.build_residual_fn(models_sequences=seqs, custom_rollout=rollouts, modify_residual=residual,
-                                          resample_true=False, n_threads=1)
+    residual_fn = sysid.build_residual_fn(
+        models_sequences=seqs, custom_rollout=rollouts, modify_residual=residual, resample_true=False, n_threads=1
+    )
     fit = functools.partial(_optimize, residual_fn=residual_fn, rollouts=rollouts, options=options)
     fitted, result = fit(initial)
     # A fit that leaves a run unexplained may have stopped on a ridge (near a cliff the objective
     # folds): SCAN spread points of the ranges are tried in one engine call, the fit starts again
     # from the best `options.restarts` of them, and the best fit is kept.
-    if options.restarts and not all(_reproduced(residual, k, r)
-                                    for k, r in enumerate(residual_fn(fitted.as_vector(), fitted)[0])):
+    if options.restarts and not all(
+        _reproduced(residual, k, r) for k, r in enumerate(residual_fn(fitted.as_vector(), fitted)[0])
+    ):
         spread = low + qmc.Sobol(len(names), seed=0).random(SCAN) * (high - low)
         cost = (np.concatenate(residual_fn(spread.T, initial.copy())[0]) ** 2).sum(axis=0)
-        for start in spread[np.argsort(cost)[:options.restarts]]:
+        for start in spread[np.argsort(cost)[: options.restarts]]:
             again = initial.copy()
             again.update_from_vector(start)
             tried = fit(again)
@@ -716,21 +795,42 @@ def calibrate(design: Design, measured: Measured, names: list[str], evaluate, op
     jac, steps = gentler(Jacobian(residual_fn, fitted.copy(), rollouts, low, high), x, np.concatenate(res_star))
     _, pred_nominal, records = residual_fn(initial.as_vector(), initial, return_pred_all=True)
     covariance, half, identified = intervals(res_star, jac, steps, residual, low, high)
-    estimates = tuple(Estimate(n, KNOBS[n].entry(design), float(x0), float(x), float(h), float(lo), float(hi), bool(i))
-                      for n, x0, x, h, lo, hi, i in zip(names, initial.as_vector(), fitted.as_vector(), half, low, high,
-                                                        identified))
+    estimates = tuple(
+        Estimate(n, KNOBS[n].entry(design), float(x0), float(x), float(h), float(lo), float(hi), bool(i))
+        for n, x0, x, h, lo, hi, i in zip(names, initial.as_vector(), fitted.as_vector(), half, low, high, identified)
+    )
     correlation = _correlation(covariance)
     metrics = rollouts.outcome(fitted.as_vector()[None]).metrics
-    runs = tuple(RunFit(r.name, *residual.split(k, res_star[k]), _event_mismatches(r, metrics, k, measured))
-                 for k, r in enumerate(measured.runs))
+    runs = tuple(
+        RunFit(r.name, *residual.split(k, res_star[k]), _event_mismatches(r, metrics, k, measured))
+        for k, r in enumerate(measured.runs)
+    )
     reproduces = all(r.worst <= REPRODUCE_RMS for r in runs)
     suggestions = ()
     if reproduces and (_pairs(estimates, correlation) or not all(e.identified for e in estimates)):
-        suggestions = suggest(design, measured, estimates, (jac, steps), res_star, residual, evaluate, duration,
-                              options.bin_s, options.replicas)
-    toolbox = dict(sequences=seqs, initial=initial, fitted=fitted, result=result, covariance=covariance,
-                   predicted=[p[0] for p in pred_star], nominal=[p[0] for p in pred_nominal],
-                   measured=[r[0] for r in records], engine_calls=rollouts.engine_calls)
+        suggestions = suggest(
+            design,
+            measured,
+            estimates,
+            (jac, steps),
+            res_star,
+            residual,
+            evaluate,
+            duration,
+            options.bin_s,
+            options.replicas,
+        )
+    toolbox = dict(
+        sequences=seqs,
+        initial=initial,
+        fitted=fitted,
+        result=result,
+        covariance=covariance,
+        predicted=[p[0] for p in pred_star],
+        nominal=[p[0] for p in pred_nominal],
+        measured=[r[0] for r in records],
+        engine_calls=rollouts.engine_calls,
+    )
     findings = _findings(estimates, correlation, runs, suggestions, reproduces)
     return Calibration(design, estimates, correlation, runs, suggestions, reproduces, findings, toolbox)
 
@@ -742,9 +842,19 @@ def _optimize(initial, *, residual_fn, rollouts: Rollouts, options: FitOptions):
     # (mujoco.minimize's: 1e-6..1e8 by 10^0.1): where the model's jitter roughens the objective,
     # a rejected step is retried a few times, not dozens, each retry one engine call.
     return sysid.optimize(
-        initial, residual_fn, optimizer="mujoco", verbose=False, max_iters=options.max_iters,
-        jacobian=Jacobian(residual_fn, initial.copy(), rollouts, low, high), x_scale="jac", xtol=1e-4,
-        mu_min=1e-3, mu_max=1e4, mu_factor=10.0, output=options.log or io.StringIO())
+        initial,
+        residual_fn,
+        optimizer="mujoco",
+        verbose=False,
+        max_iters=options.max_iters,
+        jacobian=Jacobian(residual_fn, initial.copy(), rollouts, low, high),
+        x_scale="jac",
+        xtol=1e-4,
+        mu_min=1e-3,
+        mu_max=1e4,
+        mu_factor=10.0,
+        output=options.log or io.StringIO(),
+    )
 
 
 def _reproduced(residual: Residual, k: int, res: np.ndarray) -> bool:
@@ -819,8 +929,9 @@ def information(rows: np.ndarray, step: np.ndarray, whitened_jitter) -> np.ndarr
     return rows.T @ rows - c * (1.0 + np.eye(len(step))) / np.outer(step, step)
 
 
-def intervals(res_star: list[np.ndarray], jac: np.ndarray, step: np.ndarray, residual: Residual,
-              low: np.ndarray, high: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def intervals(
+    res_star: list[np.ndarray], jac: np.ndarray, step: np.ndarray, residual: Residual, low: np.ndarray, high: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Returns (covariance (p, p), 95 % half-widths (p,), identified (p,)) of the estimates.
 
     They are the toolbox's intervals (sysid.calculate_intervals) on what the runs tell beyond the
@@ -860,8 +971,9 @@ def _variance(res_star: list[np.ndarray], p: int) -> float:
     return float(final @ final) / max(final.size - p, 1)
 
 
-def posterior(info: np.ndarray, s2: float, low: np.ndarray, high: np.ndarray, moved: np.ndarray | None = None
-              ) -> np.ndarray:
+def posterior(
+    info: np.ndarray, s2: float, low: np.ndarray, high: np.ndarray, moved: np.ndarray | None = None
+) -> np.ndarray:
     """Returns the (p, p) covariance of the estimates from the runs' information and the ranges as a prior.
 
     Args:
@@ -903,9 +1015,18 @@ def _event_mismatches(run: Run, metrics: dict, k: int, measured: Measured) -> tu
     return tuple(out)
 
 
-def suggest(design: Design, measured: Measured, estimates, jac: tuple[np.ndarray, np.ndarray], res_star,
-            residual: Residual, evaluate, duration_s: float, bin_s: float, replicas: int = JITTER_REPLICAS
-            ) -> tuple[Suggestion, ...]:
+def suggest(
+    design: Design,
+    measured: Measured,
+    estimates,
+    jac: tuple[np.ndarray, np.ndarray],
+    res_star,
+    residual: Residual,
+    evaluate,
+    duration_s: float,
+    bin_s: float,
+    replicas: int = JITTER_REPLICAS,
+) -> tuple[Suggestion, ...]:
     """Suggests extra climbs: what each would leave of the correlations and intervals (one engine call).
 
     Each extra climb (up-slope, at a CANDIDATE_INCLINATIONS_DEG not measured, where the robot stays
@@ -944,18 +1065,27 @@ def suggest(design: Design, measured: Measured, estimates, jac: tuple[np.ndarray
             continue
         b = run_bins(run, measured, duration_s, bin_s)
         chol, whitened = whitening(b, run_jitter(out, k, b, range(2 * p + 1, len(columns))))
-        feats = np.stack([b.features(bin_means(b.edges, out.time_s, np.stack([out.travel_m[c, k], out.current_a[c, k]],
-                                                                               1))[0]) for c in range(2 * p + 1)])
-        forward = np.linalg.solve(chol, (feats[1:p + 1] - feats[0]).T) / ahead
-        backward = np.linalg.solve(chol, (feats[p + 1:] - feats[0]).T) / back
+        feats = np.stack(
+            [
+                b.features(bin_means(b.edges, out.time_s, np.stack([out.travel_m[c, k], out.current_a[c, k]], 1))[0])
+                for c in range(2 * p + 1)
+            ]
+        )
+        forward = np.linalg.solve(chol, (feats[1 : p + 1] - feats[0]).T) / ahead
+        backward = np.linalg.solve(chol, (feats[p + 1 :] - feats[0]).T) / back
         pick = np.linalg.norm(backward, axis=0) < np.linalg.norm(forward, axis=0)
         step = np.where(pick, back, ahead)
         cov = posterior(fit + information(np.where(pick, backward, forward), step, [whitened]), s2, low, high)
         keep = pinned(cov, low, high)
         off = np.abs(_correlation(cov) - np.eye(len(x)))[np.ix_(keep, keep)]
-        suggestions.append(Suggestion(run.inclination_deg, tuple(e.name for e, k in zip(estimates, keep) if k),
-                                      float(off.max()) if off.size else 0.0,
-                                      tuple(float(w) for w in 1.96 * np.sqrt(np.diag(cov)))))
+        suggestions.append(
+            Suggestion(
+                run.inclination_deg,
+                tuple(e.name for e, k in zip(estimates, keep) if k),
+                float(off.max()) if off.size else 0.0,
+                tuple(float(w) for w in 1.96 * np.sqrt(np.diag(cov))),
+            )
+        )
     # Most estimates pinned down, then the least correlated.
     return tuple(sorted(suggestions, key=lambda s: (-len(s.pinned), s.max_correlation)))
 
@@ -963,49 +1093,70 @@ def suggest(design: Design, measured: Measured, estimates, jac: tuple[np.ndarray
 def _findings(estimates, correlation, runs, suggestions, reproduces: bool) -> tuple[str, ...]:
     """The verdict and what the fit can and cannot tell, one sentence each, most important first."""
     worst = max(runs, key=lambda r: r.worst)
-    out = [] if not reproduces else [
-        f"the fit reproduces every run within {REPRODUCE_RMS:g}x the expected noise, the sensors' and the model's "
-        f"own jitter (largest residual RMS {worst.worst:.2f}x, run {worst.name})"]
+    out = (
+        []
+        if not reproduces
+        else [
+            f"the fit reproduces every run within {REPRODUCE_RMS:g}x the expected noise, the sensors' and the model's "
+            f"own jitter (largest residual RMS {worst.worst:.2f}x, run {worst.name})"
+        ]
+    )
     for r in runs:
         if r.worst > REPRODUCE_RMS:
-            out.append(f"the model cannot reproduce run {r.name}: residual RMS {r.worst:.1f}x the expected noise "
-                       f"(travel {r.travel_rms:.1f}x, current {r.current_rms:.1f}x) at the best fit within the data "
-                       "file's ranges")
+            out.append(
+                f"the model cannot reproduce run {r.name}: residual RMS {r.worst:.1f}x the expected noise "
+                f"(travel {r.travel_rms:.1f}x, current {r.current_rms:.1f}x) at the best fit within the data "
+                "file's ranges"
+            )
     if not reproduces:
-        out.append("no overlay is written: a fit that does not reproduce the runs would move the estimates to "
-                   "wrong values; check the design file, the runs' inclination and heading, the sensors' noise")
+        out.append(
+            "no overlay is written: a fit that does not reproduce the runs would move the estimates to "
+            "wrong values; check the design file, the runs' inclination and heading, the sensors' noise"
+        )
     for r in runs:
         out += [f"run {r.name}: {e}" for e in r.events]
     for e in estimates:
         if e.at_bound and e.identified:  # one the runs leave open ends anywhere, a bound too
-            out.append(f"{e.name} ended at the edge of its range [{e.low:g}, {e.high:g}]: the data want a value "
-                       f"beyond it")
+            out.append(
+                f"{e.name} ended at the edge of its range [{e.low:g}, {e.high:g}]: the data want a value beyond it"
+            )
     for i, j in _pairs(estimates, correlation):
         a, b = estimates[i], estimates[j]
-        out.append(f"the runs cannot separate {a.name} from {b.name} (correlation {correlation[i, j]:+.2f}): "
-                   f"they move the measured signals the same way")
+        out.append(
+            f"the runs cannot separate {a.name} from {b.name} (correlation {correlation[i, j]:+.2f}): "
+            f"they move the measured signals the same way"
+        )
     for e in estimates:
         if not e.identified:
-            out.append(f"{e.name} is not pinned down by these runs (they leave it anywhere in its range "
-                       f"[{e.low:g}, {e.high:g}]): measure it directly: {KNOBS[e.name].measure}")
+            out.append(
+                f"{e.name} is not pinned down by these runs (they leave it anywhere in its range "
+                f"[{e.low:g}, {e.high:g}]): measure it directly: {KNOBS[e.name].measure}"
+            )
     if suggestions:
         best = suggestions[0]
         now = {e.name for e in estimates if e.identified}
         gained = [n for n in best.pinned if n not in now]
         widths = ", ".join(f"{e.name} +-{w:.3g}" for e, w in zip(estimates, best.half_widths) if e.name in best.pinned)
-        if gained or best.max_correlation < max((abs(correlation[i, j]) for i, j in _pairs(estimates, correlation)),
-                                                default=0.0):
-            out.append(f"of the climbs tried at other angles, one at {best.inclination_deg:g} deg would help most, by "
-                       f"a linear prediction: with it the runs would pin down {', '.join(best.pinned) or 'none'} "
-                       f"(95 % {widths or '-'}; largest correlation {best.max_correlation:.2f}); a hint, which has "
-                       "promised more than the fit then gave (docs/calibration.md): the bench tests are sure")
+        if gained or best.max_correlation < max(
+            (abs(correlation[i, j]) for i, j in _pairs(estimates, correlation)), default=0.0
+        ):
+            out.append(
+                f"of the climbs tried at other angles, one at {best.inclination_deg:g} deg would help most, by "
+                f"a linear prediction: with it the runs would pin down {', '.join(best.pinned) or 'none'} "
+                f"(95 % {widths or '-'}; largest correlation {best.max_correlation:.2f}); a hint, which has "
+                "promised more than the fit then gave (docs/calibration.md): the bench tests are sure"
+            )
         else:
-            out.append("no climb at the other angles tried (" + ", ".join(f"{a:g}" for a in CANDIDATE_INCLINATIONS_DEG)
-                       + " deg) would pin down more: the bench tests above would")
+            out.append(
+                "no climb at the other angles tried ("
+                + ", ".join(f"{a:g}" for a in CANDIDATE_INCLINATIONS_DEG)
+                + " deg) would pin down more: the bench tests above would"
+            )
     return tuple(out)
 
 
 # --- what the calibration moves ----------------------------------------------------------------
+
 
 class FrontShift(NamedTuple):
     """A results folder's designs re-run on the calibrated numbers: which front designs stay on
@@ -1019,9 +1170,11 @@ class FrontShift(NamedTuple):
 
     def sentence(self) -> str:
         """Says in a sentence which front designs stay on the front, which leave it and which join it."""
-        return (f"on the calibrated numbers {len(self.stay)} of the {len(self.stay) + len(self.leave)} front designs "
-                f"of {self.folder} stay on the front ({_ids(self.stay)}), {len(self.leave)} leave it "
-                f"({_ids(self.leave)}) and {len(self.join)} join it ({_ids(self.join)})")
+        return (
+            f"on the calibrated numbers {len(self.stay)} of the {len(self.stay) + len(self.leave)} front designs "
+            f"of {self.folder} stay on the front ({_ids(self.stay)}), {len(self.leave)} leave it "
+            f"({_ids(self.leave)}) and {len(self.join)} join it ({_ids(self.join)})"
+        )
 
 
 def _ids(ids: list[int]) -> str:
@@ -1037,9 +1190,13 @@ def front_shift(folder, config, evaluate) -> FrontShift:
     before = [tables.typed(r) for r in tables.read_csv(folder / "designs.csv")]
     candidates = [sweep.candidate({f: d[f] for f in FIELD_TYPES}, config.mission) for d in before]
     shape = min(config.chunk_size, len(candidates))
-    rows = [r for start in range(0, len(candidates), shape)
-            for r in sweep.chunk_rows(range(start, min(start + shape, len(candidates))), candidates, config, evaluate,
-                                      shape)]
+    rows = [
+        r
+        for start in range(0, len(candidates), shape)
+        for r in sweep.chunk_rows(
+            range(start, min(start + shape, len(candidates))), candidates, config, evaluate, shape
+        )
+    ]
     rows = [tables.typed({k: tables.csv_cell(v) for k, v in r.items()}) for r in rows]  # as the folder's were read
     for r in rows:
         r["design_id"] = before[r["design_id"]]["design_id"]

@@ -63,8 +63,10 @@ class Cluster:
         ray = self.ray
         self._connect(gpu := getattr(evaluate, "__module__", None) in GPU_ENGINES)
         if gpu and not any(n["Resources"].get("GPU") for n in alive_nodes()):
-            raise ValueError(f"the engine runs on a GPU and the Ray cluster at {self.address!r} has none "
-                             "(see `ray status`); choose --engine mujoco_c")
+            raise ValueError(
+                f"the engine runs on a GPU and the Ray cluster at {self.address!r} has none "
+                "(see `ray status`); choose --engine mujoco_c"
+            )
         task = self._task(gpu)
         keys = range(self.submitted, self.submitted + len(jobs))  # the ledger's names: unique per driver
         self.submitted += len(jobs)
@@ -88,8 +90,10 @@ class Cluster:
             for ref in pending:  # an error, or a driver stopped: the rest would be lost anyway
                 ray.cancel(ref)
         if lost:
-            raise ValueError(f"{', '.join(lost)}: lost on the cluster {RETRIES + 1} times; the finished chunks "
-                             "are kept, run the command again to resume")
+            raise ValueError(
+                f"{', '.join(lost)}: lost on the cluster {RETRIES + 1} times; the finished chunks "
+                "are kept, run the command again to resume"
+            )
 
     def _connect(self, gpu: bool) -> None:
         """Joins the cluster (once; the engine's kind sets the workers' JAX platform) and starts the
@@ -101,8 +105,11 @@ class Cluster:
             # MuJoCo C's fold runs in JAX: on the CPU, as a workstation runs it, on a GPU node too
             env = {} if gpu else {"env_vars": {"JAX_PLATFORMS": "cpu"}}
             try:
-                context = ray.init(address=self.address, logging_level="WARNING",
-                                   runtime_env={"py_modules": [wallbot_mjx], "excludes": ["__pycache__"], **env})
+                context = ray.init(
+                    address=self.address,
+                    logging_level="WARNING",
+                    runtime_env={"py_modules": [wallbot_mjx], "excludes": ["__pycache__"], **env},
+                )
             except (ConnectionError, RuntimeError) as err:
                 raise ValueError(f"cannot join the Ray cluster at {self.address!r}: {err}") from None
             url = context.dashboard_url
@@ -110,8 +117,11 @@ class Cluster:
             url = None
         nodes = alive_nodes()
         total = {r: sum(n["Resources"].get(r, 0) for n in nodes) for r in ("CPU", "GPU")}
-        print(f"Ray cluster: {len(nodes)} nodes, {total['CPU']:g} CPUs, {total['GPU']:g} GPUs"
-              + (f"; dashboard http://{url}" if url else ""), file=sys.stderr)
+        print(
+            f"Ray cluster: {len(nodes)} nodes, {total['CPU']:g} CPUs, {total['GPU']:g} GPUs"
+            + (f"; dashboard http://{url}" if url else ""),
+            file=sys.stderr,
+        )
         head = next(n["NodeID"] for n in nodes if "node:__internal_head__" in n["Resources"])
         strategy = ray.util.scheduling_strategies.NodeAffinitySchedulingStrategy(head, soft=False)
         self.ledger = ray.remote(num_cpus=0)(Ledger).options(scheduling_strategy=strategy).remote()

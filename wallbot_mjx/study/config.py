@@ -119,19 +119,31 @@ class Constraints:
 
     def limits(self) -> list[Limit]:
         """Returns the numeric limits a feasible row keeps (the flags aside: fall, peel, reach)."""
-        out = [Limit("peak_torque_ratio", "<", self.peak_torque_ratio_below, "stalled"),
-               Limit("min_adhesion_margin", ">=", self.adhesion_margin_at_least, "adhesion margin"),
-               Limit("min_shear_margin", ">=", self.shear_margin_at_least, "shear margin"),
-               Limit("min_pull_off_margin", ">=", self.pull_off_margin_at_least, "pull-off margin"),
-               Limit("rms_torque_ratio", "<=", self.rms_torque_ratio_at_most, "servo rms torque"),
-               Limit("time_above_continuous_s", "<=", self.time_above_continuous_at_most_s, "servo time above rating"),
-               Limit("regulator_peak_ratio", "<=", self.regulator_peak_ratio_at_most, "regulator peak current"),
-               Limit("regulator_continuous_ratio", "<=", self.regulator_continuous_ratio_at_most,
-                     "regulator continuous current"),
-               Limit("battery_current_ratio", "<=", self.battery_current_ratio_at_most, "battery current")]
+        out = [
+            Limit("peak_torque_ratio", "<", self.peak_torque_ratio_below, "stalled"),
+            Limit("min_adhesion_margin", ">=", self.adhesion_margin_at_least, "adhesion margin"),
+            Limit("min_shear_margin", ">=", self.shear_margin_at_least, "shear margin"),
+            Limit("min_pull_off_margin", ">=", self.pull_off_margin_at_least, "pull-off margin"),
+            Limit("rms_torque_ratio", "<=", self.rms_torque_ratio_at_most, "servo rms torque"),
+            Limit("time_above_continuous_s", "<=", self.time_above_continuous_at_most_s, "servo time above rating"),
+            Limit("regulator_peak_ratio", "<=", self.regulator_peak_ratio_at_most, "regulator peak current"),
+            Limit(
+                "regulator_continuous_ratio",
+                "<=",
+                self.regulator_continuous_ratio_at_most,
+                "regulator continuous current",
+            ),
+            Limit("battery_current_ratio", "<=", self.battery_current_ratio_at_most, "battery current"),
+        ]
         if self.climb_height_per_charge_at_least_m > 0:
-            out.append(Limit("climb_height_per_charge_m", ">=", self.climb_height_per_charge_at_least_m,
-                             "climb height per charge"))
+            out.append(
+                Limit(
+                    "climb_height_per_charge_m",
+                    ">=",
+                    self.climb_height_per_charge_at_least_m,
+                    "climb height per charge",
+                )
+            )
         return out
 
     def violations(self, row: dict) -> list[str]:
@@ -194,8 +206,20 @@ class SweepConfig:
         return data
 
 
-_TOP_KEYS = ("name", "seed", "samples", "sampler", "inclinations_deg", "duration_s", "chunk_size",
-             "aggregate", "design", "objectives", "constraints", "mission")
+_TOP_KEYS = (
+    "name",
+    "seed",
+    "samples",
+    "sampler",
+    "inclinations_deg",
+    "duration_s",
+    "chunk_size",
+    "aggregate",
+    "design",
+    "objectives",
+    "constraints",
+    "mission",
+)
 _REQUIRED = ("name", "samples", "sampler", "duration_s", "design")
 
 
@@ -218,14 +242,17 @@ def parse(data: dict) -> SweepConfig:
     if not re.fullmatch(r"[A-Za-z0-9_.-]+", name) or name.startswith("."):
         raise ValueError(f"name: {name!r} must be a folder name (letters, digits, '_', '-', '.')")
     if ("inclinations_deg" in data) == ("mission" in data):
-        raise ValueError("inclinations_deg: give the climb angles, or a [[mission]] of legs (each with its "
-                         "inclination_deg), one of them")
+        raise ValueError(
+            "inclinations_deg: give the climb angles, or a [[mission]] of legs (each with its "
+            "inclination_deg), one of them"
+        )
     legs = missions.parse(data["mission"], _limited, _field_value) if "mission" in data else ()
     angles = tuple(leg.inclination_deg for leg in legs) or _inclinations(data["inclinations_deg"])
     ranges, choices, fixed = _design_space(_table("design", data["design"]))
     if not ranges and not choices:
-        raise ValueError("design: nothing varies; give a numeric field a [min, max] range or a "
-                         "categorical field a list of choices")
+        raise ValueError(
+            "design: nothing varies; give a numeric field a [min, max] range or a categorical field a list of choices"
+        )
     _check_designs(ranges, fixed, legs)
     default_objectives = missions.OBJECTIVES if legs else OBJECTIVES
     config = SweepConfig(
@@ -234,7 +261,9 @@ def parse(data: dict) -> SweepConfig:
         sampler=_one_of("sampler", data["sampler"], SAMPLERS),
         inclinations_deg=angles,
         duration_s=_number("duration_s", data["duration_s"], low=0.0, high=MAX_DURATION_S, open_low=True),
-        ranges=ranges, choices=choices, fixed=fixed,
+        ranges=ranges,
+        choices=choices,
+        fixed=fixed,
         seed=int(_number("seed", data.get("seed", 0), low=0, integer=True)),
         chunk_size=int(_number("chunk_size", data.get("chunk_size", 16), low=1, high=MAX_CHUNK, integer=True)),
         aggregate=_one_of("aggregate", data.get("aggregate", "mean"), AGGREGATES),
@@ -259,7 +288,8 @@ def of_folder(folder) -> SweepConfig:
         inclinations_deg=tuple(data["inclinations_deg"]),
         ranges={k: tuple(v) for k, v in data["ranges"].items()},
         choices={k: tuple(v) for k, v in data["choices"].items()},
-        constraints=Constraints(**data["constraints"]))
+        constraints=Constraints(**data["constraints"]),
+    )
 
 
 def _inclinations(inclinations) -> tuple[float, ...]:
@@ -334,9 +364,12 @@ def check_duration(config: SweepConfig) -> None:
     from wallbot_mjx.engines import fold
 
     base = Design.from_dict(config.fixed)
-    designs = [base, *(base.replace(**{key: end}) for key, ends in config.ranges.items() for end in ends),
-               *(base.replace(**{key: name}) for key, names in config.choices.items() for name in names),
-               *(leg.design(base) for leg in config.mission)]
+    designs = [
+        base,
+        *(base.replace(**{key: end}) for key, ends in config.ranges.items() for end in ends),
+        *(base.replace(**{key: name}) for key, names in config.choices.items() for name in names),
+        *(leg.design(base) for leg in config.mission),
+    ]
     fold.check_duration(designs, fold.RunConfig(duration_s=config.duration_s), "duration_s")
 
 
@@ -352,8 +385,9 @@ def _range(where: str, value: list, integer: bool) -> tuple:
 def _choices(where: str, key: str, value: list) -> tuple[str, ...]:
     names = tuple(_choice(f"{where}[{i}]", key, v) for i, v in enumerate(value))
     if len(names) < 2 or len(set(names)) < len(names):
-        raise ValueError(f"{where}: expected two or more distinct choices, got {value!r} "
-                         "(a single name fixes the field)")
+        raise ValueError(
+            f"{where}: expected two or more distinct choices, got {value!r} (a single name fixes the field)"
+        )
     return names
 
 
@@ -373,8 +407,12 @@ def _objectives(table: dict, legs=()) -> dict[str, str]:
         return dict(table)
     first, sense = next(iter(OBJECTIVES.items()))
     seconds = [k for k in table if k != first]
-    if (table.get(first) != sense or len(seconds) != 1 or seconds[0] not in SECOND_OBJECTIVES
-            or table[seconds[0]] != SECOND_OBJECTIVES[seconds[0]]):
+    if (
+        table.get(first) != sense
+        or len(seconds) != 1
+        or seconds[0] not in SECOND_OBJECTIVES
+        or table[seconds[0]] != SECOND_OBJECTIVES[seconds[0]]
+    ):
         options = " or ".join(f'{k} = "{v}"' for k, v in SECOND_OBJECTIVES.items())
         raise ValueError(f'objectives: the sweep optimises {first} = "{sense}" and one of {options}; got {table!r}')
     return {first: sense, seconds[0]: table[seconds[0]]}

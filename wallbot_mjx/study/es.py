@@ -37,8 +37,14 @@ def ask(state: ESState, noise: np.ndarray, sigma: float) -> np.ndarray:
     return np.concatenate([state.centre[None], state.centre + sigma * signed])
 
 
-def tell(state: ESState, points: np.ndarray, noise: np.ndarray, scores: np.ndarray, sigma: float,
-         optimiser: optax.GradientTransformation) -> ESState:
+def tell(
+    state: ESState,
+    points: np.ndarray,
+    noise: np.ndarray,
+    scores: np.ndarray,
+    sigma: float,
+    optimiser: optax.GradientTransformation,
+) -> ESState:
     """Returns the next state from the scores (1 + 2 pairs,) of `ask`'s points.
 
     Args:

@@ -60,8 +60,10 @@ def _es_unit(config, point: dict) -> np.ndarray:
 
 
 def _es_point(config, base: dict, u: np.ndarray) -> dict:
-    values = {f: sampling.round_sig(lo + x * (hi - lo))
-              for x, (f, (lo, hi)) in zip(np.clip(u, 0.0, 1.0), _continuous(config).items())}
+    values = {
+        f: sampling.round_sig(lo + x * (hi - lo))
+        for x, (f, (lo, hi)) in zip(np.clip(u, 0.0, 1.0), _continuous(config).items())
+    }
     return {**base, **values}
 
 
@@ -80,8 +82,10 @@ def es_method(members: int, pairs: int, sigma: float = ES_SIGMA, learning_rate: 
         check_numeric_range(problem.config)
         scalarise, weights, starts = _start(problem, members)
         bases = [problem.points[i] for i in starts]
-        searchers = [es.init(_es_unit(problem.config, b), scalarise(problem.rows[i], w), optimiser)
-                     for i, w, b in zip(starts, weights, bases)]
+        searchers = [
+            es.init(_es_unit(problem.config, b), scalarise(problem.rows[i], w), optimiser)
+            for i, w, b in zip(starts, weights, bases)
+        ]
         return MemberState(problem, scalarise, weights, bases, searchers, np.random.default_rng(problem.seed), [], [])
 
     def ask(state: MemberState):
@@ -94,7 +98,7 @@ def es_method(members: int, pairs: int, sigma: float = ES_SIGMA, learning_rate: 
         per_member = 2 * pairs + 1
         searchers = []
         for k, (searcher, w) in enumerate(zip(state.searchers, state.weights)):
-            scores = np.array([state.scalarise(d, w) for d in rows[k * per_member:(k + 1) * per_member]])
+            scores = np.array([state.scalarise(d, w) for d in rows[k * per_member : (k + 1) * per_member]])
             searchers.append(es.tell(searcher, state.asked[k], state.noise[k], scores, sigma, optimiser))
         return state._replace(searchers=searchers)
 
@@ -109,9 +113,16 @@ def cmaes_method(members: int, sigma: float = CMA_SIGMA) -> Method:
         scalarise, weights, starts = _start(problem, members)
         dims = len(problem.config.varied)
         size = max(2, problem.batch // members)
-        searchers = [CMA(mean=np.clip(sampling.to_cube(problem.config, problem.points[i]), 0.01, 0.99), sigma=sigma,
-                         bounds=np.tile([0.0, 1.0], (dims, 1)), seed=problem.seed + k, population_size=size)
-                     for k, i in enumerate(starts)]
+        searchers = [
+            CMA(
+                mean=np.clip(sampling.to_cube(problem.config, problem.points[i]), 0.01, 0.99),
+                sigma=sigma,
+                bounds=np.tile([0.0, 1.0], (dims, 1)),
+                seed=problem.seed + k,
+                population_size=size,
+            )
+            for k, i in enumerate(starts)
+        ]
         return MemberState(problem, scalarise, weights, [], searchers, np.random.default_rng(problem.seed), [], [])
 
     def ask(state: MemberState):
@@ -122,7 +133,7 @@ def cmaes_method(members: int, sigma: float = CMA_SIGMA) -> Method:
     def tell(state: MemberState, rows: list[dict]) -> MemberState:
         start = 0
         for cma, w, units in zip(state.searchers, state.weights, state.asked):
-            scores = [state.scalarise(d, w) for d in rows[start:start + len(units)]]
+            scores = [state.scalarise(d, w) for d in rows[start : start + len(units)]]
             cma.tell(list(zip(units, scores)))  # the library's own state moves on
             start += len(units)
         return state

@@ -35,7 +35,7 @@ from wallbot_mjx.robot.design import FIELD_TYPES, Design
 LEG_METRICS = {
     "leg": "the leg's place in the mission, 0 first",
     "leg_time_s": "the leg's distance / speed_m_s, or its turn / yaw_rate_deg_s, plus crossing_delay_s "
-                  "(inf: it does not get through)",
+    "(inf: it does not get through)",
     "leg_energy_j": "leg_time_s * mean_power_w",
 }
 MISSION_METRICS = {
@@ -81,8 +81,9 @@ def parse(legs, number, check_field) -> tuple[Leg, ...]:
         where = f"mission[{i}]"
         unknown = [k for k in table if k not in _LEG_KEYS and k not in FIELD_TYPES]
         if unknown:
-            raise ValueError(f"{where}.{unknown[0]}: unknown key; a leg has {', '.join(_LEG_KEYS)} "
-                             "and any design field")
+            raise ValueError(
+                f"{where}.{unknown[0]}: unknown key; a leg has {', '.join(_LEG_KEYS)} and any design field"
+            )
         if "inclination_deg" not in table:
             raise ValueError(f"{where}.inclination_deg: required key is missing")
         if ("distance_m" in table) == ("turn_deg" in table):
@@ -97,12 +98,19 @@ def parse(legs, number, check_field) -> tuple[Leg, ...]:
         name = table.get("name", f"leg {i}")
         if not isinstance(name, str) or not name:
             raise ValueError(f"{where}.name: expected a non-empty string, got {name!r}")
-        out.append(Leg(
-            name=name,
-            inclination_deg=number(f"{where}.inclination_deg", table["inclination_deg"], 0.0, 180.0),
-            distance_m=number(f"{where}.distance_m", table["distance_m"], 0.0, None) if "distance_m" in table else 0.0,
-            turn_deg=number(f"{where}.turn_deg", table["turn_deg"], -3600.0, 3600.0) if "turn_deg" in table else 0.0,
-            fields=fields))
+        out.append(
+            Leg(
+                name=name,
+                inclination_deg=number(f"{where}.inclination_deg", table["inclination_deg"], 0.0, 180.0),
+                distance_m=number(f"{where}.distance_m", table["distance_m"], 0.0, None)
+                if "distance_m" in table
+                else 0.0,
+                turn_deg=number(f"{where}.turn_deg", table["turn_deg"], -3600.0, 3600.0)
+                if "turn_deg" in table
+                else 0.0,
+                fields=fields,
+            )
+        )
         if out[-1].distance_m == 0.0 and out[-1].turn_deg == 0.0:
             raise ValueError(f"{where}: a leg must go somewhere (distance_m > 0 or turn_deg != 0)")
     return tuple(out)
@@ -143,11 +151,16 @@ def leg_figures(metrics: dict, legs: tuple[Leg, ...]) -> dict:
     delay = np.nan_to_num(metrics["crossing_delay_s"], nan=0.0)  # NaN: no obstacle on this leg
     with np.errstate(divide="ignore", invalid="ignore"):
         time = np.where((rate > 0) & metrics["crossed"], todo / np.where(rate > 0, rate, 1.0) + delay, np.inf)
-    return {"leg": np.broadcast_to(np.arange(len(legs)), (n, len(legs))), "leg_time_s": time.astype(np.float32),
-            "leg_energy_j": (time * metrics["mean_power_w"]).astype(np.float32)}
+    return {
+        "leg": np.broadcast_to(np.arange(len(legs)), (n, len(legs))),
+        "leg_time_s": time.astype(np.float32),
+        "leg_energy_j": (time * metrics["mean_power_w"]).astype(np.float32),
+    }
 
 
 def totals(rows: list[dict]) -> dict:
     """Returns MISSION_METRICS of one design from its legs' typed rows."""
-    return {"mission_time_s": float(np.sum([r["leg_time_s"] for r in rows])),
-            "mission_energy_j": float(np.sum([r["leg_energy_j"] for r in rows]))}
+    return {
+        "mission_time_s": float(np.sum([r["leg_time_s"] for r in rows])),
+        "mission_energy_j": float(np.sum([r["leg_energy_j"] for r in rows])),
+    }

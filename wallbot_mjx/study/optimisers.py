@@ -59,8 +59,10 @@ class Live:
     def check(self, stamp: int):
         """Returns the library object, if `stamp` is the newest step."""
         if stamp != self.step:
-            raise StaleState(f"this state is of step {stamp}, the library's is at {self.step}: a method backed "
-                             "by Optuna or pymoo can go on only from its newest state")
+            raise StaleState(
+                f"this state is of step {stamp}, the library's is at {self.step}: a method backed "
+                "by Optuna or pymoo can go on only from its newest state"
+            )
         return self.library
 
     def advance(self, stamp: int) -> int:

@@ -55,8 +55,9 @@ def reference_point(table: list[dict], objectives: dict[str, str]) -> tuple[floa
     feasible value for one to minimise (1.0 where none is feasible).
     """
     feasible = [d for d in table if d["feasible"]]
-    return tuple(0.0 if sense == "max" else max((float(d[k]) for d in feasible), default=1.0)
-                 for k, sense in objectives.items())
+    return tuple(
+        0.0 if sense == "max" else max((float(d[k]) for d in feasible), default=1.0) for k, sense in objectives.items()
+    )
 
 
 def table_hypervolume(table: list[dict], objectives: dict[str, str], reference) -> float:

@@ -66,10 +66,15 @@ def optuna_method(kind: str) -> Method:
         if kind == "nsga2":
             sampler = optuna.samplers.NSGAIISampler(population_size=problem.batch, seed=problem.seed)
         else:
-            sampler = optuna.samplers.TPESampler(seed=problem.seed, multivariate=True, constant_liar=True,
-                                                 n_startup_trials=len(problem.points))
-        state = OptunaState(problem, Live(optuna.create_study(directions=directions, sampler=sampler)),
-                            _distributions(problem.config), [])
+            sampler = optuna.samplers.TPESampler(
+                seed=problem.seed, multivariate=True, constant_liar=True, n_startup_trials=len(problem.points)
+            )
+        state = OptunaState(
+            problem,
+            Live(optuna.create_study(directions=directions, sampler=sampler)),
+            _distributions(problem.config),
+            [],
+        )
         return tell_trials(state, ask_trials(state, len(problem.points), problem.points), problem.rows)
 
     def ask(state: OptunaState):
@@ -127,7 +132,9 @@ def pymoo_nsga2_method() -> Method:
         algorithm = NSGA2(pop_size=problem.batch, sampling=cube)
         algorithm.setup(pymoo_problem, termination=NoTermination(), seed=problem.seed, verbose=False)
         state = PymooState(problem, Live(algorithm), pymoo_problem, None)
-        return tell_population(state, algorithm.ask(), problem.rows)  # the first ask is the sampling: the initial sample
+        return tell_population(
+            state, algorithm.ask(), problem.rows
+        )  # the first ask is the sampling: the initial sample
 
     def ask(state: PymooState):
         population = state.algorithm.check(state.stamp).ask()
@@ -147,12 +154,13 @@ class SobolState(NamedTuple):
 
 def sobol_method() -> Method:
     """Builds the Sobol baseline: each batch the next points of the sweep's Sobol sequence, scores unused."""
+
     def init(problem: Problem) -> SobolState:
         return SobolState(problem, len(problem.points) - 1)
 
     def ask(state: SobolState):
         config, n = state.problem.config, state.problem.batch
-        cube = sampling.UNIT_CUBES["sobol"](state.drawn + n, len(config.varied), config.seed)[state.drawn:]
+        cube = sampling.UNIT_CUBES["sobol"](state.drawn + n, len(config.varied), config.seed)[state.drawn :]
         return state._replace(drawn=state.drawn + n), sampling.from_cube(config, cube)
 
     def tell(state: SobolState, rows: list[dict]) -> SobolState:

@@ -32,9 +32,13 @@ if TYPE_CHECKING:  # for annotations: a config is read by field, never built her
 
 TOP_DESIGNS = 5
 LEG_NAMES = ("front-right", "front-left", "rear-left", "rear-right")  # geometry.LEG_SIGNS' order
-OBJECTIVE_AXES = {"climb_speed_m_s": ("climb speed (mm/s)", 1e3), "mean_power_w": ("mean power (W)", 1.0),
-                  "climb_height_per_charge_m": ("climb height per charge (m)", 1.0),
-                  "mission_time_s": ("mission time (s)", 1.0), "mission_energy_j": ("mission energy (kJ)", 1e-3)}
+OBJECTIVE_AXES = {
+    "climb_speed_m_s": ("climb speed (mm/s)", 1e3),
+    "mean_power_w": ("mean power (W)", 1.0),
+    "climb_height_per_charge_m": ("climb height per charge (m)", 1.0),
+    "mission_time_s": ("mission time (s)", 1.0),
+    "mission_energy_j": ("mission energy (kJ)", 1e-3),
+}
 # An infeasible design is marked by the first of these groups its reason names (config.Constraints'
 # names): what rules it out, from the most basic failure down. (group, constraint names, marker, colour)
 REASONS = (
@@ -46,8 +50,14 @@ REASONS = (
     ("other", (), "d", "0.5"),
 )
 # Field units for the axes: a field's unit suffix -> (unit shown, scale); the link names the paper's.
-UNITS = {"_m": ("mm", 1e3), "_s": ("s", 1.0), "_deg": ("°", 1.0), "_deg_s": ("°/s", 1.0), "_kg": ("kg", 1.0),
-         "_kpa": ("kPa", 1.0)}
+UNITS = {
+    "_m": ("mm", 1e3),
+    "_s": ("s", 1.0),
+    "_deg": ("°", 1.0),
+    "_deg_s": ("°/s", 1.0),
+    "_kg": ("kg", 1.0),
+    "_kpa": ("kPa", 1.0),
+}
 
 
 def write_all(folder: Path, rows: list[dict], table: list[dict], config: SweepConfig) -> None:
@@ -82,8 +92,12 @@ def legs(rows: list[dict], design_ids: list[int], config: SweepConfig) -> Figure
         mine = sorted((r for r in rows if r["design_id"] == design_id), key=lambda r: r["leg"])
         if mine:
             times = [r["leg_time_s"] if np.isfinite(r["leg_time_s"]) else np.nan for r in mine]
-            ax.bar(np.arange(len(mine)) + k * width, times, width,
-                   label="baseline" if design_id == 0 else f"design {design_id}")
+            ax.bar(
+                np.arange(len(mine)) + k * width,
+                times,
+                width,
+                label="baseline" if design_id == 0 else f"design {design_id}",
+            )
     ax.set_xticks(np.arange(len(names)) + width * (len(design_ids) - 1) / 2, names, fontsize=8, rotation=10)
     ax.set(ylabel="leg time (s)", title="mission legs: the baseline and the front's best")
     ax.grid(alpha=0.3, axis="y")
@@ -104,12 +118,20 @@ def versus_angle(rows: list[dict], design_ids: list[int], metric: str) -> Figure
         values = np.array([np.nan if r["fell"] else r[metric] for r in mine]) * scale
         order = np.argsort(angles)
         style = dict(color="black", linestyle="--") if design_id == 0 else {}
-        line, = ax.plot(angles[order], values[order], marker="o", label="baseline" if design_id == 0 else
-                        f"design {design_id}", **style)
+        (line,) = ax.plot(
+            angles[order],
+            values[order],
+            marker="o",
+            label="baseline" if design_id == 0 else f"design {design_id}",
+            **style,
+        )
         broken = np.array([not r["feasible"] for r in mine])
         ax.plot(angles[broken], values[broken], "x", color=line.get_color(), markersize=10)
-    ax.set(xlabel="climb angle (deg): 0 floor, 90 wall", ylabel=label,
-           title=f"{label.split(' (')[0]} vs climb angle: baseline and the front's fastest")
+    ax.set(
+        xlabel="climb angle (deg): 0 floor, 90 wall",
+        ylabel=label,
+        title=f"{label.split(' (')[0]} vs climb angle: baseline and the front's fastest",
+    )
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     return fig
@@ -132,28 +154,50 @@ def front(table: list[dict], config: SweepConfig, rows: list[dict]) -> Figure:
     dots = _objective_panel(axes[0], table, config.objectives, best, f"{config.aggregate} over the angles", norm)
     for ax, angle in zip(axes[1:], angles):
         at = [r for r in rows if r["inclination_deg"] == angle]
-        _objective_panel(ax, at, config.objectives, [], f"at {angle:g}° (circled: the front's designs)", norm,
-                         {d["design_id"] for d in best})
+        _objective_panel(
+            ax,
+            at,
+            config.objectives,
+            [],
+            f"at {angle:g}° (circled: the front's designs)",
+            norm,
+            {d["design_id"] for d in best},
+        )
     if dots is not None:
         fig.colorbar(dots, ax=axes[0], label="mass (kg) of a feasible design", pad=0.01)
     first, second = config.objectives
-    better = {"climb_speed_m_s": "faster is right", "mission_time_s": "faster is left",
-              "mean_power_w": "cheaper is down", "mission_energy_j": "cheaper is down",
-              "climb_height_per_charge_m": "farther is up"}
+    better = {
+        "climb_speed_m_s": "faster is right",
+        "mission_time_s": "faster is left",
+        "mean_power_w": "cheaper is down",
+        "mission_energy_j": "cheaper is down",
+        "climb_height_per_charge_m": "farther is up",
+    }
     fell = sum(1 for d in table if not _on_wall(d))
-    fig.suptitle(f"Designs: {better[first]}, {better[second]}; numbers: the Pareto front's design IDs"
-                 + (f"; {fell} that fell at some angle not shown" if fell else ""), fontsize=11)
+    fig.suptitle(
+        f"Designs: {better[first]}, {better[second]}; numbers: the Pareto front's design IDs"
+        + (f"; {fell} that fell at some angle not shown" if fell else ""),
+        fontsize=11,
+    )
     legend = {}
     for ax in axes:  # every marker any panel uses, once
         for handle, label in zip(*ax.get_legend_handles_labels()):
             legend.setdefault(label, handle)
-    axes[0].legend(legend.values(), legend.keys(), fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0),
-                   borderaxespad=0)
+    axes[0].legend(
+        legend.values(), legend.keys(), fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0
+    )
     return fig
 
 
-def _objective_panel(ax, points: list[dict], objectives: dict[str, str], best: list[dict], title: str,
-                     norm: tuple[float, float], marked: set = frozenset()):
+def _objective_panel(
+    ax,
+    points: list[dict],
+    objectives: dict[str, str],
+    best: list[dict],
+    title: str,
+    norm: tuple[float, float],
+    marked: set = frozenset(),
+):
     """One panel of `front`: points (designs or one angle's rows) on the wall, feasible coloured by
     mass, infeasible by REASONS; `best` joined and its IDs labelled; `marked` IDs circled (the
     front of the mean, on an angle's panel); norm: the mass colour scale's (min, max). Returns the
@@ -169,23 +213,56 @@ def _objective_panel(ax, points: list[dict], objectives: dict[str, str], best: l
         if group:
             ax.scatter(*xy(group), marker=marker, color=colour, s=22, linewidth=1, label=f"infeasible: {name}")
     feasible = [d for d in on_wall if d["feasible"]]
-    dots = ax.scatter(*xy(feasible), c=[d["mass_kg"] for d in feasible], cmap="viridis", vmin=norm[0], vmax=norm[1],
-                      edgecolor="k", linewidth=0.3, s=30, zorder=3, label="feasible") if feasible else None
+    dots = (
+        ax.scatter(
+            *xy(feasible),
+            c=[d["mass_kg"] for d in feasible],
+            cmap="viridis",
+            vmin=norm[0],
+            vmax=norm[1],
+            edgecolor="k",
+            linewidth=0.3,
+            s=30,
+            zorder=3,
+            label="feasible",
+        )
+        if feasible
+        else None
+    )
     if best:
         ax.plot(*xy(best), "-", color="C3", zorder=2, label="Pareto front")
         for d in best:
-            ax.annotate(str(d["design_id"]), (d[first] * xscale, d[second] * yscale), textcoords="offset points",
-                        xytext=(4, 4), fontsize=8, color="C3")
+            ax.annotate(
+                str(d["design_id"]),
+                (d[first] * xscale, d[second] * yscale),
+                textcoords="offset points",
+                xytext=(4, 4),
+                fontsize=8,
+                color="C3",
+            )
     circled = [d for d in on_wall if d["design_id"] in marked]
     if circled:
         ax.scatter(*xy(circled), s=110, facecolor="none", edgecolor="C3", zorder=4)
         for d in circled:
-            ax.annotate(str(d["design_id"]), (d[first] * xscale, d[second] * yscale), textcoords="offset points",
-                        xytext=(5, 5), fontsize=8, color="C3")
+            ax.annotate(
+                str(d["design_id"]),
+                (d[first] * xscale, d[second] * yscale),
+                textcoords="offset points",
+                xytext=(5, 5),
+                fontsize=8,
+                color="C3",
+            )
     baseline = [d for d in on_wall if d["design_id"] == 0]
     if baseline:
-        ax.scatter(*xy(baseline), marker="s", s=120, facecolor="none", edgecolor="k", zorder=4,
-                   label="baseline (design 0)" + ("" if baseline[0]["feasible"] else ", infeasible"))
+        ax.scatter(
+            *xy(baseline),
+            marker="s",
+            s=120,
+            facecolor="none",
+            edgecolor="k",
+            zorder=4,
+            label="baseline (design 0)" + ("" if baseline[0]["feasible"] else ", infeasible"),
+        )
     if not feasible:
         ax.text(0.5, 0.5, "no feasible design", transform=ax.transAxes, ha="center")
     ax.set(xlabel=xlabel, ylabel=ylabel, title=title)
@@ -227,8 +304,14 @@ def by_parameter(table: list[dict], config: SweepConfig, metric: str) -> Figure:
         for feasible, style in ((False, {"marker": "x", "color": "0.65"}), (True, {"marker": "o", "color": "C0"})):
             group = [d for d in simulated if d["feasible"] == feasible]
             x = [names.index(d[field]) if names else d[field] * xscale for d in group]
-            ax.plot(x, [d[metric] * scale for d in group], linestyle="none", markersize=4,
-                    label="feasible" if feasible else "infeasible", **style)
+            ax.plot(
+                x,
+                [d[metric] * scale for d in group],
+                linestyle="none",
+                markersize=4,
+                label="feasible" if feasible else "infeasible",
+                **style,
+            )
         if names:
             ax.set_xticks(range(len(names)), [n.replace("_", " ") for n in names], fontsize=7)
             ax.set_xlim(-0.5, len(names) - 0.5)
@@ -239,8 +322,11 @@ def by_parameter(table: list[dict], config: SweepConfig, metric: str) -> Figure:
     fell = sum(1 for d in table if not _on_wall(d))
     handles, labels = fig.axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside upper right", ncol=2, fontsize=8)
-    fig.suptitle(f"{label.split(' (')[0]} by design parameter ({config.aggregate} over the angles"
-                 + (f"; {fell} design{'s' * (fell > 1)} that fell not shown)" if fell else ")"), fontsize=10)
+    fig.suptitle(
+        f"{label.split(' (')[0]} by design parameter ({config.aggregate} over the angles"
+        + (f"; {fell} design{'s' * (fell > 1)} that fell not shown)" if fell else ")"),
+        fontsize=10,
+    )
     return fig
 
 
@@ -281,19 +367,26 @@ def write_traces(trace: dict, rows: list[dict], design, out: Path, hold: bool = 
     fig = Figure(figsize=(7, 4), layout="constrained")
     ax = fig.add_subplot()
     settle = HOLD_SETTLE_S if hold else rows[0]["cycle_period_s"]
-    ax.axvspan(0.0, min(settle, t[-1]), color="0.92", label="settling (not measured)" if hold else
-               "warm-up cycle (not measured)")
+    ax.axvspan(
+        0.0,
+        min(settle, t[-1]),
+        color="0.92",
+        label="settling (not measured)" if hold else "warm-up cycle (not measured)",
+    )
     if design.stride_m > 0 and not hold:
         plan = 1e3 * design.stride_m / settle * np.cos(np.radians(design.heading_deg))
         ax.plot(t, plan * t, ":", color="0.4", label=f"the gait's plan, {plan:.3g} mm/s")
     for i, label in enumerate(labels):
-        line, = ax.plot(t, cut(1e3 * (body[i, :, 1] - body[i, 0, 1]), i), label=label)
+        (line,) = ax.plot(t, cut(1e3 * (body[i, :, 1] - body[i, 0, 1]), i), label=label)
         if rows[i]["fell"]:
             last = np.flatnonzero(upto[i])[-1]
             ax.plot(t[last], 1e3 * (body[i, last, 1] - body[i, 0, 1]), "x", color=line.get_color(), markersize=10)
-    ax.set(xlabel="time (s)", ylabel="body travel up-slope (mm)",
-           title="Body travel along the wall" + (" (x: fell; the line stops there)" if any(r["fell"] for r in rows)
-                                                 else ""))
+    ax.set(
+        xlabel="time (s)",
+        ylabel="body travel up-slope (mm)",
+        title="Body travel along the wall"
+        + (" (x: fell; the line stops there)" if any(r["fell"] for r in rows) else ""),
+    )
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     _save(out / "body_height.png", fig)
@@ -314,8 +407,11 @@ def write_traces(trace: dict, rows: list[dict], design, out: Path, hold: bool = 
         for leg, name in enumerate(LEG_NAMES):
             ax.plot(t, cut(np.asarray(trace["vacuum"][i, :, leg]), i), lw=1, label=f"{name} {held}")
         ax.plot(t, cut(np.asarray(trace["attached"][i]).sum(-1) / 4.0, i), "k--", lw=1, label="attached cups / 4")
-        ax.set(ylabel="fraction of full", title=f"{design.effector.replace('_', ' ')} {held} at {labels[i]}",
-               ylim=(-0.05, 1.05))
+        ax.set(
+            ylabel="fraction of full",
+            title=f"{design.effector.replace('_', ' ')} {held} at {labels[i]}",
+            ylim=(-0.05, 1.05),
+        )
         ax.title.set_fontsize(9)
     axes[-1].set_xlabel("time (s)")
     axes[0].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
@@ -326,8 +422,9 @@ def write_traces(trace: dict, rows: list[dict], design, out: Path, hold: bool = 
     np.savez_compressed(out / "trace.npz", **{k: np.asarray(v) for k, v in trace.items()})
 
 
-def path(body: np.ndarray, upto: list[np.ndarray], labels: list[str], design, duration_s: float,
-         cycle_s: float) -> Figure:
+def path(
+    body: np.ndarray, upto: list[np.ndarray], labels: list[str], design, duration_s: float, cycle_s: float
+) -> Figure:
     """Plots the body's path in the wall plane (x right, y up-slope) against the gait's plan.
 
     The plan is a straight line along the heading at stride / cycle.
@@ -345,15 +442,23 @@ def path(body: np.ndarray, upto: list[np.ndarray], labels: list[str], design, du
     if design.stride_m > 0:
         reach = 1e3 * design.stride_m / cycle_s * duration_s
         heading = np.radians(design.heading_deg)
-        ax.plot([0, reach * np.sin(heading)], [0, reach * np.cos(heading)], ":", color="0.4",
-                label=f"the gait's plan: heading {design.heading_deg:g}°")
+        ax.plot(
+            [0, reach * np.sin(heading)],
+            [0, reach * np.cos(heading)],
+            ":",
+            color="0.4",
+            label=f"the gait's plan: heading {design.heading_deg:g}°",
+        )
     for i, label in enumerate(labels):
         xy = 1e3 * (body[i, upto[i], :2] - body[i, 0, :2])
-        line, = ax.plot(xy[:, 0], xy[:, 1], label=label)
+        (line,) = ax.plot(xy[:, 0], xy[:, 1], label=label)
         ax.plot(xy[-1, 0], xy[-1, 1], "o", color=line.get_color(), markersize=4)
     ax.set_aspect("equal", adjustable="datalim")
-    ax.set(xlabel="across the wall, to the right (mm)", ylabel="up-slope (mm)",
-           title="Body path on the wall, seen from outside (dot: where it ended)")
+    ax.set(
+        xlabel="across the wall, to the right (mm)",
+        ylabel="up-slope (mm)",
+        title="Body path on the wall, seen from outside (dot: where it ended)",
+    )
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     return fig

@@ -55,6 +55,7 @@ def variants(point: dict, signs: np.ndarray) -> list[dict]:
 
 def read_summary(folder) -> list[dict]:
     """Reads the rows of a folder's robustness.csv, typed."""
+
     def cell(key: str, text: str):
         if key == "fails":
             return text

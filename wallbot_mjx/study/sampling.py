@@ -91,8 +91,10 @@ def _grid(config: SweepConfig, n: int) -> list[tuple]:
     numeric = [f for f in config.varied if f in config.ranges]
     combos = math.prod(len(c) for c in config.choices.values())
     if combos * 2 ** len(numeric) > n:
-        raise ValueError(f"samples: a grid over {', '.join(config.varied)} needs at least "
-                         f"{combos * 2 ** len(numeric) + 1} designs (the baseline included)")
+        raise ValueError(
+            f"samples: a grid over {', '.join(config.varied)} needs at least "
+            f"{combos * 2 ** len(numeric) + 1} designs (the baseline included)"
+        )
     levels = 2
     while numeric and combos * (levels + 1) ** len(numeric) <= n:
         levels += 1

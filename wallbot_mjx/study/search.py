@@ -32,8 +32,8 @@ from pathlib import Path
 import numpy as np
 
 from wallbot_mjx.study import files, pareto, peers, robust, sampling, sweep, tables
-from wallbot_mjx.study.members import ES_LEARNING_RATE, ES_SIGMA, check_numeric_range, cmaes_method, es_method
 from wallbot_mjx.study.config import SweepConfig, check_duration, of_folder
+from wallbot_mjx.study.members import ES_LEARNING_RATE, ES_SIGMA, check_numeric_range, cmaes_method, es_method
 from wallbot_mjx.study.optimisers import Problem, handover
 
 METHOD_NAMES = ("es", "nsga2", "tpe", "tpe-es", "pymoo-nsga2", "cmaes", "sobol")
@@ -113,8 +113,9 @@ class Evaluator:
     """Simulates one generation's points (and their perturbed variants), or reads them back from
     the generation's file; keeps every result row (CSV text, variant_columns(config))."""
 
-    def __init__(self, config: SweepConfig, evaluate, out: Path, options: SearchOptions,
-                 runner: sweep.Runner = sweep.run_local):
+    def __init__(
+        self, config: SweepConfig, evaluate, out: Path, options: SearchOptions, runner: sweep.Runner = sweep.run_local
+    ):
         self.config, self.evaluate, self.out, self.runner = config, evaluate, out, runner
         self.signs = robust.corner_signs() if options.robust else np.zeros((0, 6))
         self.text_rows: list[dict] = []
@@ -135,8 +136,9 @@ class Evaluator:
         if path.exists():
             text = tables.read_csv(path)
             if (stored := self._check(path, text, points)) < len(points):  # a larger budget goes on
-                text += evaluate_variants(points[stored:], self.signs, self.config, self.evaluate,
-                                          self.designs + stored, self.runner)
+                text += evaluate_variants(
+                    points[stored:], self.signs, self.config, self.evaluate, self.designs + stored, self.runner
+                )
                 files.write_atomic(path, tables.to_csv(text, variant_columns(self.config)))
                 self.simulated += (len(points) - stored) * (1 + len(self.signs))
         else:
@@ -176,9 +178,11 @@ class Evaluator:
             if r["variant"] == "0":
                 first_rows.setdefault(r["design_id"], r)
         stored = [{f: r[f] for f in tables.FIELD_TYPES} for r in first_rows.values()]
-        if stored != [sweep_fields(p, self.config.mission) for p in points[:len(stored)]]:
-            raise ValueError(f"{path}: holds other designs than this search asks (another method, seed or "
-                             "code?); remove the folder or choose --out")
+        if stored != [sweep_fields(p, self.config.mission) for p in points[: len(stored)]]:
+            raise ValueError(
+                f"{path}: holds other designs than this search asks (another method, seed or "
+                "code?); remove the folder or choose --out"
+            )
         return len(stored)
 
     def table(self, text: list[dict]) -> list[dict]:
@@ -192,8 +196,14 @@ def sweep_fields(point: dict, legs=()) -> dict:
     return {f: tables.csv_cell(v) for f, v in sweep.candidate(point, legs).fields.items()}
 
 
-def run_search(config: SweepConfig, out_dir, options: SearchOptions = SearchOptions(), *, evaluate,
-               runner: sweep.Runner = sweep.run_local) -> list[dict]:
+def run_search(
+    config: SweepConfig,
+    out_dir,
+    options: SearchOptions = SearchOptions(),
+    *,
+    evaluate,
+    runner: sweep.Runner = sweep.run_local,
+) -> list[dict]:
     """Searches (or resumes a search of) the design space of `config` into out_dir; returns the Pareto front.
 
     Args:
@@ -215,7 +225,7 @@ def run_search(config: SweepConfig, out_dir, options: SearchOptions = SearchOpti
     out = Path(out_dir)
     _claim(out, config, options)
     evaluator = Evaluator(config, evaluate, out, options, runner)
-    initial = sampling.points(config)[:max(1, options.budget // options.variants)]
+    initial = sampling.points(config)[: max(1, options.budget // options.variants)]
     problem = Problem(config, initial, evaluator(0, initial), options.batch, config.seed)
     chosen = method(options)
     state = chosen.init(problem)
@@ -239,9 +249,16 @@ def run_search(config: SweepConfig, out_dir, options: SearchOptions = SearchOpti
     history = _history(table, sizes, options.variants, config.objectives)
     files.write_atomic(out / "history.csv", tables.to_csv(history, HISTORY_COLUMNS))
     _plot_history(out / "plots" / "convergence.png", history, options.method)
-    tables.write_manifest(out, config, {"wall_s": round(time.perf_counter() - started, 3),
-                                        "simulations": evaluator.simulations,
-                                        "simulations_computed": evaluator.simulated, "search": asdict(options)})
+    tables.write_manifest(
+        out,
+        config,
+        {
+            "wall_s": round(time.perf_counter() - started, 3),
+            "simulations": evaluator.simulations,
+            "simulations_computed": evaluator.simulated,
+            "search": asdict(options),
+        },
+    )
     return pareto.front(table, config.objectives)
 
 
@@ -276,8 +293,14 @@ def worst_case(per_variant: list[list[dict]], config: SweepConfig) -> list[dict]
     return tables.rank(table, config)
 
 
-def evaluate_variants(points: list[dict], signs: np.ndarray, config: SweepConfig, evaluate,
-                      first_id: int = 0, runner: sweep.Runner = sweep.run_local) -> list[dict]:
+def evaluate_variants(
+    points: list[dict],
+    signs: np.ndarray,
+    config: SweepConfig,
+    evaluate,
+    first_id: int = 0,
+    runner: sweep.Runner = sweep.run_local,
+) -> list[dict]:
     """Simulates every point and its variants at config's angles; returns variant_columns(config) rows (CSV text).
 
     Args:
@@ -291,15 +314,24 @@ def evaluate_variants(points: list[dict], signs: np.ndarray, config: SweepConfig
     count = 1 + len(signs)
     candidates = [sweep.candidate(v, config.mission) for p in points for v in robust.variants(p, signs)]
     shape = min(config.chunk_size, len(candidates))
-    jobs = [sweep.ChunkJob(ids, {i: candidates[i] for i in ids}, config, shape)
-            for ids in (range(start, min(start + shape, len(candidates))) for start in range(0, len(candidates), shape))]
+    jobs = [
+        sweep.ChunkJob(ids, {i: candidates[i] for i in ids}, config, shape)
+        for ids in (range(start, min(start + shape, len(candidates))) for start in range(0, len(candidates), shape))
+    ]
     rows = [r for done in sorted(runner(jobs, evaluate), key=lambda d: d.index) for r in done.rows]
-    return [{**{k: tables.csv_cell(v) for k, v in r.items()}, "design_id": str(first_id + r["design_id"] // count),
-             "variant": str(r["design_id"] % count)} for r in rows]
+    return [
+        {
+            **{k: tables.csv_cell(v) for k, v in r.items()},
+            "design_id": str(first_id + r["design_id"] // count),
+            "variant": str(r["design_id"] % count),
+        }
+        for r in rows
+    ]
 
 
-def reevaluate(front: list[dict], config: SweepConfig, evaluate, out_dir,
-               runner: sweep.Runner = sweep.run_local) -> list[dict]:
+def reevaluate(
+    front: list[dict], config: SweepConfig, evaluate, out_dir, runner: sweep.Runner = sweep.run_local
+) -> list[dict]:
     """Runs every front design nominal and perturbed at the config's angles and the unseen ones.
 
     Writes robustness_results.csv (every run) and robustness.csv (per design).
@@ -330,21 +362,31 @@ def reevaluate(front: list[dict], config: SweepConfig, evaluate, out_dir,
     for k, d in enumerate(front):
         mine = [r for r in rows if r["design_id"] == k]
         nominal_at = {r["inclination_deg"]: r for r in mine if r["variant"] == 0}
-        summary.append({
-            "design_id": d["design_id"], "climb_speed_m_s": d["climb_speed_m_s"], second: d[second],
-            **{f"feasible_at_{a:g}_deg": nominal_at[a]["feasible"] for a in unseen},
-            "perturbed_feasible": sum(t[k]["feasible"] for t in per_variant[1:]),
-            "perturbed_variants": len(signs),
-            "worst_climb_speed_m_s": worst[k]["climb_speed_m_s"], f"worst_{second}": worst[k][second],
-            "stays_feasible": all(r["feasible"] for r in mine),
-            "fails": "; ".join(sorted({f"{r['reason']} at {r['inclination_deg']:g} deg"
-                                       + (" (perturbed)" if r["variant"] else "") for r in mine if not r["feasible"]})),
-        })
+        summary.append(
+            {
+                "design_id": d["design_id"],
+                "climb_speed_m_s": d["climb_speed_m_s"],
+                second: d[second],
+                **{f"feasible_at_{a:g}_deg": nominal_at[a]["feasible"] for a in unseen},
+                "perturbed_feasible": sum(t[k]["feasible"] for t in per_variant[1:]),
+                "perturbed_variants": len(signs),
+                "worst_climb_speed_m_s": worst[k]["climb_speed_m_s"],
+                f"worst_{second}": worst[k][second],
+                "stays_feasible": all(r["feasible"] for r in mine),
+                "fails": "; ".join(
+                    sorted(
+                        {
+                            f"{r['reason']} at {r['inclination_deg']:g} deg" + (" (perturbed)" if r["variant"] else "")
+                            for r in mine
+                            if not r["feasible"]
+                        }
+                    )
+                ),
+            }
+        )
     columns = tuple(summary[0]) if summary else ("design_id",)
     files.write_atomic(out / robust.ROBUSTNESS_CSV, tables.to_csv(summary, columns))
     return summary
-
-
 
 
 def reevaluate_folder(folder, evaluate) -> list[dict]:
@@ -373,8 +415,10 @@ def _claim(out: Path, config: SweepConfig, options: SearchOptions) -> None:
         if stamp.read_text() != text(before):
             raise ValueError(f"{out} holds another search or sweep ({stamp}); remove it or choose --out")
         if options.budget < before:
-            raise ValueError(f"{out} holds this search to a budget of {before}; a smaller budget would "
-                             "not end on the same files: choose --out")
+            raise ValueError(
+                f"{out} holds this search to a budget of {before}; a smaller budget would "
+                "not end on the same files: choose --out"
+            )
     files.write_atomic(stamp, text(options.budget))
 
 
@@ -387,9 +431,16 @@ def _history(table: list[dict], sizes: list[int], variants: int, objectives: dic
         end += size
         so_far = table[:end]
         speeds = [d["climb_speed_m_s"] for d in so_far if d["feasible"]]
-        history.append({"generation": generation, "simulations": end * variants, "designs": end,
-                        "feasible": len(speeds), "best_feasible_speed_m_s": max(speeds) if speeds else None,
-                        "hypervolume": pareto.table_hypervolume(so_far, objectives, reference)})
+        history.append(
+            {
+                "generation": generation,
+                "simulations": end * variants,
+                "designs": end,
+                "feasible": len(speeds),
+                "best_feasible_speed_m_s": max(speeds) if speeds else None,
+                "hypervolume": pareto.table_hypervolume(so_far, objectives, reference),
+            }
+        )
     return history
 
 
@@ -403,8 +454,9 @@ def _plot_history(path: Path, history: list[dict], name: str) -> None:
     fig, (ax_volume, ax_speed) = plt.subplots(1, 2, figsize=(10, 4))
     simulations = [h["simulations"] for h in history]
     ax_volume.plot(simulations, [h["hypervolume"] for h in history], marker="o")
-    ax_volume.set(xlabel="simulations", ylabel="hypervolume of the feasible designs so far",
-                  title=f"Search convergence ({name})")
+    ax_volume.set(
+        xlabel="simulations", ylabel="hypervolume of the feasible designs so far", title=f"Search convergence ({name})"
+    )
     best = [np.nan if h["best_feasible_speed_m_s"] is None else 1e3 * h["best_feasible_speed_m_s"] for h in history]
     ax_speed.plot(simulations, best, marker="o")
     ax_speed.set(xlabel="simulations", ylabel="best feasible climb speed (mm/s)", title="Best feasible design")

@@ -154,25 +154,31 @@ def run_sweep(config: SweepConfig, out_dir, evaluate, runner: Runner = run_local
     rows = [tables.typed(r) for r in text_rows]
     table = tables.designs(rows, config)
     tables.write_tables(out, text_rows, table, config)
-    plots.write_all(out / "plots", [r for r in rows if tables.is_simulated(r)],
-                    [d for d in table if tables.is_simulated(d)], config)
+    plots.write_all(
+        out / "plots", [r for r in rows if tables.is_simulated(r)], [d for d in table if tables.is_simulated(d)], config
+    )
     computed = n - resumed
     records = [_record(path) for path in paths]
-    tables.write_manifest(out, config, {
-        "wall_s": round(time.perf_counter() - started, 3),
-        "simulate_s": round(seconds, 3),
-        "engine": getattr(evaluate, "__module__", None) or type(evaluate).__name__,
-        "designs": n,
-        "designs_computed": computed,
-        "designs_resumed": resumed,
-        "chunks": len(chunks),
-        "chunk_shape": shape,
-        "chunks_damaged": damaged,
-        "retries": sum(len(r.attempts) - 1 for r in records if r and r.attempts),
-        "chunks_by_node": dict(collections.Counter(r.node for r in records if r and r.node)),
-        "designs_per_s": _per_s(computed, seconds),
-        "design_inclinations_per_s": _per_s(computed * len(config.inclinations_deg), seconds),
-    }, chunks={path.name: r._asdict() if r else None for path, r in zip(paths, records)})
+    tables.write_manifest(
+        out,
+        config,
+        {
+            "wall_s": round(time.perf_counter() - started, 3),
+            "simulate_s": round(seconds, 3),
+            "engine": getattr(evaluate, "__module__", None) or type(evaluate).__name__,
+            "designs": n,
+            "designs_computed": computed,
+            "designs_resumed": resumed,
+            "chunks": len(chunks),
+            "chunk_shape": shape,
+            "chunks_damaged": damaged,
+            "retries": sum(len(r.attempts) - 1 for r in records if r and r.attempts),
+            "chunks_by_node": dict(collections.Counter(r.node for r in records if r and r.node)),
+            "designs_per_s": _per_s(computed, seconds),
+            "design_inclinations_per_s": _per_s(computed * len(config.inclinations_deg), seconds),
+        },
+        chunks={path.name: r._asdict() if r else None for path, r in zip(paths, records)},
+    )
     return table
 
 
@@ -219,7 +225,9 @@ def _trusted(path: Path, ids: range, config: SweepConfig) -> bool:
         return False
     if _record(path) is None:
         rows = sum(1 for _ in tables.read_csv(path))
-        files.write_atomic(record_path(path), json.dumps(ChunkRecord(rows, _sha256(path.read_bytes()))._asdict()) + "\n")
+        files.write_atomic(
+            record_path(path), json.dumps(ChunkRecord(rows, _sha256(path.read_bytes()))._asdict()) + "\n"
+        )
     return True
 
 
@@ -240,8 +248,10 @@ def chunk_damage(path: Path, ids: range, config: SweepConfig) -> str | None:
         return "not a CSV file"
     if tuple(header) != columns:
         k = next(k for k, (got, due) in enumerate(itertools.zip_longest(header, columns)) if got != due)
-        return (f"its columns are not this sweep's (column {k + 1} is {(header + [None])[k]!r}, "
-                f"where {(columns + (None,))[k]!r} is due)")
+        return (
+            f"its columns are not this sweep's (column {k + 1} is {(header + [None])[k]!r}, "
+            f"where {(columns + (None,))[k]!r} is due)"
+        )
     due = len(ids) * len(config.inclinations_deg)
     if len(rows) != due or any(len(r) != len(columns) for r in rows):
         whole = sum(len(r) == len(columns) for r in rows)
@@ -294,8 +304,13 @@ def chunk_rows(ids: range, candidates: list[Candidate], config: SweepConfig, eva
         else:
             out, _ = evaluate(batch, list(config.inclinations_deg), cfg)
         metrics = {i: {m: np.asarray(v)[j] for m, v in out.items()} for j, i in enumerate(valid)}
-    rows = [row for i in ids for row in tables.result_rows(
-        i, candidates[i].fields, config.inclinations_deg, metrics.get(i), candidates[i].invalid, config.constraints)]
+    rows = [
+        row
+        for i in ids
+        for row in tables.result_rows(
+            i, candidates[i].fields, config.inclinations_deg, metrics.get(i), candidates[i].invalid, config.constraints
+        )
+    ]
     if config.mission:
         n_legs = len(config.mission)
         for k, row in enumerate(rows):
@@ -320,9 +335,14 @@ def summary(table: list[dict], config: SweepConfig) -> str:
     shown = best + [d for d in table if d["design_id"] == 0 and d not in best]
     figures = [*mission.MISSION_METRICS] if config.mission else ["climb_speed_m_s", "mean_power_w", "energy_per_m_j"]
     columns = ["design_id", *figures, "mass_kg", *config.varied]
-    over = (f"{len(config.mission)} mission legs" if config.mission
-            else f"{config.aggregate} over {', '.join(f'{a:g}' for a in config.inclinations_deg)} deg")
-    heading = (f"{len(table)} designs, {sum(d['feasible'] for d in table)} feasible, {len(best)} shown of the "
-               f"Pareto front ({over}); the best and the baseline (design 0):")
+    over = (
+        f"{len(config.mission)} mission legs"
+        if config.mission
+        else f"{config.aggregate} over {', '.join(f'{a:g}' for a in config.inclinations_deg)} deg"
+    )
+    heading = (
+        f"{len(table)} designs, {sum(d['feasible'] for d in table)} feasible, {len(best)} shown of the "
+        f"Pareto front ({over}); the best and the baseline (design 0):"
+    )
     rows = [[d[c] for c in columns] + [d["reason"] if not d["feasible"] else ""] for d in shown]
     return heading + "\n" + tables.text_table(columns + ["infeasible because"], rows)

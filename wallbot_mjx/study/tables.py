@@ -88,10 +88,24 @@ FLAGS = tuple(m for m, worse in WORSE.items() if worse in ("true", "false"))
 # Margins, limits and peaks: over the angles, the worst angle's, whatever the aggregate. A mean of
 # minimum margins is a margin no angle has (the baseline's payload would read 1.71 kg where 90 deg
 # allows 0.25 kg).
-WORST_ALWAYS = ("slip_m", "min_attached_cups", "peak_torque_ratio", "min_adhesion_margin", "min_shear_margin",
-                "min_pull_off_margin", "rms_torque_ratio", "time_above_continuous_s", "servo_current_peak_a",
-                "regulator_peak_ratio", "regulator_continuous_ratio", "battery_current_peak_a",
-                "battery_current_ratio", "max_payload_kg", "crossing_time_s", "crossing_delay_s")
+WORST_ALWAYS = (
+    "slip_m",
+    "min_attached_cups",
+    "peak_torque_ratio",
+    "min_adhesion_margin",
+    "min_shear_margin",
+    "min_pull_off_margin",
+    "rms_torque_ratio",
+    "time_above_continuous_s",
+    "servo_current_peak_a",
+    "regulator_peak_ratio",
+    "regulator_continuous_ratio",
+    "battery_current_peak_a",
+    "battery_current_ratio",
+    "max_payload_kg",
+    "crossing_time_s",
+    "crossing_delay_s",
+)
 
 RESULT_COLUMNS = ("design_id", "inclination_deg", *FIELD_TYPES, *METRICS, "feasible", "reason")
 DESIGN_COLUMNS = ("design_id", *FIELD_TYPES, *METRICS, "feasible", "pareto_rank", "reason")
@@ -105,11 +119,14 @@ def columns(config: SweepConfig) -> tuple[tuple[str, ...], tuple[str, ...]]:
     results = RESULT_COLUMNS[:at] + tuple(mission.LEG_METRICS) + RESULT_COLUMNS[at:]
     at = DESIGN_COLUMNS.index("feasible")
     return results, DESIGN_COLUMNS[:at] + tuple(mission.MISSION_METRICS) + DESIGN_COLUMNS[at:]
+
+
 INVALID = "invalid design: "
 
 
-def result_rows(design_id: int, point: dict, inclinations, metrics: dict | None, invalid: str | None,
-                constraints: Constraints) -> list[dict]:
+def result_rows(
+    design_id: int, point: dict, inclinations, metrics: dict | None, invalid: str | None, constraints: Constraints
+) -> list[dict]:
     """Returns one design's rows of results.csv, one per inclination, each with its feasibility and reason.
 
     Args:
@@ -331,6 +348,7 @@ def _version(name: str) -> str | None:
 
 def _git_commit() -> str | None:
     """HEAD of the package's checkout, '+dirty' if it has changes; None outside git."""
+
     def git(*args) -> str:
         command = ["git", "-C", str(Path(__file__).parent), *args]
         return subprocess.run(command, capture_output=True, text=True, check=True).stdout.strip()
