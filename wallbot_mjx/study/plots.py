@@ -208,6 +208,17 @@ def _objective_panel(
     def xy(group):
         return [d[first] * xscale for d in group], [d[second] * yscale for d in group]
 
+    def label_ids(group, offset_pt):
+        for d in group:
+            ax.annotate(
+                str(d["design_id"]),
+                (d[first] * xscale, d[second] * yscale),
+                textcoords="offset points",
+                xytext=(offset_pt, offset_pt),
+                fontsize=8,
+                color="C3",
+            )
+
     for name, reasons, marker, colour in REASONS:
         group = [d for d in on_wall if not d["feasible"] and _reason_group(d["reason"]) == name]
         if group:
@@ -231,27 +242,11 @@ def _objective_panel(
     )
     if best:
         ax.plot(*xy(best), "-", color="C3", zorder=2, label="Pareto front")
-        for d in best:
-            ax.annotate(
-                str(d["design_id"]),
-                (d[first] * xscale, d[second] * yscale),
-                textcoords="offset points",
-                xytext=(4, 4),
-                fontsize=8,
-                color="C3",
-            )
+        label_ids(best, 4)
     circled = [d for d in on_wall if d["design_id"] in marked]
     if circled:
         ax.scatter(*xy(circled), s=110, facecolor="none", edgecolor="C3", zorder=4)
-        for d in circled:
-            ax.annotate(
-                str(d["design_id"]),
-                (d[first] * xscale, d[second] * yscale),
-                textcoords="offset points",
-                xytext=(5, 5),
-                fontsize=8,
-                color="C3",
-            )
+        label_ids(circled, 5)
     baseline = [d for d in on_wall if d["design_id"] == 0]
     if baseline:
         ax.scatter(
