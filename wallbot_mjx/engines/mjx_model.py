@@ -1,11 +1,15 @@
-"""Design -> mjx.Model on device: the numbers `spec.build_spec` writes and the compiler derives, in JAX.
+"""Design -> model fields: the numbers `spec.build_spec` writes and the compiler derives, for either engine.
 
-Every design shares the baseline's topology, so one compiled model (the template) holds
-everything that is not a number of the design: ids, types, addresses, the static numpy
-fields. `model_fields` overwrites the traced fields that depend on the design, first those
-the spec sets (positions, sizes, masses, gains, limits), then those MuJoCo's compiler derives
-from them (mj_setConst: subtree masses, inverse weights and M0 at qpos0, bounding radii).
-`model_batch` vmaps it, so ten thousand designs cost one compile and no host work each.
+Every design of one topology (spec.topology) shares one compiled model (the template): ids,
+types, addresses, every number that is not the design's. `assignments` lists the fields
+that depend on the design, as the compiler stores them (positions, sizes, masses, gains,
+limits), from the same per-part functions build_spec reads (spec.torso, spec.legs, ...): one
+source of each number. The MJX engine writes them into its mjx.Model on device
+(`model_fields`, then `_derived`: what MuJoCo's compiler derives from them at mj_setConst:
+subtree masses, inverse weights and M0 at qpos0, bounding radii), vmapped over designs by
+`model_batch`, so ten thousand designs cost one compile and no host work each. The MuJoCo C
+engine gets the same values for a batch of designs (`BatchAssignments`) and expands them into
+its mujoco.batch.Batch, whose set_const derives the rest.
 
 Left at the template's: stat.meansize, stat.extent and stat.center (MJX reads none of them;
 MuJoCo uses them for rendering scale), and geom_rbound_hfield (mjx_private), used by height
@@ -14,6 +18,8 @@ fields alone and static, so that every design keeps one compiled function.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import jax
 import jax.numpy as jnp
 import mujoco
@@ -21,9 +27,17 @@ import numpy as np
 from mujoco import mjx
 
 from wallbot_mjx.engines import mjx_private
-from wallbot_mjx.robot import ik, mass, spec
+from wallbot_mjx.robot import ik, spec
 from wallbot_mjx.robot.design import Params
 from wallbot_mjx.robot.spec import Index
+
+
+class Assignment(NamedTuple):
+    """One design-dependent part of a model field: model.<field>[rows] = values."""
+
+    field: str  # an MjModel / mjx.Model array field
+    rows: tuple  # a static index into it
+    values: jnp.ndarray  # shaped as field[rows]
 
 
 def model_batch(template: mjx.Model, idx: Index, params: Params) -> mjx.Model:
@@ -33,79 +47,99 @@ def model_batch(template: mjx.Model, idx: Index, params: Params) -> mjx.Model:
 
 def model_fields(template: mjx.Model, idx: Index, p: Params) -> mjx.Model:
     """The model of one design (p with scalar leaves): `template` with every design-dependent field set."""
-    return _derived(_spec_fields(template, p, idx))
+    fields = {}
+    for a in assignments(template, idx, p):
+        fields[a.field] = fields.get(a.field, getattr(template, a.field)).at[a.rows].set(a.values)
+    return _derived(template.replace(**fields))
 
 
-def _vec(x, y, z) -> jnp.ndarray:
-    """(3,) from scalars, some of them Python zeros."""
-    return jnp.stack(jnp.broadcast_arrays(x, y, z))
+class BatchAssignments:
+    """`assignments` of batches of designs on one MuJoCo C template m, in one jitted call a batch:
+    called with params (leaves (n,)), the assignments with float64 values (n, *field[rows].shape)."""
+
+    def __init__(self, m: mujoco.MjModel, idx: Index):
+        self._layout: list[tuple[str, tuple]] = []
+
+        def values(p: Params) -> list[jnp.ndarray]:
+            found = assignments(m, idx, p)
+            self._layout = [(a.field, a.rows) for a in found]  # static: recorded while tracing
+            return [a.values for a in found]
+
+        self._values = jax.jit(jax.vmap(values))
+
+    def __call__(self, params: Params) -> list[Assignment]:
+        values = self._values(params)
+        return [Assignment(field, rows, np.asarray(v, np.float64)) for (field, rows), v in zip(self._layout, values)]
 
 
-def _spec_fields(m: mjx.Model, p: Params, ids: Index) -> mjx.Model:
-    """The fields `spec.build_spec` sets (the spec's numbers as the compiler stores them)."""
-    lengths = [getattr(p, n) for n in mass.LINKS]
-    h, r = p.cup_height_m, p.cup_diameter_m / 2
-    leg_bodies = np.append(ids.link_bodies, ids.cup_bodies[:, None], axis=1)  # (4, 5): link1..link4, cup
+def _vec(*xs) -> jnp.ndarray:
+    """(k,) from scalars, some of them Python zeros."""
+    return jnp.stack(jnp.broadcast_arrays(*xs))
 
-    body_pos = m.body_pos.at[ids.torso_body].set(_vec(0, 0, p.standoff_m))
-    body_pos = body_pos.at[ids.link_bodies[:, 0]].set(jnp.stack([ik.hip_position(p, leg) for leg in range(ik.N_LEGS)]))
-    for j, length in enumerate(lengths):  # each link's child (the next link, or the cup) sits at its tip
-        body_pos = body_pos.at[leg_bodies[:, j + 1]].set(_vec(length, 0, 0))
-    body_pos = body_pos.at[ids.seal_bodies].set(_vec(0, 0, -h + spec.SEAL_RADIUS_M))
-    # The cup hangs level when link a4 is at the approach angle k.
-    body_quat = m.body_quat.at[ids.cup_bodies].set(spec.cup_mount_quat(p))
 
+def assignments(m, idx: Index, p: Params) -> list[Assignment]:
+    """The fields `spec.build_spec` sets, as the compiler stores them, in a model `m` (mjx.Model or
+    MjModel) of the design's topology; later assignments of a field win over earlier ones."""
+    out = []
+
+    def put(field: str, rows, values) -> None:
+        rows = rows if isinstance(rows, tuple) else (rows,)
+        shape = np.zeros(np.shape(getattr(m, field)), bool)[rows].shape
+        out.append(Assignment(field, rows, jnp.broadcast_to(jnp.asarray(values), shape)))
+
+    torso, legs, cup, servos = spec.torso(p), spec.legs(p), spec.cup(p), spec.servos(p)
+    leg_bodies = np.append(idx.link_bodies, idx.cup_bodies[:, None], axis=1)  # (4, 5): link1..link4, cup
+
+    put("body_pos", idx.torso_body, _vec(*torso.pos))
+    put("body_pos", idx.link_bodies[:, 0], jnp.stack(legs.hips))
+    for j, length in enumerate(legs.lengths):  # each link's child (the next link, or the cup) sits at its tip
+        put("body_pos", leg_bodies[:, j + 1], _vec(length, 0, 0))
+    put("body_pos", idx.seal_bodies, _vec(*cup.seal))
+    put("body_quat", idx.cup_bodies, legs.cup_quat)
     # Inertias are diagonal in the body frame (mass.py), so body_iquat stays the identity; the
     # seal body is massless (the cup carries the assembly).
-    parts = [(ids.torso_body, mass.torso(p))] + [(leg_bodies[:, j], body) for j, body in enumerate(mass.leg_links(p))]
-    body_mass, body_ipos, body_inertia = m.body_mass, m.body_ipos, m.body_inertia
-    for bodies, body in parts:
-        body_mass = body_mass.at[bodies].set(body.mass)
-        body_ipos = body_ipos.at[bodies].set(body.com)
-        body_inertia = body_inertia.at[bodies].set(body.inertia)
+    for bodies, inertial in [(idx.torso_body, torso.inertial), *zip(leg_bodies.T, legs.inertials)]:
+        put("body_mass", bodies, inertial.mass)
+        put("body_ipos", bodies, inertial.com)
+        put("body_inertia", bodies, inertial.inertia)
 
-    # Capsules from (0,0,0) to (L,0,0): half-length L/2 at the midpoint; the cylinder's
-    # face is the cup face, h below the joint.
-    geom_size = m.geom_size.at[ids.torso_geom].set(_vec(p.body_width_m, p.body_length_m, p.body_thickness_m) / 2)
-    geom_pos = m.geom_pos
-    for j, length in enumerate(lengths):
-        geom_size = geom_size.at[ids.link_geoms[:, j]].set(_vec(p.link_width_m / 2, length / 2, 0))
-        geom_pos = geom_pos.at[ids.link_geoms[:, j]].set(_vec(length / 2, 0, 0))
-    geom_size = geom_size.at[ids.cup_geoms].set(_vec(r, h / 2, 0))
-    geom_pos = geom_pos.at[ids.cup_geoms].set(_vec(0, 0, -h / 2))
-    site_pos = m.site_pos.at[ids.cup_sites].set(_vec(0, 0, -h))
+    # Capsules from (0,0,0) to (L,0,0): half-length L/2 at the midpoint.
+    put("geom_size", idx.torso_geom, _vec(*torso.half_size))
+    for j, length in enumerate(legs.lengths):
+        put("geom_size", idx.link_geoms[:, j], _vec(legs.link_radius, length / 2, 0))
+        put("geom_pos", idx.link_geoms[:, j], _vec(length / 2, 0, 0))
+    put("geom_size", idx.cup_geoms, _vec(cup.radius, cup.half_height, 0))
+    put("geom_pos", idx.cup_geoms, _vec(*cup.centre))
+    put("site_pos", idx.cup_sites, _vec(*cup.face))
+    if idx.obstacle_geom >= 0:
+        box = spec.obstacle_box(p)
+        put("geom_size", idx.obstacle_geom, _vec(*box.size))
+        put("geom_pos", idx.obstacle_geom, _vec(*box.pos))
+        put("geom_quat", idx.obstacle_geom, box.quat)
 
-    # The wall and every geom paired with it carry the design's sliding friction.
-    touching = np.unique(np.concatenate([m.pair_geom1, m.pair_geom2]))
-    geom_friction = m.geom_friction.at[touching, 0].set(p.friction)
-    pair_friction = m.pair_friction.at[:, :2].set(p.friction)
+    # The wall, what stands on it, and every geom paired with them carry the design's sliding friction.
+    obstacle = np.array([idx.obstacle_geom] if idx.obstacle_geom >= 0 else [], int)
+    touching = np.unique(np.concatenate([m.pair_geom1, m.pair_geom2, obstacle]))
+    put("geom_friction", (touching, 0), p.friction)
+    put("pair_friction", (slice(None), slice(0, 2)), p.friction)
 
-    limits = spec.servo_limits(p)  # (4, 4, 2)
-    dofs = ids.leg_dof
-    stall = p.servo_stall_torque_nm
-    servos = ids.servo_actuators.reshape(ik.N_LEGS, -1)
-    kp = p.servo_kp_nm_rad
+    servo_rows = idx.servo_actuators.reshape(ik.N_LEGS, -1)
+    put("jnt_range", idx.servo_joints, servos.limits)
+    put("dof_damping", idx.leg_dof, servos.damping)
+    put("dof_armature", idx.leg_dof, servos.armature)
+    put("actuator_ctrlrange", servo_rows, servos.limits)
+    put("actuator_forcerange", servo_rows, jnp.stack([-servos.stall, servos.stall]))
+    put("actuator_gainprm", (servo_rows, 0), servos.kp)
+    put("actuator_biasprm", (servo_rows, 1), -servos.kp)
+    if (idx.suction_actuators >= 0).all():
+        put("actuator_gainprm", (idx.suction_actuators, 0), spec.suction_gain(p))
 
-    # MuJoCo puts a free joint's qpos0 and spring reference at its body's pose.
-    qpos0, qpos_spring = m.qpos0, m.qpos_spring
-    for jnt in np.flatnonzero(m.jnt_type == mujoco.mjtJoint.mjJNT_FREE):
-        adr, body = m.jnt_qposadr[jnt], m.jnt_bodyid[jnt]
-        pose = jnp.concatenate([body_pos[body], body_quat[body]])
-        qpos0, qpos_spring = qpos0.at[adr:adr + 7].set(pose), qpos_spring.at[adr:adr + 7].set(pose)
-
-    return m.replace(
-        body_pos=body_pos, body_quat=body_quat, body_mass=body_mass, body_ipos=body_ipos,
-        body_inertia=body_inertia, geom_size=geom_size, geom_pos=geom_pos, site_pos=site_pos,
-        geom_friction=geom_friction, pair_friction=pair_friction,
-        jnt_range=m.jnt_range.at[ids.servo_joints].set(limits),
-        dof_damping=m.dof_damping.at[dofs].set(spec.servo_damping(p)),
-        dof_armature=m.dof_armature.at[dofs].set(p.servo_armature_kg_m2),
-        actuator_ctrlrange=m.actuator_ctrlrange.at[servos].set(limits),
-        actuator_forcerange=m.actuator_forcerange.at[servos].set(jnp.stack([-stall, stall])),
-        actuator_gainprm=m.actuator_gainprm.at[servos, 0].set(kp),
-        actuator_biasprm=m.actuator_biasprm.at[servos, 1].set(-kp),
-        qpos0=qpos0, qpos_spring=qpos_spring,
-    )
+    # MuJoCo puts a free joint's qpos0 and spring reference at its body's pose (the body's own
+    # orientation is the identity for every design).
+    adr = int(m.jnt_qposadr[m.body_jntadr[idx.torso_body]])
+    put("qpos0", slice(adr, adr + 3), _vec(*torso.pos))
+    put("qpos_spring", slice(adr, adr + 3), _vec(*torso.pos))
+    return out
 
 
 def _derived(m: mjx.Model) -> mjx.Model:

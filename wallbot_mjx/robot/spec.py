@@ -1,7 +1,11 @@
 """The robot as a `mujoco.MjSpec`: a wall plane, a free body, four legs of M1-M4 and a cup.
 
-One topology for every design: only numbers (lengths, masses, gains, limits) change
-between designs, which keeps every design on one compiled MJX function.
+One topology for every design on a flat wall (an obstacle adds its box: `topology`): only
+numbers (lengths, masses, gains, limits) change between designs, which keeps every design on
+one compiled MJX function and one MuJoCo C template. The numbers come from the per-part
+functions (`torso`, `legs`, `cup`, `servos`, `suction_gain`, `obstacle_box`): `build_spec`
+writes them into a spec in named steps (options, wall, body, legs, pairs, actuators), the
+field builder (engines/mjx_model.py) straight into compiled models of either engine.
 """
 
 from __future__ import annotations
@@ -29,6 +33,9 @@ CUP_ARMATURE = 1e-4  # the light passive cup joint: stable at TIMESTEP_S, less c
 # cup creep at a speed proportional to that time constant; at 2 steps the baseline hanging
 # on a vertical wall creeps < 0.2 mm/s (MuJoCo C, 3.17) instead of ~0.8 mm/s at the default.
 FRICTION_SOLREF = (2 * TIMESTEP_S, 1.0)
+ROLLING_FRICTION = (0.005, 0.0001)  # MuJoCo's default torsional and rolling friction
+WALL_HALF_SIZE_M = 1.5  # the wall plane's; an obstacle's box runs across all of it
+CRACK_DRAWING_M = 1e-4  # a crack is drawn as a box this thin on the wall
 
 
 class Index(NamedTuple):
@@ -49,14 +56,116 @@ class Index(NamedTuple):
     leg_dof: np.ndarray  # (4, 4) their dof addresses
     cup_qpos: np.ndarray  # (4,) first qpos address of each cup's ball joint
     servo_actuators: np.ndarray  # (16,) leg-major, M1..M4 per leg
+    suction_actuators: np.ndarray  # (4,) the native adhesion actuators; -1 in a model without them
+    obstacle_geom: int  # the obstacle's box; -1 on a flat wall
 
 
 def name(leg: int, part: str) -> str:
     return f"leg{leg}_{part}"
 
 
+def topology(design: Design) -> str:
+    """What the design's scene holds beyond the robot and the wall plane, the one thing numbers cannot
+    change: "flat" (nothing), "raised" (a step's or ridge's box, touched through contact pairs) or
+    "crack" (a box drawn on the wall, touched by nothing)."""
+    return {"none": "flat", "crack": "crack"}.get(design.obstacle, "raised")
+
+
+# The model's numbers, part by part: pure functions of Params, read by build_spec below (host
+# floats) and by the field builder (engines/mjx_model.py, traced), so each number has one source.
+
+
+class Torso(NamedTuple):
+    """The body, level at its stand-off: its pose, mass and plate."""
+
+    pos: tuple  # (3,)
+    inertial: mass.Inertial
+    half_size: tuple  # (3,) of the plate
+
+
+class Legs(NamedTuple):
+    """Every leg's chain of links (the same on each leg but for its hip)."""
+
+    hips: list  # 4 x (3,) each leg's M1 axis in the body frame
+    lengths: list  # a1..a4: each link's child body sits at its tip, along its x
+    inertials: tuple  # mass.Inertial of link1..link4, then of the cup assembly
+    link_radius: jnp.ndarray  # of the link capsules
+    cup_quat: jnp.ndarray  # (4,) the cup's frame in link a4's
+
+
+class Cup(NamedTuple):
+    """A cup below its ball joint: a cylinder, its face, and the seal body just above the face."""
+
+    radius: jnp.ndarray
+    half_height: jnp.ndarray
+    centre: tuple  # (3,) of the cylinder
+    face: tuple  # (3,) the cup face centre (a site)
+    seal: tuple  # (3,) the seal body, where the suction acts
+
+
+class Servos(NamedTuple):
+    """The 16 position servos: joint and control ranges, back-EMF damping, rotor, gain, stall torque."""
+
+    limits: jnp.ndarray  # (4, 4, 2)
+    damping: jnp.ndarray
+    armature: jnp.ndarray
+    kp: jnp.ndarray
+    stall: jnp.ndarray
+
+
+class Box(NamedTuple):
+    """The obstacle's box on the wall (terrain.py): half-sizes, centre, orientation."""
+
+    size: tuple  # (3,)
+    pos: tuple  # (3,)
+    quat: jnp.ndarray  # (4,)
+
+
+def torso(p: Params) -> Torso:
+    return Torso((0.0, 0.0, p.standoff_m), mass.torso(p),
+                 (p.body_width_m / 2, p.body_length_m / 2, p.body_thickness_m / 2))
+
+
+def legs(p: Params) -> Legs:
+    return Legs([ik.hip_position(p, leg) for leg in range(ik.N_LEGS)], [getattr(p, n) for n in mass.LINKS],
+                mass.leg_links(p), p.link_width_m / 2, cup_mount_quat(p))
+
+
+def cup(p: Params) -> Cup:
+    h = p.cup_height_m
+    return Cup(p.cup_diameter_m / 2, h / 2, (0.0, 0.0, -h / 2), (0.0, 0.0, -h), (0.0, 0.0, -h + SEAL_RADIUS_M))
+
+
+def servos(p: Params) -> Servos:
+    return Servos(servo_limits(p), servo_damping(p), p.servo_armature_kg_m2, p.servo_kp_nm_rad,
+                  p.servo_stall_torque_nm)
+
+
+def suction_gain(p: Params) -> jnp.ndarray:
+    """The native adhesion actuator's gain: the cup's holding force at full vacuum."""
+    return adhesion.cup_force_n(p)
+
+
+def obstacle_box(p: Params) -> Box:
+    """The band across the path (terrain.edges) turned to the heading; a crack's drawing sits just on the wall."""
+    near, far = terrain.edges(p)
+    direction = terrain.heading_direction(p)
+    depth = jnp.where(p.obstacle_kind == terrain.CRACK, CRACK_DRAWING_M, p.obstacle_height_m)
+    middle = (near + far) / 2
+    half_turn = -jnp.radians(p.heading_deg) / 2  # about the wall normal, to the heading
+    return Box((WALL_HALF_SIZE_M, (far - near) / 2, depth / 2), (direction[0] * middle, direction[1] * middle, depth / 2),
+               jnp.stack([jnp.cos(half_turn), 0.0 * half_turn, 0.0 * half_turn, jnp.sin(half_turn)]))
+
+
 def _host(p: Params) -> Params:
     return jax.tree.map(lambda x: np.asarray(x, np.float64), p)
+
+
+def _floats(values) -> np.ndarray:
+    """A part's numbers (a tuple of scalars, or an array) as the float64 array a spec attribute takes."""
+    if isinstance(values, tuple):
+        return np.array([float(v) for v in values])
+    return np.asarray(values, np.float64)
 
 
 def _set_inertial(body, inertial: mass.Inertial):
@@ -67,12 +176,23 @@ def _set_inertial(body, inertial: mass.Inertial):
 
 
 def build_spec(design: Design, inclination_deg: float = 90.0, native_adhesion: bool = False) -> mujoco.MjSpec:
-    """The MjSpec of `design` at `inclination_deg`.
+    """The MjSpec of `design` at `inclination_deg`, in named steps: options, wall, body, legs, pairs, actuators.
 
     native_adhesion adds one MuJoCo adhesion actuator per cup (after the 16 servos), for
     MuJoCo C; the MJX rollout applies the same force itself (adhesion.py).
     """
     p = _host(Params.from_designs(design))
+    spec = _options(inclination_deg)
+    walls = _wall(spec, design, p)
+    body = _body(spec, p)
+    _legs(spec, body, p)
+    _pairs(spec, walls, p)
+    _actuators(spec, p, native_adhesion)
+    return spec
+
+
+def _options(inclination_deg: float) -> mujoco.MjSpec:
+    """An empty spec with the compiler settings and the physics options every design shares."""
     spec = mujoco.MjSpec()
     spec.modelname = "wallbot"
     spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
@@ -87,67 +207,103 @@ def build_spec(design: Design, inclination_deg: float = 90.0, native_adhesion: b
     opt.iterations = 10
     opt.ls_iterations = 10
     opt.gravity = np.asarray(gravity(inclination_deg), np.float64)
+    return spec
 
-    friction = [float(p.friction), 0.005, 0.0001]
+
+def _friction(p: Params) -> list[float]:
+    """A geom's (sliding, torsional, rolling) friction where the robot meets the wall."""
+    return [float(p.friction), *ROLLING_FRICTION]
+
+
+def _wall(spec: mujoco.MjSpec, design: Design, p: Params) -> list[str]:
+    """The wall plane and the obstacle across the path: a step or a ridge the robot's cups and body plate
+    touch, or a crack drawn on the wall (no contact: fold.sealed_on_wall keeps cups from sealing over it).
+    Returns the names of the geoms the robot touches, for their contact pairs."""
     spec.worldbody.add_geom(
-        name="wall", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[1.5, 1.5, 0.01],
-        contype=0, conaffinity=0, friction=friction, rgba=[0.75, 0.75, 0.72, 1])
-    walls = ["wall"] + _add_obstacle(spec, design, p, friction)
+        name="wall", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[WALL_HALF_SIZE_M, WALL_HALF_SIZE_M, 0.01],
+        contype=0, conaffinity=0, friction=_friction(p), rgba=[0.75, 0.75, 0.72, 1])
+    kind = topology(design)
+    if kind == "flat":
+        return ["wall"]
+    box = obstacle_box(p)
+    spec.worldbody.add_geom(
+        name="obstacle", type=mujoco.mjtGeom.mjGEOM_BOX, size=_floats(box.size), pos=_floats(box.pos),
+        quat=_floats(box.quat), contype=0, conaffinity=0, friction=_friction(p),
+        rgba=[0.62, 0.6, 0.56, 1] if kind == "raised" else [0.1, 0.1, 0.1, 1])
+    return ["wall", "obstacle"] if kind == "raised" else ["wall"]
 
-    torso = spec.worldbody.add_body(name="torso", pos=[0, 0, float(p.standoff_m)])
-    torso.add_freejoint(name="root")
-    _set_inertial(torso, mass.torso(p))
-    torso.add_geom(name="torso_plate", type=mujoco.mjtGeom.mjGEOM_BOX,
-                   size=[p.body_width_m / 2, p.body_length_m / 2, p.body_thickness_m / 2],
-                   contype=0, conaffinity=0, friction=friction, rgba=[0.6, 0.62, 0.66, 1])
-    torso.add_site(name="torso_centre")
 
-    links = mass.leg_links(p)
-    stall = float(p.servo_stall_torque_nm)
-    limits = np.asarray(servo_limits(p), np.float64)
+def _body(spec: mujoco.MjSpec, p: Params) -> mujoco.MjsBody:
+    """The free-floating body and its plate."""
+    part = torso(p)
+    body = spec.worldbody.add_body(name="torso", pos=_floats(part.pos))
+    body.add_freejoint(name="root")
+    _set_inertial(body, part.inertial)
+    body.add_geom(name="torso_plate", type=mujoco.mjtGeom.mjGEOM_BOX, size=_floats(part.half_size),
+                  contype=0, conaffinity=0, friction=_friction(p), rgba=[0.6, 0.62, 0.66, 1])
+    body.add_site(name="torso_centre")
+    return body
+
+
+def _legs(spec: mujoco.MjSpec, torso_body: mujoco.MjsBody, p: Params) -> None:
+    """Four chains of hinges M1..M4 and capsule links, each ending in a cup on a passive ball joint."""
+    part, joints = legs(p), servos(p)
+    limits = np.asarray(joints.limits, np.float64)
     for leg in range(ik.N_LEGS):
-        parent = torso
-        pos = np.asarray(ik.hip_position(p, leg), np.float64)
-        quat = _quat_z(ik.LEG_YAWS[leg])
+        parent, pos, quat = torso_body, _floats(part.hips[leg]), _quat_z(ik.LEG_YAWS[leg])
         for j, joint in enumerate(JOINTS):
             body = parent.add_body(name=name(leg, f"link{j + 1}"), pos=pos, quat=quat)
-            _set_inertial(body, links[j])
+            _set_inertial(body, part.inertials[j])
             body.add_joint(
                 name=name(leg, joint), type=mujoco.mjtJoint.mjJNT_HINGE, axis=JOINT_AXES[j],
                 range=limits[leg, j], limited=mujoco.mjtLimited.mjLIMITED_TRUE,
-                damping=float(servo_damping(p)), armature=float(p.servo_armature_kg_m2))
-            length = float(getattr(p, mass.LINKS[j]))
+                damping=float(joints.damping), armature=float(joints.armature))
+            length = float(part.lengths[j])
             body.add_geom(name=name(leg, f"link{j + 1}"), type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                          fromto=[0, 0, 0, length, 0, 0], size=[float(p.link_width_m) / 2, 0, 0],
+                          fromto=[0, 0, 0, length, 0, 0], size=[float(part.link_radius), 0, 0],
                           contype=0, conaffinity=0, rgba=[0.7, 0.72, 0.78, 1])
             parent, pos, quat = body, [length, 0, 0], [1, 0, 0, 0]
         # The cup hangs level when link a4 is at the approach angle k.
-        cup = parent.add_body(name=name(leg, "cup"), pos=pos, quat=np.asarray(cup_mount_quat(p), np.float64))
-        _set_inertial(cup, links[4])
-        cup.add_joint(name=name(leg, "cup"), type=mujoco.mjtJoint.mjJNT_BALL,
-                      stiffness=components.constant("cups", "joint_stiffness_nm_rad"),
-                      damping=components.constant("cups", "joint_damping_nms_rad"), armature=CUP_ARMATURE)
-        h, r = float(p.cup_height_m), float(p.cup_diameter_m) / 2
-        cup.add_geom(name=name(leg, "cup"), type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[r, h / 2, 0],
-                     pos=[0, 0, -h / 2], contype=0, conaffinity=0, condim=3,
-                     friction=friction, margin=CUP_MARGIN_M, rgba=[0.15, 0.15, 0.18, 1])
-        cup.add_site(name=name(leg, "cup_face"), pos=[0, 0, -h])
-        # The vacuum's resultant acts at the face centre, not at the rim where the cylinder
-        # touches: suction pulls on a body of its own whose one contact sits there.
-        # Welded to the cup, massless: the cup body carries the assembly's inertia.
-        seal = cup.add_body(name=name(leg, "seal"), pos=[0, 0, -h + SEAL_RADIUS_M])
-        _set_inertial(seal, mass.Inertial(np.zeros(()), np.zeros(3), np.zeros(3)))
-        seal.add_geom(name=name(leg, "seal"), type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[SEAL_RADIUS_M, 0, 0],
-                      contype=0, conaffinity=0, condim=3, friction=friction, margin=CUP_MARGIN_M,
-                      rgba=[0.9, 0.3, 0.2, 1])
+        _cup(spec, parent.add_body(name=name(leg, "cup"), pos=pos, quat=_floats(part.cup_quat)), leg, part, p)
 
+
+def _cup(spec: mujoco.MjSpec, body: mujoco.MjsBody, leg: int, part: Legs, p: Params) -> None:
+    """A cup on its passive ball joint, its face site, and its seal body."""
+    shape = cup(p)
+    _set_inertial(body, part.inertials[4])
+    body.add_joint(name=name(leg, "cup"), type=mujoco.mjtJoint.mjJNT_BALL,
+                   stiffness=components.constant("cups", "joint_stiffness_nm_rad"),
+                   damping=components.constant("cups", "joint_damping_nms_rad"), armature=CUP_ARMATURE)
+    body.add_geom(name=name(leg, "cup"), type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                  size=[float(shape.radius), float(shape.half_height), 0], pos=_floats(shape.centre),
+                  contype=0, conaffinity=0, condim=3, friction=_friction(p), margin=CUP_MARGIN_M,
+                  rgba=[0.15, 0.15, 0.18, 1])
+    body.add_site(name=name(leg, "cup_face"), pos=_floats(shape.face))
+    # The vacuum's resultant acts at the face centre, not at the rim where the cylinder
+    # touches: suction pulls on a body of its own whose one contact sits there.
+    # Welded to the cup, massless: the cup body carries the assembly's inertia.
+    seal = body.add_body(name=name(leg, "seal"), pos=_floats(shape.seal))
+    _set_inertial(seal, mass.Inertial(np.zeros(()), np.zeros(3), np.zeros(3)))
+    seal.add_geom(name=name(leg, "seal"), type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[SEAL_RADIUS_M, 0, 0],
+                  contype=0, conaffinity=0, condim=3, friction=_friction(p), margin=CUP_MARGIN_M,
+                  rgba=[0.9, 0.3, 0.2, 1])
+
+
+def _pairs(spec: mujoco.MjSpec, walls: list[str], p: Params) -> None:
+    """The only contacts ever computed: each wall geom with the body plate, every cup and every seal."""
+    mu = float(p.friction)
     for wall in walls:
         for geom in ["torso_plate"] + [name(leg, part) for leg in range(ik.N_LEGS) for part in ("cup", "seal")]:
-            pair = spec.add_pair(geomname1=wall, geomname2=geom, condim=3, friction=[friction[0], friction[0], friction[1], friction[2], friction[2]],
+            pair = spec.add_pair(geomname1=wall, geomname2=geom, condim=3,
+                                 friction=[mu, mu, ROLLING_FRICTION[0], ROLLING_FRICTION[1], ROLLING_FRICTION[1]],
                                  margin=0.0 if geom == "torso_plate" else CUP_MARGIN_M)
             pair.solreffriction = FRICTION_SOLREF
 
-    kp = float(p.servo_kp_nm_rad)
+
+def _actuators(spec: mujoco.MjSpec, p: Params, native_adhesion: bool) -> None:
+    """A position servo on every hinge, leg-major; with native_adhesion, an adhesion actuator per seal body."""
+    joints = servos(p)
+    limits, kp, stall = np.asarray(joints.limits, np.float64), float(joints.kp), float(joints.stall)
     for leg in range(ik.N_LEGS):
         for j, joint in enumerate(JOINTS):
             act = spec.add_actuator(name=name(leg, joint), target=name(leg, joint),
@@ -158,32 +314,13 @@ def build_spec(design: Design, inclination_deg: float = 90.0, native_adhesion: b
             act.forcerange = [-stall, stall]
             act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
     if native_adhesion:
-        force = float(adhesion.cup_force_n(p))
+        force = float(suction_gain(p))
         for leg in range(ik.N_LEGS):
             act = spec.add_actuator(name=name(leg, "suction"), target=name(leg, "seal"),
                                     trntype=mujoco.mjtTrn.mjTRN_BODY)
             act.set_to_adhesion(gain=force)
             act.ctrlrange = [0, 1]
             act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
-    return spec
-
-
-def _add_obstacle(spec: mujoco.MjSpec, design: Design, p: Params, friction) -> list[str]:
-    """The obstacle across the path (terrain.py) as a box on the wall, turned to the heading: a step or
-    a ridge the robot's cups and body plate touch (the names returned, for their contact pairs), or a
-    crack drawn on the wall (no geometry: fold.sealed_on_wall keeps cups from sealing over it)."""
-    if design.obstacle == "none":
-        return []
-    near, far = (float(e) for e in terrain.edges(p))
-    direction = np.asarray(terrain.heading_direction(p), np.float64)
-    raised = design.obstacle != "crack"
-    depth = float(p.obstacle_height_m) if raised else 1e-4  # a crack's drawing sits just on the wall
-    spec.worldbody.add_geom(
-        name="obstacle", type=mujoco.mjtGeom.mjGEOM_BOX, size=[1.5, (far - near) / 2, depth / 2],
-        pos=[*(direction * (near + far) / 2), depth / 2], quat=_quat_z(-math.radians(design.heading_deg)),
-        contype=0, conaffinity=0, friction=friction,
-        rgba=[0.62, 0.6, 0.56, 1] if raised else [0.1, 0.1, 0.1, 1])
-    return ["obstacle"] if raised else []
 
 
 def mujoco_c_spec(design: Design, inclination_deg: float) -> mujoco.MjSpec:
@@ -224,6 +361,8 @@ def index(m: mujoco.MjModel) -> Index:
         leg_dof=m.jnt_dofadr[joints],
         cup_qpos=m.jnt_qposadr[ids(obj.mjOBJ_JOINT, ["cup"])[:, 0]],
         servo_actuators=ids(obj.mjOBJ_ACTUATOR, JOINTS).reshape(-1),
+        suction_actuators=ids(obj.mjOBJ_ACTUATOR, ["suction"])[:, 0],
+        obstacle_geom=mujoco.mj_name2id(m, obj.mjOBJ_GEOM, "obstacle"),
     )
 
 
