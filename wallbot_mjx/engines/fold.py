@@ -99,8 +99,7 @@ def sealed_on_wall(p: Params, faces, axis_normal_cos) -> jnp.ndarray:
     """adhesion.sealed on the design's wall (terrain.py): faces (4, 3) in the wall frame,
     axis_normal_cos (4,); the face's height is taken above the wall under it, and a lip seals
     only on a flat patch."""
-    s = terrain.along(p, faces[:, :2])
-    return adhesion.sealed(faces[:, 2] - terrain.height(p, s), axis_normal_cos) & terrain.flat(p, s)
+    return terrain.band(p).seals(faces, axis_normal_cos)
 
 
 def torso_yaw(quat) -> jnp.ndarray:

@@ -1,26 +1,37 @@
-"""The MuJoCo C engine (`mujoco.rollout`, a thread per core) and its recording bridge to the shared fold.
+"""The MuJoCo C engine (`mujoco.batch.Batch`, a thread per core) and its recording bridge to the shared fold.
 
 On a CPU, MuJoCo C steps this robot about ten times faster than MJX. Every design x
 inclination runs the export's physics (spec.mujoco_c_spec: native adhesion actuators,
 MuJoCo's own solver budget; the start pose of `start`) with the gait precomputed
-(open_loop.py; all cups held for cfg.hold), one rollout thread per core, and the MJX
-rollout's closed-loop vacuum: the seal judged from each cup's face and the vacuum stepped
-from it every SEAL_STEPS steps (`closed_loop`).
-The metrics are the MJX ones: what each step leaves is recorded (`Recording`, from sensors
-or from mjData by `observe`), turned into fold.Observation rows (`observations`) and folded
-by the same fold.accumulate and fold.summarize (`recorded_metrics`). An export's replay
-(export/replay.py) goes through the same bridge.
+(open_loop.py, one batched call for a chunk of designs; all cups held for cfg.hold) and the
+MJX rollout's closed-loop vacuum (`closed_loop`).
 
-`mujoco.rollout` keeps the model fixed, so the let-go gravity ramp (gravity x s(t), s from
-0 to 1 over GRAVITY_RAMP_S) is applied as forces: the model keeps full gravity and every
-body gets -(1 - s) m g at its centre of mass through xfrc_applied, part of each step's
-controls. What `observe` reads from mjData comes from sensors on a copy of the model
-(they do not act on the physics) and from the recorded state.
+No design is compiled. The designs of one topology (spec.topology: a flat wall, a raised
+obstacle, a crack) share one compiled template (`template`); each run is a simulation of one
+Batch whose design-dependent fields are expanded per simulation (Batch.expand) and filled
+from the field builder the MJX engine reads too (mjx_model.assignments), with its climb
+angle's opt.gravity, and Batch.set_const derives the rest as the compiler does. Every field
+that differs between the compiled scenes of one topology is among them, obstacle boxes
+included (tests/test_engine_c.py), so no topology needs Batch.set_models: a run is its
+design's own compiled scene up to the builder's float32 rounding.
+
+The closed loop has no per-step Python: every SEAL_STEPS steps one Batch.rollout of every
+run records its sensors alone into a preallocated buffer, and the seals (terrain.Band.seals)
+and vacuums (adhesion.step_vacuum) of all runs are stepped in numpy from what they recorded;
+only foothold feedback (gait.command's IK) calls JAX there. The metrics are the MJX ones: the
+sensor rows (`Recording`) become fold.Observation rows (`observations`), folded by the same
+fold.accumulate and fold.summarize (`recorded_metrics`), vmapped over the runs. An export's
+replay (export/replay.py) goes through the same bridge, reading mjData by `observe`.
+
+The let-go gravity ramp (gravity x s(t), s from 0 to 1 over gait.GRAVITY_RAMP_S) is applied
+as forces: the model keeps full gravity and every body gets -(1 - s) m g at its centre of
+mass through xfrc_applied, part of each step's controls (`controls`) while the ramp lasts.
+A run that goes NaN, or whose MuJoCo warnings rise (Batch.rollout stops such a simulation),
+is recorded as not finite from then on: the fold counts it fallen, the sweep flags its row.
 """
 
 from __future__ import annotations
 
-import copy
 import functools
 import os
 from typing import Iterator, NamedTuple
@@ -29,20 +40,20 @@ import jax
 import jax.numpy as jnp
 import mujoco
 import numpy as np
-from mujoco import rollout as mj_rollout
+from mujoco import batch as mj_batch
 
-from wallbot_mjx.engines import fold
+from wallbot_mjx.engines import fold, mjx_model
 from wallbot_mjx.engines.fold import RunConfig
 from wallbot_mjx.engines.open_loop import OpenLoop, open_loop
-from wallbot_mjx.robot import adhesion, gait, ik, spec
+from wallbot_mjx.robot import adhesion, gait, ik, spec, terrain
 from wallbot_mjx.robot.design import Design, Params
 
-CONTROL_SPEC = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_XFRC_APPLIED
-STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS  # what mujoco.rollout records after each step
+CONTROL_SPEC = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_XFRC_APPLIED  # during the let-go ramp
 # The vacuum follows the seal every SEAL_STEPS steps (10 ms, the leak time constant of a lifted
-# lip): mujoco.rollout keeps its controls open loop, so the runs stop that often to update them.
+# lip): the rollout keeps its controls open loop, so the runs stop that often to update them.
 SEAL_STEPS = 5
-CHUNK_BYTES = 1 << 30  # rollout buffers (controls, states, sensors) of one batch of runs
+CHUNK_BYTES = 1 << 30  # what one chunk of runs holds: sensor rows, gait tables, the fold's inputs
+BYTES_PER_STEP = 1_200  # of one run: its sensor row and vacuum (float32), its share of the tables and the fold
 # MuJoCo's contact frame on the wall plane (world-fixed, unrotated), rows normal, tangent1,
 # tangent2: the frame of observe's efc rows. load_factor reads only the normal and
 # the tangential magnitude, so any wall-tangent basis gives the MJX metrics; this one also
@@ -52,18 +63,24 @@ WALL_FRAME = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])
 _OBJ, _SENS = mujoco.mjtObj, mujoco.mjtSensor
 _NETFORCE = 3  # contact sensor reduction: the net force of all matching contacts, world frame
 _CONTACT_PRM = [1 << int(mujoco.mjtConDataField.mjCONDATA_FORCE), _NETFORCE, 1]  # data, reduce, num
-BYTES_PER_STEP = 2_800  # of one run: controls, state and sensors in float64, observations in float32
 
 
 def _sensor_groups() -> list[tuple[str, list[tuple]]]:
     """(field, sensors) in the order `instrument` adds them; a sensor is (type, objtype, objname)."""
     legs = range(ik.N_LEGS)
-    cups = lambda kind, obj, part: [(kind, obj, spec.name(leg, part)) for leg in legs]  # noqa: E731
+
+    def cups(kind, obj, part):
+        return [(kind, obj, spec.name(leg, part)) for leg in legs]
+
+    def servos(kind, obj):  # leg-major, as Index.servo_actuators
+        return [(kind, obj, spec.name(leg, joint)) for leg in legs for joint in spec.JOINTS]
+
     return [
         ("torso_pos", [(_SENS.mjSENS_FRAMEPOS, _OBJ.mjOBJ_XBODY, "torso")]),
         ("torso_axis", [(_SENS.mjSENS_FRAMEZAXIS, _OBJ.mjOBJ_XBODY, "torso")]),
-        ("servo_force", [(_SENS.mjSENS_ACTUATORFRC, _OBJ.mjOBJ_ACTUATOR, spec.name(leg, joint))
-                         for leg in legs for joint in spec.JOINTS]),  # leg-major, as Index.servo_actuators
+        ("torso_quat", [(_SENS.mjSENS_FRAMEQUAT, _OBJ.mjOBJ_XBODY, "torso")]),
+        ("servo_force", servos(_SENS.mjSENS_ACTUATORFRC, _OBJ.mjOBJ_ACTUATOR)),
+        ("servo_speed", servos(_SENS.mjSENS_JOINTVEL, _OBJ.mjOBJ_JOINT)),
         ("faces", cups(_SENS.mjSENS_FRAMEPOS, _OBJ.mjOBJ_SITE, "cup_face")),
         ("face_axes", cups(_SENS.mjSENS_FRAMEZAXIS, _OBJ.mjOBJ_SITE, "cup_face")),
         # Each cup's subtree (cup and seal geoms) against the wall: the contacts observe sums.
@@ -99,29 +116,38 @@ def scene(design: Design, inclination_deg: float) -> mujoco.MjModel:
     return m
 
 
-def at_inclination(m: mujoco.MjModel, inclination_deg: float) -> mujoco.MjModel:
-    """A copy of a scene with the gravity of another climb angle (spec.gravity's float32)."""
-    m = copy.copy(m)
-    m.opt.gravity[:] = np.asarray(spec.gravity(inclination_deg), np.float64)
-    return m
+class Template(NamedTuple):
+    """The compiled scene every design of one topology runs on, with its fields' builder."""
+
+    model: mujoco.MjModel  # `scene` of the first design of the topology seen; its numbers are overwritten
+    idx: spec.Index
+    layout: dict[str, slice]  # sensor_layout
+    fields: mjx_model.BatchAssignments
+
+
+_TEMPLATES: dict = {}
+
+
+def template(design: Design) -> Template:
+    """The template of `design`'s topology, compiled once a process. Keyed also by spec.mujoco_c_spec
+    itself, so that a study that swaps it for a variant (benchmarks/lip_compliance.py) runs its variant."""
+    key = (spec.topology(design), spec.mujoco_c_spec)
+    if key not in _TEMPLATES:
+        m = scene(design, 90.0)
+        idx = spec.index(m)
+        _TEMPLATES[key] = Template(m, idx, sensor_layout(m), mjx_model.BatchAssignments(m, idx))
+    return _TEMPLATES[key]
 
 
 def start(m: mujoco.MjModel, servo: np.ndarray) -> mujoco.MjData:
     """The one start state of every MuJoCo C run (engine, replay, benchmark, and the export's
     `start` keyframe): qpos0 (the body at its stand-off, level; cups at rest) with the legs at
-    the gait's first servo targets `servo` (16,), after mj_forward."""
+    the gait's first servo targets `servo` (16,), after mj_forward. The engine's Batch does the
+    same for every run at once (`_start`)."""
     d = mujoco.MjData(m)
     d.qpos[spec.index(m).leg_qpos.reshape(-1)] = servo
     mujoco.mj_forward(m, d)
     return d
-
-
-def start_state(m: mujoco.MjModel, servo: np.ndarray) -> tuple[np.ndarray, tuple]:
-    """`start` as mujoco.rollout's STATE_SPEC vector, and its Recording row (observe)."""
-    d = start(m, servo)
-    state = np.empty(mujoco.mj_stateSize(m, STATE_SPEC))
-    mujoco.mj_getState(m, d, state, STATE_SPEC)
-    return state, observe(m, d, spec.index(m))
 
 
 def play(m: mujoco.MjModel, d: mujoco.MjData, ctrl, gravity_scale, gravity) -> Iterator[int]:
@@ -134,137 +160,245 @@ def play(m: mujoco.MjModel, d: mujoco.MjData, ctrl, gravity_scale, gravity) -> I
         yield i
 
 
-def controls(m: mujoco.MjModel, ctrl: np.ndarray, gravity_scale: np.ndarray) -> np.ndarray:
-    """(n, nu + 6 nbody) CONTROL_SPEC rows: ctrl (n, nu), then each body's xfrc_applied
-    -(1 - s) m g (force at the centre of mass, no torque) for gravity_scale s (n,)."""
-    weight = m.body_mass[:, None] * m.opt.gravity  # (nbody, 3)
-    xfrc = np.zeros((len(ctrl), m.nbody, 6))
-    xfrc[:, :, :3] = -(1.0 - np.asarray(gravity_scale, np.float64))[:, None, None] * weight
-    return np.concatenate([ctrl, xfrc.reshape(len(ctrl), -1)], axis=1)
+def controls(body_mass: np.ndarray, gravity: np.ndarray, ctrl: np.ndarray, gravity_scale: np.ndarray) -> np.ndarray:
+    """CONTROL_SPEC rows (..., n, nu + 6 nbody) of runs with body masses (..., nbody) under gravity (..., 3):
+    ctrl (..., n, nu), then each body's xfrc_applied -(1 - s) m g (force at the centre of mass, no
+    torque) for gravity_scale s (n,)."""
+    weight = body_mass[..., :, None] * gravity[..., None, :]  # (..., nbody, 3)
+    lift = -(1.0 - np.asarray(gravity_scale, np.float64))[:, None, None] * weight[..., None, :, :]
+    xfrc = np.concatenate([lift, np.zeros_like(lift)], axis=-1)  # (..., n, nbody, 6)
+    return np.concatenate([ctrl, xfrc.reshape(*xfrc.shape[:-2], -1)], axis=-1)
 
 
-def recording(m: mujoco.MjModel, first: tuple, state: np.ndarray, sensordata: np.ndarray) -> Recording:
-    """The Recording of one rollout: `first` (observe at the start), then
-    the STATE_SPEC rows (n, nstate) and sensor rows (n, nsensordata) after each step.
+class Recording(NamedTuple):
+    """What the runs leave behind, rows (..., n, ...): from sensors after each step (the engine's),
+    or from mjData at the start and after each step (`observe`, the replay's)."""
 
-    The sensors are evaluated inside each step, as observe reads mjData after it;
-    finite and servo_speed read the state after the step's integration, as it does."""
-    n, s, at = len(state), sensor_layout(m), mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_TIME)
-    qpos, qvel = state[:, at:at + m.nq], state[:, at + m.nq:at + m.nq + m.nv]
-    net = sensordata[:, s["cup_force"]].reshape(n, ik.N_LEGS, 3)
-    rows = Recording(
-        torso_pos=sensordata[:, s["torso_pos"]], torso_up=sensordata[:, s["torso_axis"]][:, 2],
-        finite=np.isfinite(qpos).all(axis=1), servo_force=sensordata[:, s["servo_force"]],
-        servo_speed=qvel[:, spec.index(m).leg_dof.reshape(-1)],
-        face_pos=sensordata[:, s["faces"]].reshape(n, ik.N_LEGS, 3),
-        axis_cos=sensordata[:, s["face_axes"]].reshape(n, ik.N_LEGS, 3)[..., 2],
-        # The sensor reports the cup's force on the wall; the wall's on the cup, in its frame.
-        cup_force=-net @ WALL_FRAME.T, torso_quat=qpos[:, 3:7])
-    return Recording(*(np.concatenate([np.asarray(a)[None], b]) for a, b in zip(first, rows)))
+    torso_pos: np.ndarray  # (n, 3)
+    torso_up: np.ndarray  # (n,) z of the body's normal
+    finite: np.ndarray  # (n,)
+    servo_force: np.ndarray  # (n, 16)
+    servo_speed: np.ndarray  # (n, 16)
+    face_pos: np.ndarray  # (n, 4, 3)
+    axis_cos: np.ndarray  # (n, 4) cup axis . wall normal
+    cup_force: np.ndarray  # (n, 4, 3) contact-frame force summed over each cup's contacts
+    torso_quat: np.ndarray  # (n, 4) the body's orientation (its free joint's quaternion)
 
 
-def roll(runner: mj_rollout.Rollout, models: list[mujoco.MjModel], states: np.ndarray, control: np.ndarray,
-         datas: list[mujoco.MjData]) -> tuple[np.ndarray, np.ndarray]:
-    """mujoco.rollout of runs (B,) from STATE_SPEC states (B, nstate) under CONTROL_SPEC rows
-    (B, n, ncontrol): (states (B, n, nstate), sensordata (B, n, nsensordata)) after each step."""
-    return runner.rollout(models, datas, states, control, control_spec=CONTROL_SPEC, nstep=control.shape[1])
+def recording(layout: dict[str, slice], sensordata: np.ndarray, finite: np.ndarray) -> Recording:
+    """The Recording of sensor rows (..., n, nsensordata) of `instrument`'s sensors; finite (..., n).
+
+    The sensors are evaluated inside each step, as observe reads mjData after it."""
+    lead = sensordata.shape[:-1]
+    group = lambda field, *shape: sensordata[..., layout[field]].reshape(*lead, *shape)  # noqa: E731
+    # The sensor reports the cup's force on the wall; the wall's on the cup, in its frame.
+    return Recording(
+        torso_pos=group("torso_pos", 3), torso_up=group("torso_axis", 3)[..., 2], finite=finite,
+        servo_force=group("servo_force", -1), servo_speed=group("servo_speed", -1),
+        face_pos=group("faces", ik.N_LEGS, 3), axis_cos=group("face_axes", ik.N_LEGS, 3)[..., 2],
+        cup_force=-group("cup_force", ik.N_LEGS, 3) @ WALL_FRAME.T, torso_quat=group("torso_quat", 4))
+
+
+def observe(m: mujoco.MjModel, d: mujoco.MjData, idx: spec.Index) -> Recording:
+    """One Recording row, as mjx_rollout.step reads it from mjx.Data."""
+    con = d.contact
+    active = con.dist < con.includemargin
+    rows = d.efc_force[con.efc_address[:, None] + np.arange(3)] if d.ncon else np.zeros((0, 3))
+    cup_force = np.zeros((ik.N_LEGS, 3))
+    for leg in range(ik.N_LEGS):
+        mine = np.isin(con.geom, [idx.cup_geoms[leg], idx.seal_geoms[leg]]).any(axis=1) & active
+        cup_force[leg] = rows[mine].sum(axis=0)
+    return Recording(
+        torso_pos=d.xpos[idx.torso_body].copy(), torso_up=d.xmat[idx.torso_body][8], finite=np.isfinite(d.qpos).all(),
+        servo_force=d.actuator_force[idx.servo_actuators].copy(), servo_speed=d.qvel[idx.leg_dof.reshape(-1)].copy(),
+        face_pos=d.site_xpos[idx.cup_sites].copy(), axis_cos=d.site_xmat[idx.cup_sites][:, 8].copy(),
+        cup_force=cup_force, torso_quat=d.qpos[3:7].copy())
+
+
+def observations(p: Params, table: OpenLoop, rec: Recording, vacuum: np.ndarray | None = None
+                 ) -> tuple[np.ndarray, fold.Observation]:
+    """What recorded_metrics reads: the cup faces at the start (..., 4, 3) and one Observation per
+    step (leaves (..., n, ...)), in the rollout's float32, of runs with leading axes (...): p's
+    leaves (...), the table's rows (..., n, ...), rec's (..., n + 1, ...) (the start, then after each
+    step). vacuum (..., n + 1, 4): the cups' vacuum during each step and after the last; by
+    default the table's (open loop, as gait.csv plays it; one run)."""
+    if vacuum is None:
+        last = adhesion.update_vacuum(p, table.vacuum[-1], table.valve_open[-1], table.valve_open[-1], spec.TIMESTEP_S)
+        vacuum = np.concatenate([table.vacuum, np.asarray(last)[None]])
+    at = (slice(None),) * (rec.finite.ndim - 1)  # the runs' axes, then the time axis
+    # The rollout applies the vacuum of the step's start and judges holding by the one after it.
+    now = Recording(*(x[(*at, slice(1, None))] for x in rec))  # after each step
+    force = np.asarray(adhesion.cup_force_n(p))[..., None, None]
+    steps = fold.Observation(
+        t=np.broadcast_to(table.time_s, now.finite.shape), torso_pos=now.torso_pos, torso_up=now.torso_up,
+        torso_yaw=np.asarray(fold.torso_yaw(now.torso_quat)), finite=now.finite, servo_force=now.servo_force,
+        servo_speed=now.servo_speed, faces=now.face_pos, axis_cos=now.axis_cos, cup_force=now.cup_force,
+        applied=vacuum[(*at, slice(None, -1))] * force, vacuum=vacuum[(*at, slice(1, None))],
+        valve_open=table.valve_open, loaded=table.loaded, body_xy=table.body_xy, reachable=table.reachable)
+    as_rollout = lambda x: np.asarray(x, np.float32 if np.asarray(x).dtype.kind == "f" else None)  # noqa: E731
+    return as_rollout(rec.face_pos[(*at, 0)]), jax.tree.map(as_rollout, steps)
+
+
+@functools.partial(jax.jit, static_argnums=1)
+def recorded_metrics(p: Params, cfg: RunConfig, faces, steps: fold.Observation) -> dict:
+    """fold.summarize of one run from observations(): the same fold.accumulate as the MJX rollout."""
+    first = fold.initial_accumulator(faces, jnp.ones(ik.N_LEGS, bool))
+    acc = jax.lax.scan(lambda acc, obs: (fold.accumulate(p, cfg, acc, obs)[0], None), first, steps)[0]
+    return fold.summarize(p, acc, *fold.window(p, cfg))
 
 
 @functools.cache
 def _metrics_batch(cfg: RunConfig):
-    """jit of (params (B,), start faces (B, 4, 3), observations (B, n, ...)) -> metrics (B,)."""
+    """jit of (params (R,), start faces (R, 4, 3), observations (R, n, ...)) -> metrics (R,)."""
     return jax.jit(jax.vmap(lambda p, faces, steps: recorded_metrics(p, cfg, faces, steps)))
 
 
 def _pad(tree, size: int):
-    """Leaves (B, ...) -> (size, ...), repeating the last row: one metrics compile per chunk shape."""
-    return jax.tree.map(lambda x: np.concatenate([x, np.repeat(x[-1:], size - len(x), axis=0)]), tree)
+    """Leaves (B, ...) -> (size, ...), repeating the last row: one compile per chunk shape."""
+    def pad(x):
+        return x if len(x) == size else np.concatenate([x, np.repeat(x[-1:], size - len(x), axis=0)])
+
+    return jax.tree.map(pad, tree)
 
 
-def simulate_batch(designs: list[Design], inclinations_deg, cfg: RunConfig = RunConfig(),
-                   threads: int | None = None):
+def simulate_batch(designs: list[Design], inclinations_deg, cfg: RunConfig = RunConfig(), *,
+                   threads: int | None = None, devices=None):
     """The engine: every design at every inclination on `threads` (default: every core this process
-    may run on, so that sweeps run side by side under taskset each get their own): (metrics dict of
-    numpy arrays (n_designs, n_inclinations), None); no trace rows (cfg.trace_every is ignored)."""
+    may run on, so that sweeps run side by side under taskset each get their own; `devices` is the
+    MJX engines' and not read): (metrics dict of numpy arrays (n_designs, n_inclinations), None);
+    no trace rows (cfg.trace_every is ignored). Bit-identical from run to run and at any thread count."""
     designs = list(designs)
     angles = np.asarray(inclinations_deg, np.float32).reshape(-1)  # as simulate_batch passes them
-    # A chunk's runs share their MjData, so their models one layout: an obstacle adds geometry.
-    by_obstacle = {}
+    by_topology = {}
     for d in dict.fromkeys(designs):  # the sweep pads a batch with copies
-        by_obstacle.setdefault(d.obstacle, []).append(d)
-    unique = [d for group in by_obstacle.values() for d in group]
-    chunk = max(1, min(len(unique), CHUNK_BYTES // (len(angles) * cfg.n_steps * BYTES_PER_STEP)))
-    with mj_rollout.Rollout(nthread=threads or len(os.sched_getaffinity(0))) as runner:
-        parts = [_chunk(runner, group[i:i + chunk], angles, cfg, chunk)
-                 for group in by_obstacle.values() for i in range(0, len(group), chunk)]
+        by_topology.setdefault(spec.topology(d), []).append(d)
+    unique = [d for group in by_topology.values() for d in group]
+    # Chunks of one size (the batch's, copies included): a sweep's chunks share their compiles.
+    chunk = max(1, min(len(designs), CHUNK_BYTES // (len(angles) * cfg.n_steps * BYTES_PER_STEP)))
+    threads = threads or len(os.sched_getaffinity(0))
+    parts = [_chunk(group[i:i + chunk], angles, cfg, threads, chunk)
+             for group in by_topology.values() for i in range(0, len(group), chunk)]
     position = {d: i for i, d in enumerate(unique)}
     rows = np.array([position[d] for d in designs], int)
     return {k: np.concatenate([part[k] for part in parts])[rows] for k in parts[0]}, None
 
 
-def _chunk(runner: mj_rollout.Rollout, designs: list[Design], angles: np.ndarray, cfg: RunConfig, size: int) -> dict:
-    """Metrics (n_designs, n_angles) of designs at angles (k,), their metrics in a batch padded
-    to `size` designs."""
+class Runs(NamedTuple):
+    """A chunk's runs: design i // k at angle i % k, as one Batch."""
+
+    batch: mj_batch.Batch
+    design: np.ndarray  # (R,) each run's design in the chunk
+    params: Params  # leaves (R,)
+    tables: OpenLoop  # of the chunk's designs, rows (N, n, ...)
+
+
+def _chunk(designs: list[Design], angles: np.ndarray, cfg: RunConfig, threads: int, size: int) -> dict:
+    """Metrics (n_designs, n_angles) of designs of one topology at angles (k,), their compiled
+    functions of chunks of `size` designs."""
+    runs = setup(designs, angles, cfg, threads, size)
+    layout = template(designs[0]).layout
+    sensordata, finite, vacuum = closed_loop(runs, layout, cfg)
+    table = jax.tree.map(lambda x: x[runs.design], runs.tables)
+    faces, steps = observations(runs.params, table, recording(layout, sensordata, finite), vacuum)
+    out = _metrics_batch(cfg)(*_pad((runs.params, faces, steps), size * len(angles)))
+    return {key: np.asarray(v)[: len(runs.design)].reshape(len(designs), len(angles)) for key, v in out.items()}
+
+
+def setup(designs: list[Design], angles: np.ndarray, cfg: RunConfig, threads: int, size: int) -> Runs:
+    """The runs of designs (one topology) at angles (k,) on `threads`, at their start (`start`'s
+    state, after mj_forward): the template's Batch with every run's design fields and gravity
+    expanded and set_const run, and the gait tables of all designs from one batched call (padded
+    to `size` designs, so that chunks of one size share their compiles)."""
+    t = template(designs[0])
     k = len(angles)
-    params = [Params.from_designs(d) for d in designs]
-    tables = [open_loop(p, cfg.n_steps, cfg.hold) for p in params]
-    bases = [scene(d, float(angles[0])) for d in designs]
-    starts = [start_state(m, table.servo[0]) for m, table in zip(bases, tables)]
-    models = [at_inclination(m, angle) for m in bases for angle in angles]  # run i is design i // k
-    runs = [i // k for i in range(len(models))]
-    control = np.stack([controls(m, tables[j].ctrl, tables[j].gravity_scale) for m, j in zip(models, runs)])
-    run_params = Params.from_designs([designs[j] for j in runs])
-    first = [starts[j][1] for j in runs]
-    feedback = not cfg.hold and any(float(p.foothold_feedback) > 0 for p in params)
-    states, sensordata, vacuum = closed_loop(runner, models, np.stack([starts[j][0] for j in runs]), control,
-                                             run_params, np.stack([tables[j].valve_open for j in runs]),
-                                             np.stack([f[5] for f in first]), np.stack([f[6] for f in first]),
-                                             feedback)
-    observed = [observations(params[j], tables[j], recording(m, first[i], states[i], sensordata[i]), vacuum[i])
-                for i, (m, j) in enumerate(zip(models, runs))]
-    stacked = jax.tree.map(lambda *each: np.stack(each), *observed)
-    out = _metrics_batch(cfg)(*_pad((run_params, *stacked), size * k))
-    return {key: np.asarray(v)[: len(models)].reshape(len(designs), k) for key, v in out.items()}
+    params = Params.from_designs(designs + designs[-1:] * (size - len(designs)))
+    tables = open_loop(params, cfg.n_steps, cfg.hold)
+    design = np.repeat(np.arange(len(designs)), k)
+    b = mj_batch.Batch(t.model, len(design), threads)
+    for a in t.fields(params):
+        b.expand(a.field)[(slice(None), *a.rows)] = a.values[design]
+    b.expand("opt.gravity")[:] = np.asarray(jax.vmap(spec.gravity)(jnp.asarray(angles)), np.float64)[np.tile(
+        np.arange(k), len(designs))]
+    b.set_const()
+    b.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
+    b.qpos[:, t.idx.leg_qpos.reshape(-1)] = tables.servo[design, 0]
+    b.bind("sensordata")  # bound before the call that fills it (closed_loop's first row)
+    b.forward()
+    return Runs(b, design, jax.tree.map(lambda x: x[design], params), tables)
 
 
-def closed_loop(runner: mj_rollout.Rollout, models: list[mujoco.MjModel], start: np.ndarray, control: np.ndarray,
-                params: Params, valve_open: np.ndarray, faces: np.ndarray, axis_cos: np.ndarray,
-                feedback: bool = False):
-    """mujoco.rollout of runs (R,) with the MJX rollout's closed-loop vacuum: every SEAL_STEPS
-    steps the rollout stops, each cup's seal is judged from its face (adhesion.sealed on the
-    recorded geometry) and its vacuum stepped through the next SEAL_STEPS steps from it
-    (adhesion.update_vacuum), written into the suction columns of `control` (R, n, ncontrol),
-    a CONTROL_SPEC table whose servo and gravity columns are the gait's. With `feedback` the
-    servo columns are made the same way from the body's measured place (gait.command's
-    foothold feedback). valve_open (R, n, 4); faces (R, 4, 3), axis_cos (R, 4) at the start.
-    Returns (states (R, n, nstate), sensordata (R, n, nsensordata), vacuum (R, n + 1, 4): during
-    each step and after the last)."""
-    n = control.shape[1]
-    suction = slice(models[0].nu - ik.N_LEGS, models[0].nu)  # the adhesion actuators come last
-    layout = sensor_layout(models[0])
-    datas = [mujoco.MjData(models[0]) for _ in range(runner.nthread)]
-    states = np.empty((len(models), n, mujoco.mj_stateSize(models[0], STATE_SPEC)))
-    sensordata = np.empty((len(models), n, models[0].nsensordata))
-    vacuum = np.empty((len(models), n + 1, ik.N_LEGS))
+def closed_loop(runs: Runs, layout: dict[str, slice], cfg: RunConfig):
+    """The runs (R,) from their start, n = cfg.n_steps steps, with the MJX rollout's closed-loop
+    vacuum: every SEAL_STEPS steps the rollout stops, each cup's seal is judged from its face
+    (terrain.Band.seals on the recorded geometry) and its vacuum stepped through the next SEAL_STEPS
+    steps from it (adhesion.step_vacuum), as the suction actuators' controls; the servos follow the
+    gait table, or with foothold feedback the body's measured place (gait.command).
+
+    Returns (sensordata (R, n + 1, nsensordata) float32: at the start, then after each step;
+    finite (R, n + 1); vacuum (R, n + 1, 4) float32: during each step and after the last)."""
+    b, design, n = runs.batch, runs.design, cfg.n_steps
+    suction = slice(b.model.nu - ik.N_LEGS, b.model.nu)  # the adhesion actuators come last
+    faces_at, axes_at, torso_at = layout["faces"], layout["face_axes"], layout["torso_pos"]
+    host = lambda tree: jax.tree.map(lambda x: np.asarray(x)[:, None], tree)  # noqa: E731  leaves (R, 1)
+    rates, band = host(jax.vmap(adhesion.vacuum_rates)(runs.params)), host(jax.vmap(terrain.band)(runs.params))
+    feedback = not cfg.hold and bool(np.any(np.asarray(runs.params.foothold_feedback) > 0))
+    ramp = int(np.flatnonzero(runs.tables.gravity_scale[0] < 1.0).max(initial=-1)) + 1  # steps of the let-go ramp
+    gravity_weight = (b.expand("body_mass").copy(), b.expand("opt.gravity").copy())
+
+    sensordata = np.empty((len(design), n + 1, b.model.nsensordata), np.float32)
+    sensordata[:, 0] = b.sensordata
+    finite = np.ones((len(design), n + 1), bool)
+    finite[:, 0] = np.isfinite(b.sensordata).all(axis=1)
+    vacuum = np.empty((len(design), n + 1, ik.N_LEGS), np.float32)
     vacuum[:, 0] = 1.0  # powered up attached, as the MJX rollout starts
-    torso_xy = np.zeros((len(models), 2))  # the body starts where the gait has it
-    state = start
+    running = np.ones(len(design), bool)
     for c in range(0, n, SEAL_STEPS):
         rows = slice(c, min(c + SEAL_STEPS, n))
-        is_sealed = np.asarray(_sealed(params, faces, axis_cos))
-        during, after = _vacuum_steps(params, vacuum[:, c], valve_open[:, rows], is_sealed)
-        vacuum[:, rows], vacuum[:, rows.stop] = during, after
-        control[:, rows, suction] = during
-        if feedback:
-            control[:, rows, :suction.start] = _servo_steps(params, np.arange(rows.start, rows.stop) * spec.TIMESTEP_S,
-                                                            torso_xy)
-        states[:, rows], sensordata[:, rows] = roll(runner, models, state, control[:, rows], datas)
-        state = states[:, rows.stop - 1]
-        last = sensordata[:, rows.stop - 1]
-        faces = last[:, layout["faces"]].reshape(len(models), ik.N_LEGS, 3)
-        axis_cos = last[:, layout["face_axes"]].reshape(len(models), ik.N_LEGS, 3)[..., 2]
-        torso_xy = last[:, layout["torso_pos"]][:, :2]
-    return states, sensordata, vacuum
+        last = sensordata[:, c]
+        is_sealed = band.seals(last[:, faces_at].reshape(-1, ik.N_LEGS, 3),
+                               last[:, axes_at].reshape(-1, ik.N_LEGS, 3)[..., 2])
+        ctrl = np.empty((len(design), rows.stop - rows.start, b.model.nu))
+        ctrl[..., :suction.start] = (_servo_steps(runs.params, np.arange(c, rows.stop) * spec.TIMESTEP_S,
+                                                  last[:, torso_at][:, :2]) if feedback
+                                     else runs.tables.servo[design, rows])
+        valve_open = runs.tables.valve_open[design, rows]
+        for j in range(rows.stop - rows.start):
+            vacuum[:, c + j + 1] = adhesion.step_vacuum(rates, vacuum[:, c + j], valve_open[:, j], is_sealed,
+                                                        spec.TIMESTEP_S, np)
+        ctrl[..., suction] = vacuum[:, rows]
+        control, control_spec = ctrl, mujoco.mjtState.mjSTATE_CTRL
+        if c < ramp:
+            control = controls(*gravity_weight, ctrl, runs.tables.gravity_scale[0, rows])
+            control_spec = CONTROL_SPEC
+        elif c - SEAL_STEPS < ramp:
+            b.xfrc_applied[:] = 0.0  # the ramp is over: full gravity from the model alone
+        _roll(b, running, control, control_spec, sensordata[:, rows.start + 1:rows.stop + 1],
+              finite[:, rows.start + 1:rows.stop + 1])
+    return sensordata, finite, vacuum
+
+
+def _roll(b: mj_batch.Batch, running: np.ndarray, control: np.ndarray, control_spec, sensordata: np.ndarray,
+          finite: np.ndarray) -> None:
+    """One Batch.rollout of the runs still running (a mask (R,), updated) under control (R, k, ncontrol):
+    their sensor rows into sensordata (R, k, nsensordata) and whether they stayed finite into finite
+    (R, k). A run whose warnings rise (Batch.rollout stops it: a bad qacc, qpos, qvel or ctrl) or
+    that MuJoCo raises in stops running; its rows are NaN and not finite from this call on."""
+    ids = np.flatnonzero(running)
+    warned = b.warning[ids, :, 0].copy()
+    out = np.empty((len(ids), control.shape[1], b.model.nsensordata))
+    try:
+        b.rollout(control.shape[1], control[ids] if len(ids) < len(running) else control, int(control_spec),
+                  record=("sensordata",), ids=None if len(ids) == len(running) else ids, out={"sensordata": out})
+        failed = np.zeros(len(ids), bool)
+    except mj_batch.SimulationError as err:
+        failed = np.isin(ids, err.ids)
+    stopped = failed | (b.warning[ids, :, 0] > warned).any(axis=1)
+    out[stopped] = np.nan
+    sensordata[ids] = out
+    finite[ids] = np.isfinite(out).all(axis=-1)
+    dropped = np.flatnonzero(~running)
+    sensordata[dropped], finite[dropped] = np.nan, False
+    running[ids[stopped]] = False
 
 
 @jax.jit
@@ -278,81 +412,3 @@ def _servo_steps(params: Params, times, torso_xy):
         return jax.vmap(at)(times)
 
     return jax.vmap(one)(params, torso_xy)
-
-
-@jax.jit
-def _sealed(params: Params, faces, axis_cos):
-    """Runs (R,): whether each cup seals, (R, 4), from its face (R, 4, 3) on the design's wall (fold.sealed_on_wall)."""
-    return jax.vmap(fold.sealed_on_wall)(params, faces, axis_cos)
-
-
-@jax.jit
-def _vacuum_steps(params: Params, vacuum, valve_open, is_sealed):
-    """Runs (R,): vacuum (R, 4) stepped through valve_open (R, k, 4) with the seal is_sealed (R, 4)
-    held: (vacuum during each step (R, k, 4), after them (R, 4))."""
-    def one(p, v, valves, seal):
-        after, during = jax.lax.scan(lambda v, valve: (adhesion.update_vacuum(p, v, valve, seal, spec.TIMESTEP_S), v),
-                                     v, valves)
-        return during, after
-
-    return jax.vmap(one)(params, vacuum, valve_open, is_sealed)
-
-
-class Recording(NamedTuple):
-    """The state at the start (row 0) and after each physics step (row i + 1), rows (n + 1, ...)."""
-
-    torso_pos: np.ndarray  # (n, 3)
-    torso_up: np.ndarray  # (n,) z of the body's normal
-    finite: np.ndarray  # (n,)
-    servo_force: np.ndarray  # (n, 16)
-    servo_speed: np.ndarray  # (n, 16)
-    face_pos: np.ndarray  # (n, 4, 3)
-    axis_cos: np.ndarray  # (n, 4) cup axis . wall normal
-    cup_force: np.ndarray  # (n, 4, 3) contact-frame force summed over each cup's contacts
-    torso_quat: np.ndarray  # (n, 4) the body's free-joint quaternion
-
-
-def observe(m: mujoco.MjModel, d: mujoco.MjData, idx: spec.Index) -> tuple:
-    """One Recording row, as mjx_rollout.step reads it from mjx.Data."""
-    con = d.contact
-    active = con.dist < con.includemargin
-    rows = d.efc_force[con.efc_address[:, None] + np.arange(3)] if d.ncon else np.zeros((0, 3))
-    cup_force = np.zeros((ik.N_LEGS, 3))
-    for leg in range(ik.N_LEGS):
-        mine = np.isin(con.geom, [idx.cup_geoms[leg], idx.seal_geoms[leg]]).any(axis=1) & active
-        cup_force[leg] = rows[mine].sum(axis=0)
-    return (d.xpos[idx.torso_body].copy(), d.xmat[idx.torso_body][8], np.isfinite(d.qpos).all(),
-            d.actuator_force[idx.servo_actuators].copy(), d.qvel[idx.leg_dof.reshape(-1)].copy(),
-            d.site_xpos[idx.cup_sites].copy(), d.site_xmat[idx.cup_sites][:, 8].copy(), cup_force, d.qpos[3:7].copy())
-
-
-def observations(p: Params, table: OpenLoop, rec: Recording, vacuum: np.ndarray | None = None
-                 ) -> tuple[np.ndarray, fold.Observation]:
-    """What recorded_metrics reads: the cup faces at the start (4, 3) and one Observation per
-    step (leaves with a leading (n,) axis), in the rollout's float32. vacuum (n + 1, 4): the
-    cups' vacuum during each step and after the last; by default the table's (open loop, as
-    gait.csv plays it)."""
-    if vacuum is None:
-        last = adhesion.update_vacuum(p, table.vacuum[-1], table.valve_open[-1], table.valve_open[-1], spec.TIMESTEP_S)
-        vacuum = np.concatenate([table.vacuum, np.asarray(last)[None]])
-    # The rollout applies the vacuum of the step's start and judges holding by the one after it.
-    now = Recording(*(x[1:] for x in rec))  # after each step
-    steps = fold.Observation(
-        t=table.time_s, torso_pos=now.torso_pos, torso_up=now.torso_up, torso_yaw=fold.torso_yaw(now.torso_quat),
-        finite=now.finite,
-        servo_force=now.servo_force, servo_speed=now.servo_speed, faces=now.face_pos, axis_cos=now.axis_cos,
-        cup_force=now.cup_force, applied=vacuum[:-1] * float(adhesion.cup_force_n(p)), vacuum=vacuum[1:],
-        valve_open=table.valve_open, loaded=table.loaded, body_xy=table.body_xy,
-        reachable=table.reachable)
-    as_rollout = lambda x: np.asarray(x, np.float32 if x.dtype.kind == "f" else x.dtype)  # noqa: E731
-    return as_rollout(rec.face_pos[0]), jax.tree.map(as_rollout, steps)
-
-
-@functools.partial(jax.jit, static_argnums=1)
-def recorded_metrics(p: Params, cfg: RunConfig, faces, steps: fold.Observation) -> dict:
-    """fold.summarize of one run from observations(): the same fold.accumulate as the MJX rollout."""
-    first = fold.initial_accumulator(faces, jnp.ones(ik.N_LEGS, bool))
-    acc = jax.lax.scan(lambda acc, obs: (fold.accumulate(p, cfg, acc, obs)[0], None), first, steps)[0]
-    return fold.summarize(p, acc, *fold.window(p, cfg))
-
-

@@ -5,7 +5,6 @@ with it, each cup taken as sealed whenever its valve is open.
 
 from __future__ import annotations
 
-import functools
 from typing import NamedTuple
 
 import jax
@@ -31,19 +30,22 @@ class OpenLoop(NamedTuple):
 
     @property
     def ctrl(self) -> np.ndarray:
-        """(n, 20) every actuator's control in actuator order: 16 servos, then 4 cups."""
-        return np.concatenate([self.servo, self.vacuum], axis=1)
+        """(..., n, 20) every actuator's control in actuator order: 16 servos, then 4 cups."""
+        return np.concatenate([self.servo, self.vacuum], axis=-1)
 
 
 def open_loop(p: Params, n_steps: int, hold: bool = False) -> OpenLoop:
     """The rollout's controls without the physics: the same gait (or, with `hold`,
     gait.hold_command's stance), IK and vacuum dynamics (mjx_rollout.step), with each cup taken
-    as sealed whenever its valve is open."""
-    return OpenLoop(np.arange(n_steps) * TIMESTEP_S, *(np.asarray(x) for x in _open_loop(p, n_steps, hold)))
+    as sealed whenever its valve is open. p of one design (scalar leaves) gives rows (n, ...);
+    of N designs (leaves (N,)), rows (N, n, ...) from one batched call."""
+    batched = np.ndim(p.a1_m) > 0
+    rows = (_many if batched else _one)(p, n_steps, hold)
+    times = np.arange(n_steps) * TIMESTEP_S
+    return OpenLoop(np.broadcast_to(times, (len(p.a1_m), n_steps)) if batched else times, *map(np.asarray, rows))
 
 
-@functools.partial(jax.jit, static_argnums=(1, 2))
-def _open_loop(p: Params, n_steps: int, hold: bool):
+def _rows(p: Params, n_steps: int, hold: bool):
     times = jnp.arange(n_steps) * TIMESTEP_S
     command = gait.hold_command if hold else gait.command
 
@@ -59,6 +61,10 @@ def _open_loop(p: Params, n_steps: int, hold: bool):
 
     _, vacuum = jax.lax.scan(pump, jnp.ones(ik.N_LEGS), valve)
     return servo, vacuum, gait.let_go(times), valve, loaded, body_xy, reachable
+
+
+_one = jax.jit(_rows, static_argnums=(1, 2))
+_many = jax.jit(jax.vmap(_rows, in_axes=(0, None, None)), static_argnums=(1, 2))
 
 
 def check_reachable(p: Params, table: OpenLoop) -> None:

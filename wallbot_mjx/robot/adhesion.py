@@ -15,6 +15,7 @@ a surface it cannot grip) and decays through its release time constant.
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING, NamedTuple
 
 import jax.numpy as jnp
@@ -93,13 +94,35 @@ def release_wait_s(p: Params) -> jnp.ndarray:
     return -p.release_tau_s * jnp.log(1.0 - LOAD_VACUUM)
 
 
-def sealed(face_height: jnp.ndarray, axis_normal_cos: jnp.ndarray) -> jnp.ndarray:
+def sealed(face_height, axis_normal_cos):
     """Whether each cup lip seals: face close to the wall and the cup axis near its normal.
 
-    face_height: (4,) height of the face centre above the wall; axis_normal_cos: (4,)."""
+    face_height: (..., 4) height of the face centre above the wall; axis_normal_cos: (..., 4).
+    Comparisons only, so numpy arrays give numpy (the MuJoCo C engine's closed loop) and jax arrays jax."""
     near = face_height < components.constant("cups", "seal_distance_m")
-    aligned = axis_normal_cos > jnp.cos(jnp.radians(components.constant("cups", "seal_tilt_deg")))
+    aligned = axis_normal_cos > math.cos(math.radians(components.constant("cups", "seal_tilt_deg")))
     return near & aligned
+
+
+class VacuumRates(NamedTuple):
+    """The numbers of one design that `step_vacuum` reads (scalars; or (R, 1) arrays, one row a run)."""
+
+    a: jnp.ndarray  # _pump_down's ODE: V dv/dt = a (v - r1)(v - r2)
+    r1: jnp.ndarray
+    r2: jnp.ndarray
+    volume_m3: jnp.ndarray  # cup_volume_m3
+    set_point_pa: jnp.ndarray  # where the vacuum switch stops pumping
+    held: jnp.ndarray  # held_vacuum_fraction: a claw's or magnet's full engagement
+    engage_time_s: jnp.ndarray
+    release_tau_s: jnp.ndarray
+    suction: jnp.ndarray  # a cup (pump-down) rather than a claw or magnet (engagement ramp)
+
+
+def vacuum_rates(p: Params) -> VacuumRates:
+    a, r1, r2 = _pump_down(p)
+    set_point = jnp.maximum(p.vacuum_kpa * 1e3, 1.0)  # Pa; a cup with no vacuum set holds none (F = 0)
+    return VacuumRates(a, r1, r2, cup_volume_m3(p), set_point, held_vacuum_fraction(p), p.engage_time_s,
+                       p.release_tau_s, p.suction > 0)
 
 
 def update_vacuum(p: Params, vacuum, valve_open, is_sealed, dt):
@@ -108,14 +131,18 @@ def update_vacuum(p: Params, vacuum, valve_open, is_sealed, dt):
     sealed, up to the set point where the vacuum switch stops pumping; toward 0 otherwise,
     first order (vent through the valve, or the leak of a lifted lip). A claw's or magnet's
     engagement ramps linearly over its engage time instead, up to held_vacuum_fraction."""
-    a, r1, r2 = _pump_down(p)
-    set_point = jnp.maximum(p.vacuum_kpa * 1e3, 1.0)  # Pa; a cup with no vacuum set holds none (F = 0)
-    pa = vacuum * set_point
-    pumped = jnp.clip(pa + dt * a * (pa - r1) * (pa - r2) / cup_volume_m3(p), 0.0, set_point) / set_point
-    engaged = jnp.minimum(vacuum + dt / p.engage_time_s, held_vacuum_fraction(p))
-    tau = jnp.where(valve_open, LEAK_TAU_S, p.release_tau_s)
-    vented = vacuum * jnp.exp(-dt / tau)
-    return jnp.where(valve_open & is_sealed, jnp.where(p.suction > 0, pumped, engaged), vented)
+    return step_vacuum(vacuum_rates(p), vacuum, valve_open, is_sealed, dt)
+
+
+def step_vacuum(r: VacuumRates, vacuum, valve_open, is_sealed, dt, xp=jnp):
+    """update_vacuum from a design's VacuumRates, in the array library xp (jax.numpy, or numpy for
+    the MuJoCo C engine's closed loop over all its runs at once: vacuum, valve_open, is_sealed (R, 4))."""
+    pa = vacuum * r.set_point_pa
+    pumped = xp.clip(pa + dt * r.a * (pa - r.r1) * (pa - r.r2) / r.volume_m3, 0.0, r.set_point_pa) / r.set_point_pa
+    engaged = xp.minimum(vacuum + dt / r.engage_time_s, r.held)
+    tau = xp.where(valve_open, LEAK_TAU_S, r.release_tau_s)
+    vented = vacuum * xp.exp(-dt / tau)
+    return xp.where(valve_open & is_sealed, xp.where(r.suction, pumped, engaged), vented)
 
 
 def pump_load(p: Params, vacuum, valve_open) -> jnp.ndarray:

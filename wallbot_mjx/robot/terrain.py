@@ -18,11 +18,11 @@ patch flat.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import jax.numpy as jnp
 
-from wallbot_mjx.robot import components, geometry
+from wallbot_mjx.robot import adhesion, components, geometry
 
 if TYPE_CHECKING:  # for annotations: Params is read by field (duck-typed pytree), never built here
     from wallbot_mjx.robot.design import Params
@@ -43,7 +43,11 @@ def heading_direction(p: Params) -> jnp.ndarray:
 def along(p: Params, xy) -> jnp.ndarray:
     """Distance along the heading (m) of wall-plane points xy (..., 2)."""
     direction = heading_direction(p)
-    return xy[..., 0] * direction[0] + xy[..., 1] * direction[1]
+    return _project(direction[0], direction[1], xy)
+
+
+def _project(x, y, xy):
+    return xy[..., 0] * x + xy[..., 1] * y
 
 
 def edges(p: Params) -> tuple[jnp.ndarray, jnp.ndarray]:
@@ -60,8 +64,7 @@ def rise_m(p: Params) -> jnp.ndarray:
 
 def height(p: Params, s) -> jnp.ndarray:
     """The wall's height above its plane at s (...)."""
-    near, far = edges(p)
-    return jnp.where((s >= near) & (s < far), rise_m(p), 0.0)
+    return band(p).height(s)
 
 
 def top_between(p: Params, s0, s1) -> jnp.ndarray:
@@ -83,8 +86,41 @@ def _keep_out(p: Params, margin) -> tuple[tuple, tuple]:
 
 def flat(p: Params, s) -> jnp.ndarray:
     """Whether a cup centred at s (...) sits on one flat patch of wall (its lip can seal)."""
-    inside = [(s > lo) & (s < hi) for lo, hi in _keep_out(p, p.cup_diameter_m / 2)]
-    return (p.obstacle_kind == 0) | ~(inside[0] | inside[1])
+    return band(p).flat(s)
+
+
+class Band(NamedTuple):
+    """The numbers of one design's wall that height, flat and seals read: scalars, or (R, 1) arrays
+    of R runs. Its methods use operators only, so numpy leaves give numpy (the MuJoCo C engine's
+    closed loop judges every run's seals so) and traced ones jax."""
+
+    direction_x: jnp.ndarray  # heading_direction
+    direction_y: jnp.ndarray
+    near: jnp.ndarray  # edges
+    far: jnp.ndarray
+    rise: jnp.ndarray  # rise_m
+    keep_out: tuple  # _keep_out at a cup radius: ((lo, hi), (lo, hi))
+    plain: jnp.ndarray  # no obstacle: every patch flat
+
+    def height(self, s):
+        return self.rise * ((s >= self.near) & (s < self.far))
+
+    def flat(self, s):
+        inside = [(s > lo) & (s < hi) for lo, hi in self.keep_out]
+        return self.plain | ~(inside[0] | inside[1])
+
+    def seals(self, faces, axis_normal_cos):
+        """adhesion.sealed on this wall: faces (..., 4, 3) in the wall frame, axis_normal_cos (..., 4); the
+        face's height is taken above the wall under it, and a lip seals only on a flat patch."""
+        s = _project(self.direction_x, self.direction_y, faces[..., :2])
+        return adhesion.sealed(faces[..., 2] - self.height(s), axis_normal_cos) & self.flat(s)
+
+
+def band(p: Params) -> Band:
+    direction = heading_direction(p)
+    near, far = edges(p)
+    return Band(direction[0], direction[1], near, far, rise_m(p), _keep_out(p, p.cup_diameter_m / 2),
+                p.obstacle_kind == 0)
 
 
 def on_flat(p: Params, xy) -> jnp.ndarray:
