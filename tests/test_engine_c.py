@@ -1,4 +1,5 @@
-"""The MuJoCo C engine: the replay's physics and recording through mujoco.rollout, MJX's metrics.
+"""The MuJoCo C engine: the replay's physics and recording through mujoco.batch, MJX's metrics, the
+MjSpec compiler's models from one template, the same results at any thread count.
 
 The MJX runs (one compile per config, the slow part) are made once per config by the
 module fixture.
@@ -8,7 +9,7 @@ import jax
 import mujoco
 import numpy as np
 import pytest
-from mujoco import rollout as mj_rollout
+from mujoco import batch as mj_batch
 
 from wallbot_mjx import engines
 from wallbot_mjx.engines import mjx, mujoco_c, open_loop
@@ -16,9 +17,11 @@ from wallbot_mjx.export import layout, mjcf, replay
 from wallbot_mjx.robot import ik, spec
 from wallbot_mjx.robot.design import Design, Params
 from wallbot_mjx.engines.fold import RunConfig
+from test_build import ANGLES, INVERSE, SPEC, SUMS, random_designs
 from test_export import AGREEMENT, BASELINE_FOLDER, CARBON
 
 DESIGNS = [Design.baseline(), CARBON]
+SHORT = RunConfig(duration_s=1.0)  # the new tests' runs: one compile of the engine's tables and fold
 CONFIGS = {"gait": RunConfig(duration_s=12.0), "hold": RunConfig(duration_s=3.0, hold=True)}
 
 
@@ -55,7 +58,7 @@ def test_both_engines_give_the_same_metrics(both_engines, mode):
 
 
 def test_c_engine_equals_the_replay_loop_on_an_export():
-    """The committed baseline export, stepped by replay.py's Python loop and by the engine.
+    """The committed baseline export, stepped by replay.py's Python loop and by a Batch as the engine steps it.
 
     Same model and controls, so the only difference is the let-go ramp: replay scales gravity,
     the engine adds -(1 - s) m g as forces, equal to round-off. After the ramp both compute
@@ -65,18 +68,21 @@ def test_c_engine_equals_the_replay_loop_on_an_export():
     run = replay.load(BASELINE_FOLDER)
     looped = replay.record(run, 90.0)
 
-    m = mujoco_c.at_inclination(mujoco_c.instrument(mujoco.MjSpec.from_file(str(BASELINE_FOLDER / layout.SCENE_XML)))
-                                .compile(), 90.0)  # the replay loop's gravity, spec.gravity(90)
+    m = mujoco_c.instrument(mujoco.MjSpec.from_file(str(BASELINE_FOLDER / layout.SCENE_XML))).compile()
+    m.opt.gravity[:] = np.asarray(spec.gravity(90.0), np.float64)  # the replay loop's
     d = mujoco_c.start(m, run.ctrl[0, spec.index(m).servo_actuators])
     keyframe = mujoco.MjData(run.model)
     mujoco.mj_resetDataKeyframe(run.model, keyframe, 0)  # what a plain MuJoCo user starts from
     np.testing.assert_allclose(keyframe.qpos, d.qpos, rtol=1e-5, atol=1e-9)  # to_xml keeps 6 digits
-    state = np.empty(mujoco.mj_stateSize(m, mujoco_c.STATE_SPEC))
-    mujoco.mj_getState(m, d, state, mujoco_c.STATE_SPEC)
-    control = mujoco_c.controls(m, run.ctrl, run.gravity_scale)
-    with mj_rollout.Rollout(nthread=1) as runner:
-        states, sensordata = mujoco_c.roll(runner, [m], state[None], control[None], [mujoco.MjData(m)])
-    rolled = mujoco_c.recording(m, mujoco_c.observe(m, d, spec.index(m)), states[0], sensordata[0])
+    b = mj_batch.Batch(m, 1, 1)
+    b.qpos[0], live = d.qpos, b.bind("sensordata")
+    b.forward()
+    first = live.copy()  # the start's sensors, before the rollout refreshes them
+    control = mujoco_c.controls(m.body_mass, m.opt.gravity, run.ctrl, run.gravity_scale)
+    rows = b.rollout(len(run.ctrl), control[None], mujoco_c.CONTROL_SPEC, record=("sensordata",))["sensordata"]
+    b.forward(stage=mujoco.mjtStage.mjSTAGE_VEL)  # the final state's, as closed_loop ends
+    rolled = mujoco_c.recording(mujoco_c.sensor_layout(m), np.concatenate([first, rows[0], live])[None])
+    rolled = mujoco_c.Recording(*(x[0] for x in rolled))
 
     tolerance = {"servo_speed": 1e-6, "servo_force": 1e-6, "cup_force": 1e-5}  # rad/s, N m, N; else m, 1
     for field, a, b in zip(mujoco_c.Recording._fields, looped, rolled):
@@ -90,21 +96,80 @@ def test_c_engine_equals_the_replay_loop_on_an_export():
         np.testing.assert_allclose(got[key], expected[key], rtol=1e-6, err_msg=key)
 
 
-def test_scene_has_the_exports_physics_and_start():
+def test_runs_start_as_the_export_does():
     design = CARBON
     table = open_loop.open_loop(Params.from_designs(design), 10)
     exported = mjcf.scene_spec(design, 45.0, table).compile()
-    m = mujoco_c.scene(design, 90.0)
-    m45 = mujoco_c.at_inclination(m, 45.0)
+    m = mujoco_c.scene(design, 45.0)
     for field in ("timestep", "iterations", "ls_iterations", "integrator", "cone", "solver", "impratio", "gravity"):
-        np.testing.assert_array_equal(getattr(m45.opt, field), getattr(exported.opt, field), err_msg=field)
-    np.testing.assert_array_equal(m.opt.gravity, np.asarray(spec.gravity(90.0), np.float64))
+        np.testing.assert_array_equal(getattr(m.opt, field), getattr(exported.opt, field), err_msg=field)
     for field in ("body_mass", "body_inertia", "actuator_gainprm", "geom_size", "pair_solreffriction"):
         np.testing.assert_array_equal(getattr(m, field), getattr(exported, field), err_msg=field)
-    state, first = mujoco_c.start_state(m, table.servo[0])
-    at = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_TIME)
-    np.testing.assert_array_equal(state[at:at + m.nq], exported.key("start").qpos)
-    assert m.nsensordata == 3 + 3 + 16 + 4 * (3 + 3 + 3)
+    runs = mujoco_c.setup([design], np.array([45.0], np.float32), SHORT, 1)
+    np.testing.assert_allclose(runs.batch.qpos[0], exported.key("start").qpos, rtol=0, atol=1e-9)  # float32 fields
+    assert m.nsensordata == 3 + 3 + 4 + 16 + 16 + 4 * (3 + 3 + 3)
+
+
+# Designs of every topology (spec.topology) and every effector, on every surface, for the field checks.
+TOPOLOGIES = [Design.from_dict(d.to_dict()) for d in random_designs(3, seed=21)] + [
+    CARBON.replace(obstacle="step", obstacle_height_m=0.012, obstacle_at_m=0.2, heading_deg=30.0),
+    Design.baseline().replace(obstacle="ridge", obstacle_height_m=0.01, obstacle_width_m=0.04, heading_deg=-75.0),
+    Design.baseline().replace(obstacle="crack", obstacle_width_m=0.02, obstacle_at_m=0.3, effector="claw",
+                              surface="rough_concrete_brick"),
+    Design.baseline().replace(obstacle="crack", obstacle_width_m=0.03, effector="magnet", surface="painted_steel"),
+]
+# (rtol, atol) of the fields the builder sets or MuJoCo's set_const derives from them: the builder's
+# float32 numbers (mjx_model.assignments) against the compiler's float64 ones, as tests/test_build.py
+# measured them for MJX; set_const derives in float64 here, so its fields are as close as their inputs.
+C_TOLERANCES = {"jnt_range": ANGLES, "actuator_ctrlrange": ANGLES, "body_subtreemass": SUMS, "dof_M0": SUMS,
+                "body_invweight0": INVERSE, "dof_invweight0": INVERSE, "actuator_acc0": INVERSE}
+# The compiled fields that differ between designs of one topology but that the batch cannot expand are
+# no arrays (stat.meaninertia, extent, center: the solver's scale and the rendering's), so every array
+# field is compared: a new design-dependent number in spec.py fails here until the builder sets it.
+
+
+def _arrays(m: mujoco.MjModel) -> dict:
+    return {name: getattr(m, name) for name in mj_batch.MODEL_FIELDS if not name.startswith("opt.")}
+
+
+@pytest.mark.parametrize("topology", ["flat", "raised", "crack"])
+def test_expanded_fields_are_the_compiled_scenes(topology):
+    """Each run's model (the template with its expanded fields, after set_const) against the MjSpec
+    compile of its own design and angle, every array field: no design needs a model of its own."""
+    designs = [d for d in TOPOLOGIES if spec.topology(d) == topology]
+    angles = np.array([30.0, 135.0], np.float32)
+    runs = mujoco_c.setup(designs, angles, SHORT, 2)
+    for i in range(len(runs.design)):
+        got, want = runs.batch.get_model(i), mujoco_c.scene(designs[i // 2], float(angles[i % 2]))
+        np.testing.assert_array_equal(got.opt.gravity, want.opt.gravity)
+        for name, value in _arrays(want).items():
+            rtol, atol = C_TOLERANCES.get(name, SPEC)
+            np.testing.assert_allclose(getattr(got, name), value, rtol=rtol, atol=atol, err_msg=f"{name}, run {i}")
+
+
+def test_results_are_bit_identical_at_any_thread_count():
+    """mujoco.batch promises one MjData per simulation's results at any thread count; the engine's
+    numpy and jitted fold are deterministic, so every metric is equal bit for bit, run to run too."""
+    designs, angles = TOPOLOGIES[:2] + TOPOLOGIES[3:4], [45.0, 90.0]
+    one, _ = mujoco_c.simulate_batch(designs, angles, SHORT, threads=1)
+    for threads in (2, 3):
+        again, _ = mujoco_c.simulate_batch(designs, angles, SHORT, threads=threads)
+        for key in one:
+            np.testing.assert_array_equal(again[key], one[key], err_msg=f"{key} at {threads} threads")
+
+
+def test_a_run_that_goes_nan_is_a_flagged_row():
+    """A run whose state goes NaN stops (its warnings rise) and is recorded as not finite: fallen,
+    its row flagged; the other runs of its batch run on untouched."""
+    designs = [Design.baseline(), CARBON]
+    runs = mujoco_c.setup(designs, np.array([90.0], np.float32), SHORT, 2)
+    clean = mujoco_c.run_metrics(runs, SHORT)
+    runs = mujoco_c.setup(designs, np.array([90.0], np.float32), SHORT, 2)
+    runs.batch.qvel[1, 0] = np.nan
+    out = mujoco_c.run_metrics(runs, SHORT)
+    assert list(out["finite"]) == [True, False] and list(out["fell"]) == [bool(clean["fell"][0]), True]
+    for key in clean:
+        np.testing.assert_array_equal(out[key][0], clean[key][0], err_msg=key)
 
 
 def test_hold_table_mirrors_hold_command():

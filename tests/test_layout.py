@@ -89,3 +89,32 @@ def test_mjx_private_names_live_in_one_module():
                  for p in (ROOT / folder).rglob("*.py")
                  if p not in (allowed, Path(__file__)) and private.search(p.read_text())]
     assert not offenders
+
+
+def _parameters(function: ast.FunctionDef) -> list[tuple[str, str, bool]]:
+    """(name, kind, has a default) of each parameter, `self` left out."""
+    args = function.args
+    positional = args.posonlyargs + args.args
+    defaults = [False] * (len(positional) - len(args.defaults)) + [True] * len(args.defaults)
+    out = [(a.arg, "positional", d) for a, d in zip(positional, defaults)]
+    out += [(a.arg, "keyword", d is not None) for a, d in zip(args.kwonlyargs, args.kw_defaults)]
+    return [p for p in out if p[0] != "self"]
+
+
+def _function(path: Path, name: str, within: str | None = None) -> ast.FunctionDef:
+    body = ast.parse(path.read_text()).body
+    if within:
+        body = next(n for n in body if isinstance(n, ast.ClassDef) and n.name == within).body
+    return next(n for n in body if isinstance(n, ast.FunctionDef) and n.name == name)
+
+
+def test_every_engine_satisfies_the_engine_protocol():
+    """Each module of engines.ENGINES has a simulate_batch with engines.Engine's parameters, read from
+    the source (the Warp engine's module needs warp-lang to import)."""
+    from wallbot_mjx.engines import ENGINES
+
+    want = _parameters(_function(PACKAGE / "engines" / "__init__.py", "__call__", within="Engine"))
+    assert [name for name, _, _ in want] == ["designs", "inclinations_deg", "cfg", "threads", "devices"]
+    for engine, module in ENGINES.items():
+        path = ROOT / (module.replace(".", "/") + ".py")
+        assert _parameters(_function(path, "simulate_batch")) == want, engine

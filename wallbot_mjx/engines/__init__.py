@@ -1,12 +1,8 @@
-"""What runs the robot: one interface, several engines.
+"""What runs the robot: one interface (`Engine`), several engines.
 
-An engine is a function
-
-    simulate_batch(designs: list[Design], inclinations_deg, cfg: RunConfig = RunConfig())
-        -> (metrics: dict name -> numpy array (n_designs, n_inclinations), trace or None)
-
-that runs every design at every climb angle (RunConfig: duration, hold, warm-up) and judges each
-run with the shared metrics fold (fold.py). `mjx` (MJX's JAX backend: mjx.py, mjx_rollout.py, mjx_model.py) runs on any JAX
+An engine is a module whose `simulate_batch` is an `Engine`: it runs every design at every climb
+angle (RunConfig: duration, hold, warm-up) and judges each run with the shared metrics fold
+(fold.py). `mjx` (MJX's JAX backend: mjx.py, mjx_rollout.py, mjx_model.py) runs on any JAX
 device, `mujoco_c` (mujoco_c.py) runs MuJoCo C on every CPU core, `warp` (warp.py) runs MJX's
 Warp backend on a CUDA GPU. Engine modules are imported on first use: a CPU user needs neither
 MJX's compile nor warp. Every MJX private name the project touches is in mjx_private.py.
@@ -16,13 +12,39 @@ from __future__ import annotations
 
 import importlib
 import importlib.util
-from typing import Callable
+from typing import TYPE_CHECKING, Any, Protocol, Sequence
+
+if TYPE_CHECKING:  # for annotations: this module imports no engine until one is chosen
+    import numpy as np
+
+    from wallbot_mjx.engines.fold import RunConfig
+    from wallbot_mjx.robot.design import Design
 
 ENGINES = {"mjx": "wallbot_mjx.engines.mjx", "mujoco_c": "wallbot_mjx.engines.mujoco_c",
            "warp": "wallbot_mjx.engines.warp"}
 
 
-def get(name: str) -> Callable:
+class Engine(Protocol):
+    """simulate_batch of every engine (tests/test_layout.py checks each module's against this).
+
+    Args:
+        designs: the designs, n of them (copies allowed: each gets its first copy's row).
+        inclinations_deg: the climb angles, k of them.
+        cfg: duration, hold, warm-up (fold.RunConfig).
+        threads: CPU threads for an engine that steps on the CPU (None: every core this process may use).
+        devices: JAX devices for one that runs on them (None: every local device).
+
+    Returns:
+        (metrics: name -> numpy array (n, k), trace rows (n, k, rows, ...) or None). An engine
+        reads the options that concern it and ignores the others.
+    """
+
+    def __call__(self, designs: Sequence[Design], inclinations_deg: Sequence[float], cfg: RunConfig = ..., *,
+                 threads: int | None = None, devices: Sequence[Any] | None = None
+                 ) -> tuple[dict[str, np.ndarray], Any]: ...
+
+
+def get(name: str) -> Engine:
     """The simulate_batch of engine `name`, importing its module; ValueError if it cannot run here."""
     if name not in ENGINES:
         raise ValueError(f"engine {name!r}: choose one of 'auto', {', '.join(map(repr, ENGINES))}")
@@ -58,6 +80,6 @@ def warp_installed() -> bool:
     return importlib.util.find_spec("warp") is not None
 
 
-def choose(name: str = "auto") -> Callable:
+def choose(name: str = "auto") -> Engine:
     """simulate_batch of an engine: 'auto' (auto_name) or one of ENGINES."""
     return get(auto_name() if name == "auto" else name)

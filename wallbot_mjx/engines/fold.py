@@ -99,7 +99,14 @@ def sealed_on_wall(p: Params, faces, axis_normal_cos) -> jnp.ndarray:
     """adhesion.sealed on the design's wall (terrain.py): faces (4, 3) in the wall frame,
     axis_normal_cos (4,); the face's height is taken above the wall under it, and a lip seals
     only on a flat patch."""
-    return terrain.band(p).seals(faces, axis_normal_cos)
+    return seals(terrain.band(p), faces, axis_normal_cos)
+
+
+def seals(band: terrain.Band, faces, axis_normal_cos):
+    """sealed_on_wall from the wall's numbers, with any leading axes: faces (..., 4, 3), axis_normal_cos
+    (..., 4). Operators only: numpy arrays give numpy (the MuJoCo C engine judges all its runs so)."""
+    s = band.along(faces[..., :2])
+    return adhesion.sealed(faces[..., 2] - band.height(s), axis_normal_cos) & band.flat(s)
 
 
 def torso_yaw(quat) -> jnp.ndarray:

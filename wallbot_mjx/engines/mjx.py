@@ -52,9 +52,10 @@ def models_rollout(cfg: RunConfig):
     return jax.jit(_over_designs(cfg))
 
 
-def simulate_batch(designs: list[Design], inclinations_deg, cfg: RunConfig = RunConfig(), devices=None):
+def simulate_batch(designs: list[Design], inclinations_deg, cfg: RunConfig = RunConfig(), *,
+                   threads: int | None = None, devices=None):
     """Every design at every inclination in one batch, spread over `devices` (default: every
-    local device).
+    local device); `threads` is the MuJoCo C engine's and not read (engines.Engine).
 
     Returns (metrics: dict of numpy arrays (n_designs, n_inclinations), trace or None) with
     trace leaves of shape (n_designs, n_inclinations, n_rows, ...).

@@ -18,7 +18,7 @@ fields alone and static, so that every design keeps one compiled function.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, Callable, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -54,22 +54,25 @@ def model_fields(template: mjx.Model, idx: Index, p: Params) -> mjx.Model:
 
 
 class BatchAssignments:
-    """`assignments` of batches of designs on one MuJoCo C template m, in one jitted call a batch:
-    called with params (leaves (n,)), the assignments with float64 values (n, *field[rows].shape)."""
+    """`assignments` of batches of designs on one MuJoCo C template m, in one jitted call a batch,
+    with `extra(p)` of each design (any pytree of its numbers) computed alongside: called with
+    params (leaves (n,)), (the assignments with float64 values (n, *field[rows].shape), extra with
+    numpy leaves (n, ...))."""
 
-    def __init__(self, m: mujoco.MjModel, idx: Index):
+    def __init__(self, m: mujoco.MjModel, idx: Index, extra: Callable[[Params], Any] = lambda p: ()):
         self._layout: list[tuple[str, tuple]] = []
 
-        def values(p: Params) -> list[jnp.ndarray]:
+        def values(p: Params):
             found = assignments(m, idx, p)
             self._layout = [(a.field, a.rows) for a in found]  # static: recorded while tracing
-            return [a.values for a in found]
+            return [a.values for a in found], extra(p)
 
         self._values = jax.jit(jax.vmap(values))
 
-    def __call__(self, params: Params) -> list[Assignment]:
-        values = self._values(params)
-        return [Assignment(field, rows, np.asarray(v, np.float64)) for (field, rows), v in zip(self._layout, values)]
+    def __call__(self, params: Params) -> tuple[list[Assignment], Any]:
+        values, extra = self._values(params)
+        found = [Assignment(field, rows, np.asarray(v, np.float64)) for (field, rows), v in zip(self._layout, values)]
+        return found, jax.tree.map(np.asarray, extra)
 
 
 def _vec(*xs) -> jnp.ndarray:

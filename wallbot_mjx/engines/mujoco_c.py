@@ -16,7 +16,7 @@ included (tests/test_engine_c.py), so no topology needs Batch.set_models: a run 
 design's own compiled scene up to the builder's float32 rounding.
 
 The closed loop has no per-step Python: every SEAL_STEPS steps one Batch.rollout of every
-run records its sensors alone into a preallocated buffer, and the seals (terrain.Band.seals)
+run records its sensors alone into a preallocated buffer, and the seals (fold.seals)
 and vacuums (adhesion.step_vacuum) of all runs are stepped in numpy from what they recorded;
 only foothold feedback (gait.command's IK) calls JAX there. The metrics are the MJX ones: the
 sensor rows (`Recording`) become fold.Observation rows (`observations`), folded by the same
@@ -53,6 +53,7 @@ CONTROL_SPEC = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_XFRC_APPLI
 # lip): the rollout keeps its controls open loop, so the runs stop that often to update them.
 SEAL_STEPS = 5
 CHUNK_BYTES = 1 << 30  # what one chunk of runs holds: sensor rows, gait tables, the fold's inputs
+MIN_BUCKET = 4  # the smallest batch (of designs, of runs) the jitted setup and fold are compiled for
 BYTES_PER_STEP = 1_200  # of one run: its sensor row and vacuum (float32), its share of the tables and the fold
 # MuJoCo's contact frame on the wall plane (world-fixed, unrotated), rows normal, tangent1,
 # tangent2: the frame of observe's efc rows. load_factor reads only the normal and
@@ -122,7 +123,18 @@ class Template(NamedTuple):
     model: mujoco.MjModel  # `scene` of the first design of the topology seen; its numbers are overwritten
     idx: spec.Index
     layout: dict[str, slice]  # sensor_layout
-    fields: mjx_model.BatchAssignments
+    numbers: mjx_model.BatchAssignments  # the fields of designs, with their vacuum rates and walls (Numbers)
+
+
+class Numbers(NamedTuple):
+    """What closed_loop reads of each design besides its model: leaves (n,), or (R, 1) for R runs."""
+
+    rates: adhesion.VacuumRates
+    band: terrain.Band
+
+
+def _numbers(p: Params) -> Numbers:
+    return Numbers(adhesion.vacuum_rates(p, spec.TIMESTEP_S), terrain.band(p))
 
 
 _TEMPLATES: dict = {}
@@ -135,7 +147,7 @@ def template(design: Design) -> Template:
     if key not in _TEMPLATES:
         m = scene(design, 90.0)
         idx = spec.index(m)
-        _TEMPLATES[key] = Template(m, idx, sensor_layout(m), mjx_model.BatchAssignments(m, idx))
+        _TEMPLATES[key] = Template(m, idx, sensor_layout(m), mjx_model.BatchAssignments(m, idx, _numbers))
     return _TEMPLATES[key]
 
 
@@ -185,17 +197,35 @@ class Recording(NamedTuple):
     torso_quat: np.ndarray  # (n, 4) the body's orientation (its free joint's quaternion)
 
 
-def recording(layout: dict[str, slice], sensordata: np.ndarray, finite: np.ndarray) -> Recording:
-    """The Recording of sensor rows (..., n, nsensordata) of `instrument`'s sensors; finite (..., n).
+# The sensor groups observe reads after the step's integration (MJX's d.qvel and d.qpos after
+# mjx.step); the others it reads from the step's own forward pass, as its sensors are computed.
+AFTER_INTEGRATION = ("servo_speed", "torso_quat")
+# The groups of the position and velocity stages: what the final mj_forward to mjSTAGE_VEL computes
+# (in a Batch the others hold another run's values then), and what `finite` reads of a state.
+STATE_GROUPS = ("torso_pos", "torso_axis", "torso_quat", "servo_speed", "faces", "face_axes")
 
-    The sensors are evaluated inside each step, as observe reads mjData after it."""
-    lead = sensordata.shape[:-1]
-    group = lambda field, *shape: sensordata[..., layout[field]].reshape(*lead, *shape)  # noqa: E731
+
+def recording(layout: dict[str, slice], sensordata: np.ndarray) -> Recording:
+    """The Recording (rows (..., n + 1, ...): the start, then after each step) of `instrument`'s
+    sensor rows (..., n + 2, nsensordata): at the start (mj_forward), in each step (the sensors of
+    its starting state), and of the final state (mj_forward to mjSTAGE_VEL). So row i + 1 reads
+    the positions and forces of step i from its sensors, and the velocities, orientation and
+    finiteness after its integration from step i + 1's, as observe reads mjData after mj_step."""
+    lead = sensordata.shape[:-2]
+    after = np.concatenate([sensordata[..., :1, :], sensordata[..., 2:, :]], axis=-2)
+    during = sensordata[..., :-1, :]
+    state = np.concatenate([after[..., layout[field]] for field in STATE_GROUPS], axis=-1)
+
+    def group(field, *shape):
+        rows = after if field in AFTER_INTEGRATION else during
+        return rows[..., layout[field]].reshape(*lead, -1, *shape)
+
     # The sensor reports the cup's force on the wall; the wall's on the cup, in its frame.
     return Recording(
-        torso_pos=group("torso_pos", 3), torso_up=group("torso_axis", 3)[..., 2], finite=finite,
-        servo_force=group("servo_force", -1), servo_speed=group("servo_speed", -1),
-        face_pos=group("faces", ik.N_LEGS, 3), axis_cos=group("face_axes", ik.N_LEGS, 3)[..., 2],
+        torso_pos=group("torso_pos", 3), torso_up=group("torso_axis", 3)[..., 2],
+        finite=np.isfinite(state).all(axis=-1), servo_force=group("servo_force", 16),
+        servo_speed=group("servo_speed", 16), face_pos=group("faces", ik.N_LEGS, 3),
+        axis_cos=group("face_axes", ik.N_LEGS, 3)[..., 2],
         cup_force=-group("cup_force", ik.N_LEGS, 3) @ WALL_FRAME.T, torso_quat=group("torso_quat", 4))
 
 
@@ -253,8 +283,14 @@ def _metrics_batch(cfg: RunConfig):
     return jax.jit(jax.vmap(lambda p, faces, steps: recorded_metrics(p, cfg, faces, steps)))
 
 
+def _bucket(n: int) -> int:
+    """n rounded up to a power of two, at least MIN_BUCKET: the batch sizes that get compiles of
+    their own (tables, fields, fold), so that batches of any size share a few."""
+    return max(MIN_BUCKET, 1 << max(n - 1, 0).bit_length())
+
+
 def _pad(tree, size: int):
-    """Leaves (B, ...) -> (size, ...), repeating the last row: one compile per chunk shape."""
+    """Leaves (B, ...) -> (size, ...), repeating the last row."""
     def pad(x):
         return x if len(x) == size else np.concatenate([x, np.repeat(x[-1:], size - len(x), axis=0)])
 
@@ -273,10 +309,9 @@ def simulate_batch(designs: list[Design], inclinations_deg, cfg: RunConfig = Run
     for d in dict.fromkeys(designs):  # the sweep pads a batch with copies
         by_topology.setdefault(spec.topology(d), []).append(d)
     unique = [d for group in by_topology.values() for d in group]
-    # Chunks of one size (the batch's, copies included): a sweep's chunks share their compiles.
-    chunk = max(1, min(len(designs), CHUNK_BYTES // (len(angles) * cfg.n_steps * BYTES_PER_STEP)))
+    chunk = max(1, min(len(unique), CHUNK_BYTES // (len(angles) * cfg.n_steps * BYTES_PER_STEP)))
     threads = threads or len(os.sched_getaffinity(0))
-    parts = [_chunk(group[i:i + chunk], angles, cfg, threads, chunk)
+    parts = [_chunk(group[i:i + chunk], angles, cfg, threads)
              for group in by_topology.values() for i in range(0, len(group), chunk)]
     position = {d: i for i, d in enumerate(unique)}
     rows = np.array([position[d] for d in designs], int)
@@ -284,121 +319,122 @@ def simulate_batch(designs: list[Design], inclinations_deg, cfg: RunConfig = Run
 
 
 class Runs(NamedTuple):
-    """A chunk's runs: design i // k at angle i % k, as one Batch."""
+    """A chunk's runs, design i // k at angle i % k: one Batch, at their start until `run_metrics` steps them."""
 
     batch: mj_batch.Batch
+    layout: dict[str, slice]  # the template's sensor_layout
     design: np.ndarray  # (R,) each run's design in the chunk
-    params: Params  # leaves (R,)
-    tables: OpenLoop  # of the chunk's designs, rows (N, n, ...)
+    params: Params  # numpy leaves (R,)
+    numbers: Numbers  # leaves (R, 1)
+    tables: OpenLoop  # each run's gait, rows (R, n, ...)
 
 
-def _chunk(designs: list[Design], angles: np.ndarray, cfg: RunConfig, threads: int, size: int) -> dict:
-    """Metrics (n_designs, n_angles) of designs of one topology at angles (k,), their compiled
-    functions of chunks of `size` designs."""
-    runs = setup(designs, angles, cfg, threads, size)
-    layout = template(designs[0]).layout
-    sensordata, finite, vacuum = closed_loop(runs, layout, cfg)
-    table = jax.tree.map(lambda x: x[runs.design], runs.tables)
-    faces, steps = observations(runs.params, table, recording(layout, sensordata, finite), vacuum)
-    out = _metrics_batch(cfg)(*_pad((runs.params, faces, steps), size * len(angles)))
-    return {key: np.asarray(v)[: len(runs.design)].reshape(len(designs), len(angles)) for key, v in out.items()}
+def _chunk(designs: list[Design], angles: np.ndarray, cfg: RunConfig, threads: int) -> dict:
+    """Metrics (n_designs, n_angles) of designs of one topology at angles (k,)."""
+    out = run_metrics(setup(designs, angles, cfg, threads), cfg)
+    return {key: v.reshape(len(designs), len(angles)) for key, v in out.items()}
 
 
-def setup(designs: list[Design], angles: np.ndarray, cfg: RunConfig, threads: int, size: int) -> Runs:
+def run_metrics(runs: Runs, cfg: RunConfig) -> dict:
+    """The runs' closed loop from their start, and their metrics (R,) from the fold."""
+    sensordata, vacuum = closed_loop(runs, cfg)
+    faces, steps = observations(runs.params, runs.tables, recording(runs.layout, sensordata), vacuum)
+    out = _metrics_batch(cfg)(*_pad((runs.params, faces, steps), _bucket(len(runs.design))))
+    return {key: np.asarray(v)[: len(runs.design)] for key, v in out.items()}
+
+
+def setup(designs: list[Design], angles: np.ndarray, cfg: RunConfig, threads: int) -> Runs:
     """The runs of designs (one topology) at angles (k,) on `threads`, at their start (`start`'s
     state, after mj_forward): the template's Batch with every run's design fields and gravity
-    expanded and set_const run, and the gait tables of all designs from one batched call (padded
-    to `size` designs, so that chunks of one size share their compiles)."""
+    expanded and set_const run, and the designs' numbers and gait tables, each from one batched call."""
     t = template(designs[0])
-    k = len(angles)
-    params = Params.from_designs(designs + designs[-1:] * (size - len(designs)))
+    params = Params.from_designs(designs + designs[-1:] * (_bucket(len(designs)) - len(designs)))
     tables = open_loop(params, cfg.n_steps, cfg.hold)
-    design = np.repeat(np.arange(len(designs)), k)
+    fields, numbers = t.numbers(params)
+    design = np.repeat(np.arange(len(designs)), len(angles))
     b = mj_batch.Batch(t.model, len(design), threads)
-    for a in t.fields(params):
+    for a in fields:
         b.expand(a.field)[(slice(None), *a.rows)] = a.values[design]
-    b.expand("opt.gravity")[:] = np.asarray(jax.vmap(spec.gravity)(jnp.asarray(angles)), np.float64)[np.tile(
-        np.arange(k), len(designs))]
+    gravity = np.array([np.asarray(spec.gravity(float(angle)), np.float64) for angle in angles])
+    b.expand("opt.gravity")[:] = np.tile(gravity, (len(designs), 1))
     b.set_const()
     b.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
     b.qpos[:, t.idx.leg_qpos.reshape(-1)] = tables.servo[design, 0]
     b.bind("sensordata")  # bound before the call that fills it (closed_loop's first row)
     b.forward()
-    return Runs(b, design, jax.tree.map(lambda x: x[design], params), tables)
+    on_runs = lambda tree: jax.tree.map(lambda x: np.asarray(x)[design], tree)  # noqa: E731
+    return Runs(b, t.layout, design, on_runs(params), jax.tree.map(lambda x: x[:, None], on_runs(numbers)), on_runs(tables))
 
 
-def closed_loop(runs: Runs, layout: dict[str, slice], cfg: RunConfig):
+def closed_loop(runs: Runs, cfg: RunConfig):
     """The runs (R,) from their start, n = cfg.n_steps steps, with the MJX rollout's closed-loop
     vacuum: every SEAL_STEPS steps the rollout stops, each cup's seal is judged from its face
-    (terrain.Band.seals on the recorded geometry) and its vacuum stepped through the next SEAL_STEPS
+    (fold.seals on the recorded geometry) and its vacuum stepped through the next SEAL_STEPS
     steps from it (adhesion.step_vacuum), as the suction actuators' controls; the servos follow the
     gait table, or with foothold feedback the body's measured place (gait.command).
 
-    Returns (sensordata (R, n + 1, nsensordata) float32: at the start, then after each step;
-    finite (R, n + 1); vacuum (R, n + 1, 4) float32: during each step and after the last)."""
-    b, design, n = runs.batch, runs.design, cfg.n_steps
-    suction = slice(b.model.nu - ik.N_LEGS, b.model.nu)  # the adhesion actuators come last
-    faces_at, axes_at, torso_at = layout["faces"], layout["face_axes"], layout["torso_pos"]
-    host = lambda tree: jax.tree.map(lambda x: np.asarray(x)[:, None], tree)  # noqa: E731  leaves (R, 1)
-    rates, band = host(jax.vmap(adhesion.vacuum_rates)(runs.params)), host(jax.vmap(terrain.band)(runs.params))
-    feedback = not cfg.hold and bool(np.any(np.asarray(runs.params.foothold_feedback) > 0))
-    ramp = int(np.flatnonzero(runs.tables.gravity_scale[0] < 1.0).max(initial=-1)) + 1  # steps of the let-go ramp
-    gravity_weight = (b.expand("body_mass").copy(), b.expand("opt.gravity").copy())
+    Returns (sensordata (R, n + 2, nsensordata) float32: at the start, in each step, of the final
+    state (`recording` reads them; NaN once a run stops); vacuum (R, n + 1, 4) float32: during each
+    step and after the last)."""
+    b, n, tables = runs.batch, cfg.n_steps, runs.tables
+    n_runs, suction = len(runs.design), slice(b.model.nu - ik.N_LEGS, b.model.nu)  # the adhesion actuators come last
+    faces_at, axes_at, torso_at = runs.layout["faces"], runs.layout["face_axes"], runs.layout["torso_pos"]
+    rates, band = runs.numbers
+    feedback = not cfg.hold and bool(np.any(runs.params.foothold_feedback > 0))
+    ramp = int(np.flatnonzero(tables.gravity_scale[0] < 1.0).max(initial=-1)) + 1  # steps of the let-go ramp
+    weight = (b.expand("body_mass").copy(), b.expand("opt.gravity").copy())
 
-    sensordata = np.empty((len(design), n + 1, b.model.nsensordata), np.float32)
+    sensordata = np.empty((n_runs, n + 2, b.model.nsensordata), np.float32)
     sensordata[:, 0] = b.sensordata
-    finite = np.ones((len(design), n + 1), bool)
-    finite[:, 0] = np.isfinite(b.sensordata).all(axis=1)
-    vacuum = np.empty((len(design), n + 1, ik.N_LEGS), np.float32)
+    vacuum = np.empty((n_runs, n + 1, ik.N_LEGS), np.float32)
     vacuum[:, 0] = 1.0  # powered up attached, as the MJX rollout starts
-    running = np.ones(len(design), bool)
+    running = np.ones(n_runs, bool)
     for c in range(0, n, SEAL_STEPS):
         rows = slice(c, min(c + SEAL_STEPS, n))
-        last = sensordata[:, c]
-        is_sealed = band.seals(last[:, faces_at].reshape(-1, ik.N_LEGS, 3),
+        k, last = rows.stop - rows.start, sensordata[:, c]  # the sensors of the last step's start state
+        is_sealed = fold.seals(band, last[:, faces_at].reshape(-1, ik.N_LEGS, 3),
                                last[:, axes_at].reshape(-1, ik.N_LEGS, 3)[..., 2])
-        ctrl = np.empty((len(design), rows.stop - rows.start, b.model.nu))
+        for j in range(k):
+            vacuum[:, c + j + 1] = adhesion.step_vacuum(rates, vacuum[:, c + j], tables.valve_open[:, c + j], is_sealed,
+                                                        np)
+        ctrl = np.empty((n_runs, k, b.model.nu))
         ctrl[..., :suction.start] = (_servo_steps(runs.params, np.arange(c, rows.stop) * spec.TIMESTEP_S,
-                                                  last[:, torso_at][:, :2]) if feedback
-                                     else runs.tables.servo[design, rows])
-        valve_open = runs.tables.valve_open[design, rows]
-        for j in range(rows.stop - rows.start):
-            vacuum[:, c + j + 1] = adhesion.step_vacuum(rates, vacuum[:, c + j], valve_open[:, j], is_sealed,
-                                                        spec.TIMESTEP_S, np)
+                                                  last[:, torso_at][:, :2]) if feedback else tables.servo[:, rows])
         ctrl[..., suction] = vacuum[:, rows]
-        control, control_spec = ctrl, mujoco.mjtState.mjSTATE_CTRL
         if c < ramp:
-            control = controls(*gravity_weight, ctrl, runs.tables.gravity_scale[0, rows])
-            control_spec = CONTROL_SPEC
-        elif c - SEAL_STEPS < ramp:
-            b.xfrc_applied[:] = 0.0  # the ramp is over: full gravity from the model alone
-        _roll(b, running, control, control_spec, sensordata[:, rows.start + 1:rows.stop + 1],
-              finite[:, rows.start + 1:rows.stop + 1])
-    return sensordata, finite, vacuum
+            control, control_spec = controls(*weight, ctrl, tables.gravity_scale[0, rows]), CONTROL_SPEC
+        else:
+            control, control_spec = ctrl, mujoco.mjtState.mjSTATE_CTRL
+            if c - SEAL_STEPS < ramp:
+                b.xfrc_applied[:] = 0.0  # the ramp is over: full gravity from the model alone
+        _roll(b, running, control, control_spec, sensordata[:, rows.start + 1:rows.stop + 1])
+    b.forward(stage=mujoco.mjtStage.mjSTAGE_VEL)  # the final state's velocity sensors
+    sensordata[:, n + 1] = np.where(running[:, None], b.sensordata, np.nan)
+    return sensordata, vacuum
 
 
-def _roll(b: mj_batch.Batch, running: np.ndarray, control: np.ndarray, control_spec, sensordata: np.ndarray,
-          finite: np.ndarray) -> None:
-    """One Batch.rollout of the runs still running (a mask (R,), updated) under control (R, k, ncontrol):
-    their sensor rows into sensordata (R, k, nsensordata) and whether they stayed finite into finite
-    (R, k). A run whose warnings rise (Batch.rollout stops it: a bad qacc, qpos, qvel or ctrl) or
-    that MuJoCo raises in stops running; its rows are NaN and not finite from this call on."""
-    ids = np.flatnonzero(running)
-    warned = b.warning[ids, :, 0].copy()
-    out = np.empty((len(ids), control.shape[1], b.model.nsensordata))
+def _roll(b: mj_batch.Batch, running: np.ndarray, control: np.ndarray, control_spec, sensordata: np.ndarray) -> None:
+    """One Batch.rollout of the runs still running (a mask (R,), updated) under control (R, k, ncontrol),
+    their sensor rows into sensordata (R, k, nsensordata). A run whose warnings rise (Batch.rollout
+    stops it: a bad qacc, qpos, qvel or ctrl) or that MuJoCo raises in stops running; its rows
+    are NaN from this call on."""
+    everyone = running.all()
+    ids = None if everyone else np.flatnonzero(running)
+    warned = b.warning[:, :, 0].copy()
+    out = np.empty((len(running) if everyone else len(ids), control.shape[1], b.model.nsensordata))
+    failed = np.zeros(len(running), bool)
     try:
-        b.rollout(control.shape[1], control[ids] if len(ids) < len(running) else control, int(control_spec),
-                  record=("sensordata",), ids=None if len(ids) == len(running) else ids, out={"sensordata": out})
-        failed = np.zeros(len(ids), bool)
+        b.rollout(control.shape[1], control if everyone else control[ids], int(control_spec), record=("sensordata",),
+                  ids=ids, out={"sensordata": out})
     except mj_batch.SimulationError as err:
-        failed = np.isin(ids, err.ids)
-    stopped = failed | (b.warning[ids, :, 0] > warned).any(axis=1)
-    out[stopped] = np.nan
-    sensordata[ids] = out
-    finite[ids] = np.isfinite(out).all(axis=-1)
-    dropped = np.flatnonzero(~running)
-    sensordata[dropped], finite[dropped] = np.nan, False
-    running[ids[stopped]] = False
+        failed[err.ids] = True
+    stopped = (failed | (b.warning[:, :, 0] > warned).any(axis=1)) & running
+    if everyone and not stopped.any():
+        sensordata[:] = out
+        return
+    sensordata[running] = out
+    running &= ~stopped
+    sensordata[~running] = np.nan
 
 
 @jax.jit

@@ -219,9 +219,11 @@ def run_worlds(designs: list[Design], inclinations_deg, cfg: RunConfig, options:
     return out, stats
 
 
-def simulate_batch(designs: list[Design], inclinations_deg, cfg: RunConfig = RunConfig()):
+def simulate_batch(designs: list[Design], inclinations_deg, cfg: RunConfig = RunConfig(), *,
+                   threads: int | None = None, devices=None):
     """The engine interface on MuJoCo Warp: (metrics dict of numpy arrays (n_designs,
-    n_inclinations), None); no trace rows (cfg.trace_every is ignored)."""
+    n_inclinations), None); no trace rows (cfg.trace_every is ignored); threads and devices are
+    the other engines' options and not read (engines.Engine)."""
     designs = list(designs)
     refuse_obstacles(designs, "warp")
     k = np.asarray(inclinations_deg).size

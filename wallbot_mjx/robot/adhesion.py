@@ -105,24 +105,25 @@ def sealed(face_height, axis_normal_cos):
 
 
 class VacuumRates(NamedTuple):
-    """The numbers of one design that `step_vacuum` reads (scalars; or (R, 1) arrays, one row a run)."""
+    """The numbers of one design that `step_vacuum` reads for steps of dt (scalars; or (R, 1) arrays,
+    one row a run): _pump_down's ODE, V dv/dt = a (v - r1)(v - r2), in fractions of the set point."""
 
-    a: jnp.ndarray  # _pump_down's ODE: V dv/dt = a (v - r1)(v - r2)
-    r1: jnp.ndarray
-    r2: jnp.ndarray
-    volume_m3: jnp.ndarray  # cup_volume_m3
-    set_point_pa: jnp.ndarray  # where the vacuum switch stops pumping
-    held: jnp.ndarray  # held_vacuum_fraction: a claw's or magnet's full engagement
-    engage_time_s: jnp.ndarray
-    release_tau_s: jnp.ndarray
+    gain: jnp.ndarray  # dt a set_point / V: one explicit Euler step's gain
+    near: jnp.ndarray  # r1 / set_point
+    far: jnp.ndarray  # r2 / set_point
+    engage_step: jnp.ndarray  # dt / engage time: a claw's or magnet's ramp
+    held: jnp.ndarray  # held_vacuum_fraction: its full engagement
+    leak_keep: jnp.ndarray  # exp(-dt / LEAK_TAU_S): what a lifted lip keeps of its vacuum in a step
+    release_keep: jnp.ndarray  # exp(-dt / release_tau_s): what a vented cup (or released effector) keeps
     suction: jnp.ndarray  # a cup (pump-down) rather than a claw or magnet (engagement ramp)
 
 
-def vacuum_rates(p: Params) -> VacuumRates:
+def vacuum_rates(p: Params, dt) -> VacuumRates:
     a, r1, r2 = _pump_down(p)
     set_point = jnp.maximum(p.vacuum_kpa * 1e3, 1.0)  # Pa; a cup with no vacuum set holds none (F = 0)
-    return VacuumRates(a, r1, r2, cup_volume_m3(p), set_point, held_vacuum_fraction(p), p.engage_time_s,
-                       p.release_tau_s, p.suction > 0)
+    return VacuumRates(dt * a * set_point / cup_volume_m3(p), r1 / set_point, r2 / set_point, dt / p.engage_time_s,
+                       held_vacuum_fraction(p), jnp.exp(-dt / LEAK_TAU_S), jnp.exp(-dt / p.release_tau_s),
+                       p.suction > 0)
 
 
 def update_vacuum(p: Params, vacuum, valve_open, is_sealed, dt):
@@ -131,17 +132,15 @@ def update_vacuum(p: Params, vacuum, valve_open, is_sealed, dt):
     sealed, up to the set point where the vacuum switch stops pumping; toward 0 otherwise,
     first order (vent through the valve, or the leak of a lifted lip). A claw's or magnet's
     engagement ramps linearly over its engage time instead, up to held_vacuum_fraction."""
-    return step_vacuum(vacuum_rates(p), vacuum, valve_open, is_sealed, dt)
+    return step_vacuum(vacuum_rates(p, dt), vacuum, valve_open, is_sealed)
 
 
-def step_vacuum(r: VacuumRates, vacuum, valve_open, is_sealed, dt, xp=jnp):
+def step_vacuum(r: VacuumRates, vacuum, valve_open, is_sealed, xp=jnp):
     """update_vacuum from a design's VacuumRates, in the array library xp (jax.numpy, or numpy for
     the MuJoCo C engine's closed loop over all its runs at once: vacuum, valve_open, is_sealed (R, 4))."""
-    pa = vacuum * r.set_point_pa
-    pumped = xp.clip(pa + dt * r.a * (pa - r.r1) * (pa - r.r2) / r.volume_m3, 0.0, r.set_point_pa) / r.set_point_pa
-    engaged = xp.minimum(vacuum + dt / r.engage_time_s, r.held)
-    tau = xp.where(valve_open, LEAK_TAU_S, r.release_tau_s)
-    vented = vacuum * xp.exp(-dt / tau)
+    pumped = xp.minimum(xp.maximum(vacuum + r.gain * (vacuum - r.near) * (vacuum - r.far), 0.0), 1.0)
+    engaged = xp.minimum(vacuum + r.engage_step, r.held)
+    vented = vacuum * xp.where(valve_open, r.leak_keep, r.release_keep)
     return xp.where(valve_open & is_sealed, xp.where(r.suction, pumped, engaged), vented)
 
 

@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import jax.numpy as jnp
 
-from wallbot_mjx.robot import adhesion, components, geometry
+from wallbot_mjx.robot import components, geometry
 
 if TYPE_CHECKING:  # for annotations: Params is read by field (duck-typed pytree), never built here
     from wallbot_mjx.robot.design import Params
@@ -90,9 +90,9 @@ def flat(p: Params, s) -> jnp.ndarray:
 
 
 class Band(NamedTuple):
-    """The numbers of one design's wall that height, flat and seals read: scalars, or (R, 1) arrays
+    """The numbers of one design's wall that along, height and flat read: scalars, or (R, 1) arrays
     of R runs. Its methods use operators only, so numpy leaves give numpy (the MuJoCo C engine's
-    closed loop judges every run's seals so) and traced ones jax."""
+    closed loop judges every run's seals so: fold.seals) and traced ones jax."""
 
     direction_x: jnp.ndarray  # heading_direction
     direction_y: jnp.ndarray
@@ -102,19 +102,15 @@ class Band(NamedTuple):
     keep_out: tuple  # _keep_out at a cup radius: ((lo, hi), (lo, hi))
     plain: jnp.ndarray  # no obstacle: every patch flat
 
+    def along(self, xy):
+        return _project(self.direction_x, self.direction_y, xy)
+
     def height(self, s):
         return self.rise * ((s >= self.near) & (s < self.far))
 
     def flat(self, s):
         inside = [(s > lo) & (s < hi) for lo, hi in self.keep_out]
         return self.plain | ~(inside[0] | inside[1])
-
-    def seals(self, faces, axis_normal_cos):
-        """adhesion.sealed on this wall: faces (..., 4, 3) in the wall frame, axis_normal_cos (..., 4); the
-        face's height is taken above the wall under it, and a lip seals only on a flat patch."""
-        s = _project(self.direction_x, self.direction_y, faces[..., :2])
-        return adhesion.sealed(faces[..., 2] - self.height(s), axis_normal_cos) & self.flat(s)
-
 
 def band(p: Params) -> Band:
     direction = heading_direction(p)
