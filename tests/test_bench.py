@@ -40,6 +40,25 @@ def test_mujoco_c_baseline_row_is_written_as_it_is_measured(tmp_path):
     assert row["steps_per_s"] > 0
 
 
+def test_mujoco_c_engine_row_times_the_engine_beside_open_loop_rollouts(tmp_path):
+    """`wallbot bench --engine mujoco_c`: the engine end to end and open-loop mujoco.rollout of its
+    scenes, both rows' steps counted alike; the closed-loop engine also as the batched engines'
+    baseline row (--c-engine). The figures are measured, not asserted beyond being there."""
+    parser = argparse.ArgumentParser()
+    bench_cli.add_arguments(parser)
+    out = tmp_path / "bench.json"
+    # 500 steps: the tables compiled for tests/test_engine_c.py's SHORT runs serve these too
+    args = parser.parse_args(["--engine", "mujoco_c", "--batch", "3", "--steps", "500", "--threads", "2",
+                              "--c-batch", "2", "--c-engine", "--out", str(out)])
+    assert bench_cli.main(args) == 0
+    baseline, row = json.loads(out.read_text())
+    assert baseline["engine"] == row["engine"] == "mujoco_c_engine" and baseline["designs"] == 2
+    assert (row["designs"], row["steps"], row["chunks"]) == (3, 500, 1) and "ratio_vs_c_engine" not in row
+    assert row["steps_per_s"] > 0 and row["open_loop_steps_per_s"] > 0 and row["setup_ms_per_design"] > 0
+    assert row["finite_fraction"] == 1.0
+    assert row["ratio_vs_open_loop"] == row["open_loop_s"] / row["engine_s"]
+
+
 def test_profile_attributes_kernels_to_named_scopes(tmp_path):
     """The profile script reads a real jax.profiler trace (here of the CPU runtime) and finds
     each op's name stack in XLA's optimised HLO: a Cholesky inside a scope named like MJX's

@@ -91,7 +91,8 @@ def test_c_engine_equals_the_replay_loop_on_an_export():
     p = Params.from_designs(run.design)
     table = open_loop.open_loop(p, len(run.ctrl))
     cfg = RunConfig(duration_s=len(run.ctrl) * spec.TIMESTEP_S)
-    expected, got = (mujoco_c.recorded_metrics(p, cfg, *mujoco_c.observations(p, table, rec)) for rec in (looped, rolled))
+    expected, got = (mujoco_c.recorded_metrics(p, cfg, *mujoco_c.observations(p, table, rec))
+                     for rec in (looped, rolled))
     for key in expected:
         np.testing.assert_allclose(got[key], expected[key], rtol=1e-6, err_msg=key)
 

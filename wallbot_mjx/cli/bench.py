@@ -1,6 +1,9 @@
 """`wallbot bench`: engine throughput (steps/s) against MuJoCo C on every core, in one process.
 
-Figures are printed and written as JSON row by row; nothing here asserts a time."""
+`--engine mujoco_c` times the MuJoCo C engine end to end beside open-loop mujoco.rollout of the
+same scenes (`--batch` counts designs; `--setup-only` its setup alone, for 10 000 designs);
+`--c-engine` adds the closed-loop engine as the baseline row the batched engines are compared
+with. Figures are printed and written as JSON row by row; nothing here asserts a time."""
 
 from __future__ import annotations
 
@@ -12,14 +15,20 @@ from wallbot_mjx.engines import benchmark
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("--batch", nargs="+", type=int, default=[64, 256])
+    parser.add_argument("--batch", nargs="+", type=int, default=[64, 256],
+                        help="batch sizes (designs at one inclination) of each --engine")
     parser.add_argument("--steps", type=int, default=500, help="physics steps per rollout (2 ms each)")
     parser.add_argument("--c-batch", type=int, default=256, help="rollouts for the MuJoCo C baseline (0: skip it)")
+    parser.add_argument("--c-engine", action="store_true",
+                        help="also time the closed-loop MuJoCo C engine on --c-batch designs, a baseline row "
+                             "for the batched engines (ratio_vs_c_engine)")
     parser.add_argument("--threads", type=int, default=None, help="MuJoCo C threads (default: every core)")
+    parser.add_argument("--setup-only", action="store_true", help="mujoco_c: time the engine's setup alone")
     benchmark.add_solver_arguments(parser)
     parser.add_argument("--unroll", type=int, default=1, help="lax.scan unroll of the physics loop")
-    parser.add_argument("--engine", nargs="+", choices=("mjx", "warp"), default=["mjx"],
-                        help="the batched engines to time, each at every --batch (warp needs warp-lang)")
+    parser.add_argument("--engine", nargs="+", choices=("mjx", "warp", "mujoco_c"), default=["mjx"],
+                        help="the engines to time, each at every --batch (warp needs warp-lang; mujoco_c: the "
+                             "closed-loop engine end to end beside open-loop mujoco.rollout of its scenes)")
     parser.add_argument("--jacobian", choices=("dense", "sparse"), default=None, help="warp: override the Jacobian")
     parser.add_argument("--graph-mode", default=None, help="warp: Warp's graph capture (none, jax, warp, ...)")
     parser.add_argument("--guard", action="store_true",
@@ -42,9 +51,13 @@ def main(args) -> int:
     if args.guard:
         emit(benchmark.accuracy_guard(options))
         return 0
-    baseline = benchmark.mujoco_c_run(args.c_batch, args.steps, args.threads) if args.c_batch else None
+    batched = [engine for engine in args.engine if engine != "mujoco_c"]
+    baseline = benchmark.mujoco_c_run(args.c_batch, args.steps, args.threads) if args.c_batch and batched else None
     if baseline:
         emit(baseline)
+    c_engine = benchmark.mujoco_c_engine_run(args.c_batch, args.steps, args.threads) if args.c_engine else None
+    if c_engine:
+        emit(c_engine)
     for engine in args.engine:
         for batch in args.batch:
             try:
@@ -54,8 +67,10 @@ def main(args) -> int:
                     raise
                 print(f"{engine} batch {batch}: {type(err).__name__}: {str(err).splitlines()[0]}", flush=True)
                 break
-            if baseline:
+            if baseline and engine in batched:
                 row["ratio_vs_mujoco_c"] = row["steps_per_s"] / baseline["steps_per_s"]
+            if c_engine and engine in batched:
+                row["ratio_vs_c_engine"] = row["steps_per_s"] / c_engine["steps_per_s"]
             emit(row)
     return 0
 
@@ -63,6 +78,8 @@ def main(args) -> int:
 def _run(engine: str, batch: int, args, options: dict) -> dict:
     if engine == "mjx":
         return benchmark.mjx_run(batch, args.steps, options, args.unroll)
+    if engine == "mujoco_c":
+        return benchmark.mujoco_c_engine_run(batch, args.steps, args.threads, args.setup_only)
     # imported here: warp-lang is optional
     warp_options = {**options, "jacobian": args.jacobian, "graph_mode": args.graph_mode}
     return importlib.import_module("wallbot_mjx.engines.warp").bench_run(

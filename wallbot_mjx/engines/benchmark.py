@@ -1,9 +1,12 @@
-"""Engine throughput, measured (`wallbot bench`): batched MJX against MuJoCo C (`mujoco.rollout`, a thread per core).
+"""Engine throughput, measured (`wallbot bench`): each engine against MuJoCo C itself (`mujoco.rollout`,
+a thread per core), in one process.
 
-Both engines run the real robot: MJX the full rollout (gait, IK, suction, metrics) through
-`simulate`'s compiled function; MuJoCo C the exported model with native adhesion actuators
-and the same gait precomputed as open-loop controls (export.open_loop), the same number of
-steps. Figures are printed and written as JSON; nothing here asserts a time.
+Every engine runs the real robot: MJX the full rollout (gait, IK, suction, metrics) through
+`simulate`'s compiled function; the open-loop baseline the exported model with native adhesion
+actuators and the same gait precomputed as open-loop controls (open_loop.py), the same number
+of steps; the MuJoCo C engine (mujoco_c.py) end to end, its setup, closed loop and fold, beside
+one open-loop mujoco.rollout of its own scenes (`mujoco_c_engine_run`). Figures are printed and
+written as JSON; nothing here asserts a time.
 """
 
 from __future__ import annotations
@@ -131,25 +134,95 @@ def accuracy_guard(options: dict, n: int = 32, duration_s: float = 12.0) -> dict
             **compare_metrics(ref, new)}
 
 
+def _device(threads: int) -> str:
+    return f"{platform.processor() or platform.machine()} x{threads} threads"
+
+
+def open_loop_rollout(models: list[mujoco.MjModel], starts: np.ndarray, control: np.ndarray, threads: int) -> float:
+    """Seconds of one mujoco.rollout call of runs (R,) on their models from mjSTATE_FULLPHYSICS starts
+    (R, nstate) under mujoco_c.CONTROL_SPEC rows (R, n, ncontrol) (a warm pool: one call before it)."""
+    datas = [mujoco.MjData(models[0]) for _ in range(threads)]
+    with mj_rollout.Rollout(nthread=threads) as runner:
+        runner.rollout(models[:1], datas, starts[:1], control[:1, :1], control_spec=mujoco_c.CONTROL_SPEC, nstep=1)
+        start = time.perf_counter()
+        runner.rollout(models, datas, starts, control, control_spec=mujoco_c.CONTROL_SPEC, nstep=control.shape[1])
+        return time.perf_counter() - start
+
+
 def mujoco_c_run(batch: int, n_steps: int, threads: int | None = None) -> dict:
     """Times mujoco.rollout of the baseline's MuJoCo C scene (the engine's), `batch` rollouts of
     `n_steps` steps from its start state under the open-loop gait."""
     threads = threads or len(os.sched_getaffinity(0))
-    p = Params.from_designs(Design.baseline())
-    table = open_loop(p, n_steps)
+    table = open_loop(Params.from_designs(Design.baseline()), n_steps)
     m = mujoco_c.scene(Design.baseline(), BENCH_INCLINATION_DEG)
-    state, _ = mujoco_c.start_state(m, table.servo[0])
-    one = mujoco_c.controls(m, table.ctrl, table.gravity_scale)
+    one = mujoco_c.controls(m.body_mass, m.opt.gravity, table.ctrl, table.gravity_scale)
     control = np.ascontiguousarray(np.broadcast_to(one, (batch, *one.shape)))
-    datas = [mujoco.MjData(m) for _ in range(threads)]
-    initial = np.tile(state, (batch, 1))
-    with mj_rollout.Rollout(nthread=threads) as runner:
-        mujoco_c.roll(runner, [m], initial[:1], control[:1], datas)  # warm the pool
+    run_s = open_loop_rollout([m] * batch, np.tile(_full_state(m, mujoco_c.start(m, table.servo[0])), (batch, 1)),
+                              control, threads)
+    return {"engine": "mujoco_c", "device": _device(threads), "batch": batch, "steps": n_steps, "run_s": run_s,
+            "steps_per_s": batch * n_steps / run_s}
+
+
+def _full_state(m: mujoco.MjModel, d: mujoco.MjData) -> np.ndarray:
+    state = np.empty(mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS))
+    mujoco.mj_getState(m, d, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    return state
+
+
+OPEN_LOOP_BYTES = 1 << 28  # of one open-loop call's controls and outputs: larger baselines take several calls
+
+
+def mujoco_c_engine_run(n_designs: int, n_steps: int, threads: int | None = None, setup_only: bool = False,
+                        seed: int = 0) -> dict:
+    """Times the MuJoCo C engine end to end (simulate_batch: setup, closed loop, fold; warm, its
+    compiles done by a first call) on n_designs designs around the baseline at 90 deg for n_steps
+    steps, measured from the first step, beside open-loop mujoco.rollout calls of the same scenes
+    (the engine's models and start states, the gait tables' controls; one call up to
+    OPEN_LOOP_BYTES) in this process; and the engine's setup alone (mujoco_c.setup of every chunk)
+    in ms a design. setup_only times the setup alone."""
+    threads = threads or len(os.sched_getaffinity(0))
+    designs = designs_around_baseline(n_designs, seed)
+    cfg = RunConfig(duration_s=n_steps * spec.TIMESTEP_S, warmup_cycles=0)
+    angles = np.array([BENCH_INCLINATION_DEG], np.float32)
+    groups = mujoco_c.chunks(designs, 1, cfg)
+    for group in {len(g): g for g in groups}.values():  # compile every chunk shape once
+        (mujoco_c.setup if setup_only else mujoco_c.simulate_batch)(group, angles, cfg, threads=threads)
+    setup_s, open_loop_s = 0.0, 0.0
+    for group in groups:
         start = time.perf_counter()
-        mujoco_c.roll(runner, [m] * batch, initial, control, datas)
-        run_s = time.perf_counter() - start
-    return {"engine": "mujoco_c", "device": f"{platform.processor() or platform.machine()} x{threads} threads",
-            "batch": batch, "steps": n_steps, "run_s": run_s, "steps_per_s": batch * n_steps / run_s}
+        runs = mujoco_c.setup(group, angles, cfg, threads)
+        setup_s += time.perf_counter() - start
+        if not setup_only:
+            open_loop_s += _open_loop_of(runs, threads)
+    row = {"engine": "mujoco_c_engine", "device": _device(threads), "designs": n_designs, "steps": n_steps,
+           "chunks": len(groups), "setup_ms_per_design": 1e3 * setup_s / n_designs}
+    if setup_only:
+        return row
+    start = time.perf_counter()
+    out, _ = mujoco_c.simulate_batch(designs, angles, cfg, threads=threads)
+    engine_s = time.perf_counter() - start
+    steps = n_designs * n_steps
+    return {**row, "engine_s": engine_s, "steps_per_s": steps / engine_s, "open_loop_s": open_loop_s,
+            "open_loop_steps_per_s": steps / open_loop_s, "ratio_vs_open_loop": open_loop_s / engine_s,
+            "finite_fraction": float(np.mean(out["finite"]))}
+
+
+def _open_loop_of(runs: mujoco_c.Runs, threads: int) -> float:
+    """Seconds of open-loop mujoco.rollout calls of the runs' own scenes from their start, under the gait
+    tables' controls (the open-loop vacuum), of at most OPEN_LOOP_BYTES each."""
+    b = runs.batch
+    models = [b.get_model(i) for i in range(len(runs.design))]
+    starts = np.stack([_full_state(m, b.get_data(i)) for i, m in enumerate(models)])
+    n = runs.tables.servo.shape[1]
+    per_run = n * 8 * (mujoco.mj_stateSize(models[0], mujoco_c.CONTROL_SPEC) + b.model.nsensordata
+                       + mujoco.mj_stateSize(models[0], mujoco.mjtState.mjSTATE_FULLPHYSICS))
+    size, seconds = max(1, OPEN_LOOP_BYTES // per_run), 0.0
+    for i in range(0, len(models), size):
+        rows = slice(i, i + size)
+        control = mujoco_c.controls(b.expand("body_mass")[rows], b.expand("opt.gravity")[rows],
+                                    runs.tables.ctrl[rows], runs.tables.gravity_scale[0])
+        seconds += open_loop_rollout(models[rows], starts[rows], control, threads)
+    return seconds
 
 
 def add_solver_arguments(parser) -> None:

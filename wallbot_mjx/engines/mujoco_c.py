@@ -53,7 +53,7 @@ CONTROL_SPEC = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_XFRC_APPLI
 # lip): the rollout keeps its controls open loop, so the runs stop that often to update them.
 SEAL_STEPS = 5
 CHUNK_BYTES = 1 << 30  # what one chunk of runs holds: sensor rows, gait tables, the fold's inputs
-MIN_BUCKET = 4  # the smallest batch (of designs, of runs) the jitted setup and fold are compiled for
+MIN_BUCKET, BUCKET_STEP = 4, 16  # the batch sizes (of designs, of runs) the jitted setup and fold are compiled for
 BYTES_PER_STEP = 1_200  # of one run: its sensor row and vacuum (float32), its share of the tables and the fold
 # MuJoCo's contact frame on the wall plane (world-fixed, unrotated), rows normal, tangent1,
 # tangent2: the frame of observe's efc rows. load_factor reads only the normal and
@@ -284,9 +284,10 @@ def _metrics_batch(cfg: RunConfig):
 
 
 def _bucket(n: int) -> int:
-    """n rounded up to a power of two, at least MIN_BUCKET: the batch sizes that get compiles of
-    their own (tables, fields, fold), so that batches of any size share a few."""
-    return max(MIN_BUCKET, 1 << max(n - 1, 0).bit_length())
+    """n rounded up to a power of two from MIN_BUCKET to BUCKET_STEP, to a multiple of BUCKET_STEP
+    above: the batch sizes that get compiles of their own (tables, fields, fold), a few for batches
+    of any size and none wasted on a sweep's (16 designs x 3 angles)."""
+    return max(MIN_BUCKET, 1 << max(n - 1, 0).bit_length()) if n <= BUCKET_STEP else -(-n // BUCKET_STEP) * BUCKET_STEP
 
 
 def _pad(tree, size: int):
@@ -305,17 +306,22 @@ def simulate_batch(designs: list[Design], inclinations_deg, cfg: RunConfig = Run
     no trace rows (cfg.trace_every is ignored). Bit-identical from run to run and at any thread count."""
     designs = list(designs)
     angles = np.asarray(inclinations_deg, np.float32).reshape(-1)  # as simulate_batch passes them
-    by_topology = {}
-    for d in dict.fromkeys(designs):  # the sweep pads a batch with copies
-        by_topology.setdefault(spec.topology(d), []).append(d)
-    unique = [d for group in by_topology.values() for d in group]
-    chunk = max(1, min(len(unique), CHUNK_BYTES // (len(angles) * cfg.n_steps * BYTES_PER_STEP)))
+    groups = chunks(designs, len(angles), cfg)
     threads = threads or len(os.sched_getaffinity(0))
-    parts = [_chunk(group[i:i + chunk], angles, cfg, threads)
-             for group in by_topology.values() for i in range(0, len(group), chunk)]
-    position = {d: i for i, d in enumerate(unique)}
+    parts = [_chunk(group, angles, cfg, threads) for group in groups]
+    position = {d: i for i, d in enumerate(d for group in groups for d in group)}
     rows = np.array([position[d] for d in designs], int)
     return {k: np.concatenate([part[k] for part in parts])[rows] for k in parts[0]}, None
+
+
+def chunks(designs: list[Design], n_angles: int, cfg: RunConfig) -> list[list[Design]]:
+    """The distinct designs (the sweep pads a batch with copies), cut into the chunks the engine runs
+    one after the other: one topology each (one template, one Batch), within CHUNK_BYTES."""
+    by_topology = {}
+    for d in dict.fromkeys(designs):
+        by_topology.setdefault(spec.topology(d), []).append(d)
+    size = max(1, CHUNK_BYTES // (n_angles * cfg.n_steps * BYTES_PER_STEP))
+    return [group[i:i + size] for group in by_topology.values() for i in range(0, len(group), size)]
 
 
 class Runs(NamedTuple):
@@ -363,7 +369,8 @@ def setup(designs: list[Design], angles: np.ndarray, cfg: RunConfig, threads: in
     b.bind("sensordata")  # bound before the call that fills it (closed_loop's first row)
     b.forward()
     on_runs = lambda tree: jax.tree.map(lambda x: np.asarray(x)[design], tree)  # noqa: E731
-    return Runs(b, t.layout, design, on_runs(params), jax.tree.map(lambda x: x[:, None], on_runs(numbers)), on_runs(tables))
+    columns = jax.tree.map(lambda x: x[:, None], on_runs(numbers))  # (R, 1): against each run's (R, 4) cups
+    return Runs(b, t.layout, design, on_runs(params), columns, on_runs(tables))
 
 
 def closed_loop(runs: Runs, cfg: RunConfig):

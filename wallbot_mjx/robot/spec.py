@@ -153,7 +153,8 @@ def obstacle_box(p: Params) -> Box:
     depth = jnp.where(p.obstacle_kind == terrain.CRACK, CRACK_DRAWING_M, p.obstacle_height_m)
     middle = (near + far) / 2
     half_turn = -jnp.radians(p.heading_deg) / 2  # about the wall normal, to the heading
-    return Box((WALL_HALF_SIZE_M, (far - near) / 2, depth / 2), (direction[0] * middle, direction[1] * middle, depth / 2),
+    return Box((WALL_HALF_SIZE_M, (far - near) / 2, depth / 2),
+               (direction[0] * middle, direction[1] * middle, depth / 2),
                jnp.stack([jnp.cos(half_turn), 0.0 * half_turn, 0.0 * half_turn, jnp.sin(half_turn)]))
 
 
