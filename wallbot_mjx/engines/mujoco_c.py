@@ -212,18 +212,20 @@ def recording(layout: dict[str, slice], sensordata: np.ndarray) -> Recording:
     the positions and forces of step i from its sensors, and the velocities, orientation and
     finiteness after its integration from step i + 1's, as observe reads mjData after mj_step."""
     lead = sensordata.shape[:-2]
-    after = np.concatenate([sensordata[..., :1, :], sensordata[..., 2:, :]], axis=-2)
-    during = sensordata[..., :-1, :]
-    state = np.concatenate([after[..., layout[field]] for field in STATE_GROUPS], axis=-1)
+    state = np.concatenate([sensordata[..., layout[field]] for field in STATE_GROUPS], axis=-1)
+    finite = np.isfinite(state).all(axis=-1)
+
+    def after(rows):  # (..., n + 2, ...) -> the start, then the state after each step: (..., n + 1, ...)
+        return np.concatenate([rows[..., :1, :], rows[..., 2:, :]], axis=-2)
 
     def group(field, *shape):
-        rows = after if field in AFTER_INTEGRATION else during
-        return rows[..., layout[field]].reshape(*lead, -1, *shape)
+        rows = sensordata[..., layout[field]]
+        return (after(rows) if field in AFTER_INTEGRATION else rows[..., :-1, :]).reshape(*lead, -1, *shape)
 
     # The sensor reports the cup's force on the wall; the wall's on the cup, in its frame.
     return Recording(
         torso_pos=group("torso_pos", 3), torso_up=group("torso_axis", 3)[..., 2],
-        finite=np.isfinite(state).all(axis=-1), servo_force=group("servo_force", 16),
+        finite=after(finite[..., None])[..., 0], servo_force=group("servo_force", 16),
         servo_speed=group("servo_speed", 16), face_pos=group("faces", ik.N_LEGS, 3),
         axis_cos=group("face_axes", ik.N_LEGS, 3)[..., 2],
         cup_force=-group("cup_force", ik.N_LEGS, 3) @ WALL_FRAME.T, torso_quat=group("torso_quat", 4))
@@ -387,6 +389,7 @@ def closed_loop(runs: Runs, cfg: RunConfig):
     n_runs, suction = len(runs.design), slice(b.model.nu - ik.N_LEGS, b.model.nu)  # the adhesion actuators come last
     faces_at, axes_at, torso_at = runs.layout["faces"], runs.layout["face_axes"], runs.layout["torso_pos"]
     rates, band = runs.numbers
+    flat = bool(band.plain.all())  # no obstacle: the wall is its plane, every patch flat (fold.seals)
     feedback = not cfg.hold and bool(np.any(runs.params.foothold_feedback > 0))
     ramp = int(np.flatnonzero(tables.gravity_scale[0] < 1.0).max(initial=-1)) + 1  # steps of the let-go ramp
     weight = (b.expand("body_mass").copy(), b.expand("opt.gravity").copy())
@@ -399,8 +402,8 @@ def closed_loop(runs: Runs, cfg: RunConfig):
     for c in range(0, n, SEAL_STEPS):
         rows = slice(c, min(c + SEAL_STEPS, n))
         k, last = rows.stop - rows.start, sensordata[:, c]  # the sensors of the last step's start state
-        is_sealed = fold.seals(band, last[:, faces_at].reshape(-1, ik.N_LEGS, 3),
-                               last[:, axes_at].reshape(-1, ik.N_LEGS, 3)[..., 2])
+        faces, axis_cos = last[:, faces_at].reshape(-1, ik.N_LEGS, 3), last[:, axes_at][:, 2::3]
+        is_sealed = adhesion.sealed(faces[..., 2], axis_cos) if flat else fold.seals(band, faces, axis_cos)
         for j in range(k):
             vacuum[:, c + j + 1] = adhesion.step_vacuum(rates, vacuum[:, c + j], tables.valve_open[:, c + j], is_sealed,
                                                         np)
@@ -427,20 +430,22 @@ def _roll(b: mj_batch.Batch, running: np.ndarray, control: np.ndarray, control_s
     are NaN from this call on."""
     everyone = running.all()
     ids = None if everyone else np.flatnonzero(running)
-    warned = b.warning[:, :, 0].copy()
+    warnings = b.warning[:, :, 0]  # live counters, which only rise
+    before = warnings.sum(axis=1)
     out = np.empty((len(running) if everyone else len(ids), control.shape[1], b.model.nsensordata))
-    failed = np.zeros(len(running), bool)
+    failed = []
     try:
         b.rollout(control.shape[1], control if everyone else control[ids], int(control_spec), record=("sensordata",),
                   ids=ids, out={"sensordata": out})
     except mj_batch.SimulationError as err:
-        failed[err.ids] = True
-    stopped = (failed | (b.warning[:, :, 0] > warned).any(axis=1)) & running
-    if everyone and not stopped.any():
+        failed = err.ids
+    rose = warnings.sum(axis=1) > before
+    if everyone and not len(failed) and not rose.any():
         sensordata[:] = out
         return
     sensordata[running] = out
-    running &= ~stopped
+    running &= ~rose
+    running[failed] = False
     sensordata[~running] = np.nan
 
 
