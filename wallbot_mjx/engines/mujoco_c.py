@@ -357,7 +357,7 @@ def setup(designs: list[Design], angles: np.ndarray, cfg: RunConfig, threads: in
     expanded and set_const run, and the designs' numbers and gait tables, each from one batched call."""
     t = template(designs[0])
     params = Params.from_designs(designs + designs[-1:] * (_bucket(len(designs)) - len(designs)))
-    tables = open_loop(params, cfg.n_steps, cfg.hold)
+    tables = open_loop(params, cfg.n_steps, cfg.hold, obstacle=spec.topology(designs[0]) != "flat")
     fields, numbers = t.numbers(params)
     design = np.repeat(np.arange(len(designs)), len(angles))
     b = mj_batch.Batch(t.model, len(design), threads)
@@ -391,6 +391,7 @@ def closed_loop(runs: Runs, cfg: RunConfig):
     rates, band = runs.numbers
     flat = bool(band.plain.all())  # no obstacle: the wall is its plane, every patch flat (fold.seals)
     feedback = not cfg.hold and bool(np.any(runs.params.foothold_feedback > 0))
+    servo_steps = _servo_steps(not flat)
     ramp = int(np.flatnonzero(tables.gravity_scale[0] < 1.0).max(initial=-1)) + 1  # steps of the let-go ramp
     weight = (b.expand("body_mass").copy(), b.expand("opt.gravity").copy())
 
@@ -408,8 +409,8 @@ def closed_loop(runs: Runs, cfg: RunConfig):
             vacuum[:, c + j + 1] = adhesion.step_vacuum(rates, vacuum[:, c + j], tables.valve_open[:, c + j], is_sealed,
                                                         np)
         ctrl = np.empty((n_runs, k, b.model.nu))
-        ctrl[..., :suction.start] = (_servo_steps(runs.params, np.arange(c, rows.stop) * spec.TIMESTEP_S,
-                                                  last[:, torso_at][:, :2]) if feedback else tables.servo[:, rows])
+        ctrl[..., :suction.start] = (servo_steps(runs.params, np.arange(c, rows.stop) * spec.TIMESTEP_S,
+                                                 last[:, torso_at][:, :2]) if feedback else tables.servo[:, rows])
         ctrl[..., suction] = vacuum[:, rows]
         if c < ramp:
             control, control_spec = controls(*weight, ctrl, tables.gravity_scale[0, rows]), CONTROL_SPEC
@@ -449,14 +450,14 @@ def _roll(b: mj_batch.Batch, running: np.ndarray, control: np.ndarray, control_s
     sensordata[~running] = np.nan
 
 
-@jax.jit
-def _servo_steps(params: Params, times, torso_xy):
-    """Runs (R,): the servo targets (R, k, 16) at `times` (k,) of the gait with foothold feedback
+@functools.cache
+def _servo_steps(obstacle: bool):
+    """jit of runs (R,): the servo targets (R, k, 16) at `times` (k,) of the gait with foothold feedback
     from the body's measured place torso_xy (R, 2), as the MJX rollout computes them."""
-    def one(p, xy):
+    def one(p, times, xy):
         def at(t):
-            cmd = gait.command(p, t, xy - gait.planned_body_xy(p, t))
+            cmd = gait.command(p, t, xy - gait.planned_body_xy(p, t), obstacle=obstacle)
             return ik.solve_legs(p, cmd.feet).theta.reshape(-1)
         return jax.vmap(at)(times)
 
-    return jax.vmap(one)(params, torso_xy)
+    return jax.jit(jax.vmap(one, in_axes=(0, None, 0)))

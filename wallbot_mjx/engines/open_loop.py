@@ -5,6 +5,7 @@ with it, each cup taken as sealed whenever its valve is open.
 
 from __future__ import annotations
 
+import functools
 from typing import NamedTuple
 
 import jax
@@ -34,20 +35,21 @@ class OpenLoop(NamedTuple):
         return np.concatenate([self.servo, self.vacuum], axis=-1)
 
 
-def open_loop(p: Params, n_steps: int, hold: bool = False) -> OpenLoop:
+def open_loop(p: Params, n_steps: int, hold: bool = False, obstacle: bool = True) -> OpenLoop:
     """The rollout's controls without the physics: the same gait (or, with `hold`,
     gait.hold_command's stance), IK and vacuum dynamics (mjx_rollout.step), with each cup taken
-    as sealed whenever its valve is open. p of one design (scalar leaves) gives rows (n, ...);
-    of N designs (leaves (N,)), rows (N, n, ...) from one batched call."""
+    as sealed whenever its valve is open; obstacle=False for designs on a flat wall alone
+    (gait.command's). p of one design (scalar leaves) gives rows (n, ...); of N designs (leaves
+    (N,)), rows (N, n, ...) from one batched call."""
     batched = np.ndim(p.a1_m) > 0
-    rows = (_many if batched else _one)(p, n_steps, hold)
+    rows = (_many if batched else _one)(p, n_steps, hold, obstacle)
     times = np.arange(n_steps) * TIMESTEP_S
     return OpenLoop(np.broadcast_to(times, (len(p.a1_m), n_steps)) if batched else times, *map(np.asarray, rows))
 
 
-def _rows(p: Params, n_steps: int, hold: bool):
+def _rows(p: Params, n_steps: int, hold: bool, obstacle: bool):
     times = jnp.arange(n_steps) * TIMESTEP_S
-    command = gait.hold_command if hold else gait.command
+    command = gait.hold_command if hold else functools.partial(gait.command, obstacle=obstacle)
 
     def at(t):
         cmd = command(p, t)
@@ -63,8 +65,8 @@ def _rows(p: Params, n_steps: int, hold: bool):
     return servo, vacuum, gait.let_go(times), valve, loaded, body_xy, reachable
 
 
-_one = jax.jit(_rows, static_argnums=(1, 2))
-_many = jax.jit(jax.vmap(_rows, in_axes=(0, None, None)), static_argnums=(1, 2))
+_one = jax.jit(_rows, static_argnums=(1, 2, 3))
+_many = jax.jit(jax.vmap(_rows, in_axes=(0, None, None, None)), static_argnums=(1, 2, 3))
 
 
 def check_reachable(p: Params, table: OpenLoop) -> None:

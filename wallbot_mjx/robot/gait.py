@@ -103,8 +103,10 @@ def planned_body_xy(p: Params, t) -> jnp.ndarray:
     return _pose(p, tm, k + smoothstep(phase))[0]
 
 
-def command(p: Params, t, body_error=None) -> Command:
-    """The gait at time t (scalar, s).
+def command(p: Params, t, body_error=None, obstacle: bool = True) -> Command:
+    """The gait at time t (scalar, s); obstacle=False (static) for designs known to be on a flat wall
+    leaves out the obstacle's footholds, which such a design never takes (the same commands, at a
+    third of the cost under vmap).
 
     body_error (2,), optional: the body's measured place in the wall plane minus where the gait
     has it, from encoders or an IMU. With p.foothold_feedback > 0 the moving leg aims that
@@ -132,8 +134,9 @@ def command(p: Params, t, body_error=None) -> Command:
     height = jnp.where(mine, lift, 0.0) * (p.lift_height_m + press) - press
     feet = jnp.concatenate([in_plane, (nominal[:, 2] + height)[:, None]], axis=1)
     # The flat wall's feet are computed as they always were, bit for bit; an obstacle's are chosen over them.
-    feet = jnp.where(p.obstacle_kind > 0, _over_obstacle(p, mine, phase, advance, press, body_xy, body_yaw,
-                                                         before, after, lift, nominal), feet)
+    if obstacle:
+        feet = jnp.where(p.obstacle_kind > 0, _over_obstacle(p, mine, phase, advance, press, body_xy, body_yaw,
+                                                             before, after, lift, nominal), feet)
     venting = mine & (tau < tm.release + tm.swing)
     if body_error is not None:
         # in over the release (the cup still holds), out over the attach dwell (it seats); with an
