@@ -164,10 +164,10 @@ def test_a_run_that_goes_nan_is_a_flagged_row():
     its row flagged; the other runs of its batch run on untouched."""
     designs = [Design.baseline(), CARBON]
     runs = mujoco_c.setup(designs, np.array([90.0], np.float32), SHORT, 2)
-    clean = mujoco_c.run_metrics(runs, SHORT)
+    clean = mujoco_c.run_metrics(runs, SHORT)[0]
     runs = mujoco_c.setup(designs, np.array([90.0], np.float32), SHORT, 2)
     runs.batch.qvel[1, 0] = np.nan
-    out = mujoco_c.run_metrics(runs, SHORT)
+    out = mujoco_c.run_metrics(runs, SHORT)[0]
     assert list(out["finite"]) == [True, False] and list(out["fell"]) == [bool(clean["fell"][0]), True]
     for key in clean:
         np.testing.assert_array_equal(out[key][0], clean[key][0], err_msg=key)

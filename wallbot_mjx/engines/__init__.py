@@ -14,6 +14,8 @@ import importlib
 import importlib.util
 from typing import TYPE_CHECKING, Any, Protocol, Sequence
 
+from wallbot_mjx import import_mjx_quietly
+
 if TYPE_CHECKING:  # for annotations: this module imports no engine until one is chosen
     import numpy as np
 
@@ -48,6 +50,8 @@ def get(name: str) -> Engine:
     """The simulate_batch of engine `name`, importing its module; ValueError if it cannot run here."""
     if name not in ENGINES:
         raise ValueError(f"engine {name!r}: choose one of 'auto', {', '.join(map(repr, ENGINES))}")
+    if name != "mujoco_c":
+        import_mjx_quietly()
     try:
         module = importlib.import_module(ENGINES[name])
     except ImportError as err:  # an optional backend (warp) that is not installed

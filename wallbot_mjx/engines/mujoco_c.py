@@ -16,12 +16,14 @@ included (tests/test_engine_c.py), so no topology needs Batch.set_models: a run 
 design's own compiled scene up to the builder's float32 rounding.
 
 The closed loop has no per-step Python: every SEAL_STEPS steps one Batch.rollout of every
-run records its sensors alone into a preallocated buffer, and the seals (fold.seals)
+run (of each half of a chunk: two run side by side, `_chunk`) records its sensors alone into a
+preallocated buffer, and the seals (fold.seals)
 and vacuums (adhesion.step_vacuum) of all runs are stepped in numpy from what they recorded;
 only foothold feedback (gait.command's IK) calls JAX there. The metrics are the MJX ones: the
 sensor rows (`Recording`) become fold.Observation rows (`observations`), folded by the same
-fold.accumulate and fold.summarize (`recorded_metrics`), vmapped over the runs. An export's
-replay (export/replay.py) goes through the same bridge, reading mjData by `observe`.
+fold.accumulate and fold.summarize, in one jitted program vmapped over the runs. An export's
+replay (export/replay.py) goes through the same bridge one run at a time (`recorded_metrics`),
+reading mjData by `observe`.
 
 The let-go gravity ramp (gravity x s(t), s from 0 to 1 over gait.GRAVITY_RAMP_S) is applied
 as forces: the model keeps full gravity and every body gets -(1 - s) m g at its centre of
@@ -34,6 +36,7 @@ from __future__ import annotations
 
 import functools
 import os
+from concurrent.futures import ThreadPoolExecutor
 from typing import Iterator, NamedTuple
 
 import jax
@@ -205,18 +208,19 @@ AFTER_INTEGRATION = ("servo_speed", "torso_quat")
 STATE_GROUPS = ("torso_pos", "torso_axis", "torso_quat", "servo_speed", "faces", "face_axes")
 
 
-def recording(layout: dict[str, slice], sensordata: np.ndarray) -> Recording:
+def recording(layout: dict[str, slice], sensordata: np.ndarray, xp=np) -> Recording:
     """The Recording (rows (..., n + 1, ...): the start, then after each step) of `instrument`'s
     sensor rows (..., n + 2, nsensordata): at the start (mj_forward), in each step (the sensors of
     its starting state), and of the final state (mj_forward to mjSTAGE_VEL). So row i + 1 reads
     the positions and forces of step i from its sensors, and the velocities, orientation and
-    finiteness after its integration from step i + 1's, as observe reads mjData after mj_step."""
+    finiteness after its integration from step i + 1's, as observe reads mjData after mj_step.
+    xp: numpy, or jax.numpy inside the engine's jitted fold."""
     lead = sensordata.shape[:-2]
-    state = np.concatenate([sensordata[..., layout[field]] for field in STATE_GROUPS], axis=-1)
-    finite = np.isfinite(state).all(axis=-1)
+    state = xp.concatenate([sensordata[..., layout[field]] for field in STATE_GROUPS], axis=-1)
+    finite = xp.isfinite(state).all(axis=-1)
 
     def after(rows):  # (..., n + 2, ...) -> the start, then the state after each step: (..., n + 1, ...)
-        return np.concatenate([rows[..., :1, :], rows[..., 2:, :]], axis=-2)
+        return xp.concatenate([rows[..., :1, :], rows[..., 2:, :]], axis=-2)
 
     def group(field, *shape):
         rows = sensordata[..., layout[field]]
@@ -247,42 +251,50 @@ def observe(m: mujoco.MjModel, d: mujoco.MjData, idx: spec.Index) -> Recording:
         cup_force=cup_force, torso_quat=d.qpos[3:7].copy())
 
 
-def observations(p: Params, table: OpenLoop, rec: Recording, vacuum: np.ndarray | None = None
+def observations(p: Params, table: OpenLoop, rec: Recording, vacuum: np.ndarray | None = None, xp=np
                  ) -> tuple[np.ndarray, fold.Observation]:
     """What recorded_metrics reads: the cup faces at the start (..., 4, 3) and one Observation per
     step (leaves (..., n, ...)), in the rollout's float32, of runs with leading axes (...): p's
     leaves (...), the table's rows (..., n, ...), rec's (..., n + 1, ...) (the start, then after each
     step). vacuum (..., n + 1, 4): the cups' vacuum during each step and after the last; by
-    default the table's (open loop, as gait.csv plays it; one run)."""
+    default the table's (open loop, as gait.csv plays it; one run). xp as `recording`'s."""
     if vacuum is None:
         last = adhesion.update_vacuum(p, table.vacuum[-1], table.valve_open[-1], table.valve_open[-1], spec.TIMESTEP_S)
         vacuum = np.concatenate([table.vacuum, np.asarray(last)[None]])
     at = (slice(None),) * (rec.finite.ndim - 1)  # the runs' axes, then the time axis
     # The rollout applies the vacuum of the step's start and judges holding by the one after it.
     now = Recording(*(x[(*at, slice(1, None))] for x in rec))  # after each step
-    force = np.asarray(adhesion.cup_force_n(p))[..., None, None]
+    force = xp.asarray(adhesion.cup_force_n(p))[..., None, None]
     steps = fold.Observation(
-        t=np.broadcast_to(table.time_s, now.finite.shape), torso_pos=now.torso_pos, torso_up=now.torso_up,
-        torso_yaw=np.asarray(fold.torso_yaw(now.torso_quat)), finite=now.finite, servo_force=now.servo_force,
+        t=xp.broadcast_to(table.time_s, now.finite.shape), torso_pos=now.torso_pos, torso_up=now.torso_up,
+        torso_yaw=xp.asarray(fold.torso_yaw(now.torso_quat)), finite=now.finite, servo_force=now.servo_force,
         servo_speed=now.servo_speed, faces=now.face_pos, axis_cos=now.axis_cos, cup_force=now.cup_force,
         applied=vacuum[(*at, slice(None, -1))] * force, vacuum=vacuum[(*at, slice(1, None))],
         valve_open=table.valve_open, loaded=table.loaded, body_xy=table.body_xy, reachable=table.reachable)
-    as_rollout = lambda x: np.asarray(x, np.float32 if np.asarray(x).dtype.kind == "f" else None)  # noqa: E731
+    as_rollout = lambda x: xp.asarray(x, np.float32 if xp.asarray(x).dtype.kind == "f" else None)  # noqa: E731
     return as_rollout(rec.face_pos[(*at, 0)]), jax.tree.map(as_rollout, steps)
 
 
-@functools.partial(jax.jit, static_argnums=1)
+@functools.partial(jax.jit, static_argnums=1, compiler_options=fold.HOST_COMPILE)
 def recorded_metrics(p: Params, cfg: RunConfig, faces, steps: fold.Observation) -> dict:
     """fold.summarize of one run from observations(): the same fold.accumulate as the MJX rollout."""
-    first = fold.initial_accumulator(faces, jnp.ones(ik.N_LEGS, bool))
-    acc = jax.lax.scan(lambda acc, obs: (fold.accumulate(p, cfg, acc, obs)[0], None), first, steps)[0]
-    return fold.summarize(p, acc, *fold.window(p, cfg))
+    return fold.fold_steps(p, cfg._replace(trace_every=0), faces, steps)[0]
 
 
 @functools.cache
-def _metrics_batch(cfg: RunConfig):
-    """jit of (params (R,), start faces (R, 4, 3), observations (R, n, ...)) -> metrics (R,)."""
-    return jax.jit(jax.vmap(lambda p, faces, steps: recorded_metrics(p, cfg, faces, steps)))
+def _metrics_batch(cfg: RunConfig, layout: tuple[tuple[str, int, int], ...]):
+    """jit of (params (R,), closed_loop's sensordata (R, n + 2, nsensordata) and vacuum (R, n + 1, 4),
+    gait tables (R, n, ...)) -> (metrics (R,), fold.Trace (R, rows, ...) or None), for the sensor layout
+    (field, start, stop) of the runs' template: `recording`,
+    `observations` and the fold in one program, so that no numpy pass copies the rows between
+    them. XLA's full optimisation, unlike the one-run programs' HOST_COMPILE: a chunk's fold runs
+    for seconds (measured on the 2-core CPU, 96 runs x 1 500 steps: 0.40 s against 1.6 s, for a
+    compile of 19 s against 12 s)."""
+    def one(p, sensordata, vacuum, tables):
+        rec = recording({field: slice(start, stop) for field, start, stop in layout}, sensordata, jnp)
+        return fold.fold_steps(p, cfg, *observations(p, tables, rec, vacuum, jnp))
+
+    return jax.jit(jax.vmap(one))
 
 
 def _bucket(n: int) -> int:
@@ -304,16 +316,18 @@ def simulate_batch(designs: list[Design], inclinations_deg, cfg: RunConfig = Run
                    threads: int | None = None, devices=None):
     """The engine: every design at every inclination on `threads` (default: every core this process
     may run on, so that sweeps run side by side under taskset each get their own; `devices` is the
-    MJX engines' and not read): (metrics dict of numpy arrays (n_designs, n_inclinations), None);
-    no trace rows (cfg.trace_every is ignored). Bit-identical from run to run and at any thread count."""
+    MJX engines' and not read): (metrics dict of numpy arrays (n_designs, n_inclinations), fold.Trace
+    with leaves (n_designs, n_inclinations, rows, ...), or None without cfg.trace_every).
+    Bit-identical from run to run and at any thread count."""
     designs = list(designs)
     angles = np.asarray(inclinations_deg, np.float32).reshape(-1)  # as simulate_batch passes them
     groups = chunks(designs, len(angles), cfg)
     threads = threads or len(os.sched_getaffinity(0))
-    parts = [_chunk(group, angles, cfg, threads) for group in groups]
+    metrics, traces = zip(*(_chunk(group, angles, cfg, threads) for group in groups))
     position = {d: i for i, d in enumerate(d for group in groups for d in group)}
     rows = np.array([position[d] for d in designs], int)
-    return {k: np.concatenate([part[k] for part in parts])[rows] for k in parts[0]}, None
+    trace = jax.tree.map(lambda *each: np.concatenate(each)[rows], *traces) if cfg.trace_every else None
+    return {k: np.concatenate([part[k] for part in metrics])[rows] for k in metrics[0]}, trace
 
 
 def chunks(designs: list[Design], n_angles: int, cfg: RunConfig) -> list[list[Design]]:
@@ -337,18 +351,39 @@ class Runs(NamedTuple):
     tables: OpenLoop  # each run's gait, rows (R, n, ...)
 
 
-def _chunk(designs: list[Design], angles: np.ndarray, cfg: RunConfig, threads: int) -> dict:
-    """Metrics (n_designs, n_angles) of designs of one topology at angles (k,)."""
-    out = run_metrics(setup(designs, angles, cfg, threads), cfg)
-    return {key: v.reshape(len(designs), len(angles)) for key, v in out.items()}
+def _chunk(designs: list[Design], angles: np.ndarray, cfg: RunConfig, threads: int):
+    """(metrics (n_designs, n_angles), fold.Trace (n_designs, n_angles, rows, ...) or None) of designs
+    of one topology at angles (k,).
+
+    The chunk runs as two halves side by side, each its own Batch on half the threads: while one
+    half's Python and numpy run between its rollouts, the other's physics fills the cores, which a
+    single Batch leaves idle then (measured on the loaded 2-core CPU, 96 runs x 200 steps: the
+    closed loop 1.16x as fast, on the same two threads, its results the same bit for bit). The
+    halves are cut by design count alone, so the results do not depend on `threads`."""
+    cut = (len(designs) + 1) // 2
+    halves = [half for half in (designs[:cut], designs[cut:]) if half]
+    shares = [max(1, (threads + 1) // 2), max(1, threads // 2)][: len(halves)]
+    with ThreadPoolExecutor(min(len(halves), threads)) as pool:
+        parts = list(pool.map(lambda half, share: run_metrics(setup(half, angles, cfg, share), cfg), halves, shares))
+
+    def mine(*each):  # the halves' (designs x angles, ...) -> (designs, angles, ...)
+        return np.concatenate(each).reshape(len(designs), len(angles), *each[0].shape[1:])
+
+    metrics, traces = zip(*parts)
+    trace = None if traces[0] is None else jax.tree.map(mine, *traces)
+    return {key: mine(*(m[key] for m in metrics)) for key in metrics[0]}, trace
 
 
-def run_metrics(runs: Runs, cfg: RunConfig) -> dict:
-    """The runs' closed loop from their start, and their metrics (R,) from the fold."""
+def run_metrics(runs: Runs, cfg: RunConfig):
+    """The runs' closed loop from their start: (metrics (R,) from the fold, fold.Trace (R, rows, ...)
+    or None without cfg.trace_every)."""
     sensordata, vacuum = closed_loop(runs, cfg)
-    faces, steps = observations(runs.params, runs.tables, recording(runs.layout, sensordata), vacuum)
-    out = _metrics_batch(cfg)(*_pad((runs.params, faces, steps), _bucket(len(runs.design))))
-    return {key: np.asarray(v)[: len(runs.design)] for key, v in out.items()}
+    program = _metrics_batch(cfg, tuple((field, at.start, at.stop) for field, at in runs.layout.items()))
+    out = program(*_pad((runs.params, sensordata, vacuum, runs.tables), _bucket(len(runs.design))))
+    def mine(v):  # the padded runs dropped
+        return np.asarray(v)[: len(runs.design)]
+
+    return {key: mine(v) for key, v in out[0].items()}, (None if out[1] is None else jax.tree.map(mine, out[1]))
 
 
 def setup(designs: list[Design], angles: np.ndarray, cfg: RunConfig, threads: int) -> Runs:
@@ -460,4 +495,4 @@ def _servo_steps(obstacle: bool):
             return ik.solve_legs(p, cmd.feet).theta.reshape(-1)
         return jax.vmap(at)(times)
 
-    return jax.jit(jax.vmap(one, in_axes=(0, None, 0)))
+    return jax.jit(jax.vmap(one, in_axes=(0, None, 0)))  # called every SEAL_STEPS: optimised, as the tables

@@ -393,6 +393,11 @@ def gravity(inclination_deg) -> jnp.ndarray:
     return jnp.stack([0.0 * a, -g * jnp.sin(a), -g * jnp.cos(a)])
 
 
+def inclination_of(m: mujoco.MjModel) -> float:
+    """The climb angle of a scene's gravity (inverse of `gravity`)."""
+    return round(math.degrees(math.atan2(-m.opt.gravity[1], -m.opt.gravity[2])), 4)  # to_xml keeps 6 digits
+
+
 def check_inclinations(angles) -> list[float]:
     """The climb angles as floats, or ValueError naming the first outside [0, 180] degrees."""
     out = []
