@@ -179,18 +179,22 @@ def mujoco_c_engine_run(n_designs: int, n_steps: int, threads: int | None = None
     steps, measured from the first step, beside open-loop mujoco.rollout calls of the same scenes
     (the engine's models and start states, the gait tables' controls; one call up to
     OPEN_LOOP_BYTES) in this process; and the engine's setup alone (mujoco_c.setup of every chunk)
-    in ms a design. setup_only times the setup alone."""
+    in ms a design, as the engine runs it (mujoco_c.halves). setup_only times the setup alone."""
     threads = threads or len(os.sched_getaffinity(0))
     designs = designs_around_baseline(n_designs, seed)
     cfg = RunConfig(duration_s=n_steps * spec.TIMESTEP_S, warmup_cycles=0)
     angles = np.array([BENCH_INCLINATION_DEG], np.float32)
     groups = mujoco_c.chunks(designs, 1, cfg)
     for group in {len(g): g for g in groups}.values():  # compile every chunk shape once
-        (mujoco_c.setup if setup_only else mujoco_c.simulate_batch)(group, angles, cfg, threads=threads)
+        if setup_only:
+            for half in mujoco_c.halves(group, threads):
+                mujoco_c.setup(half.designs, angles, cfg, half.threads)
+        else:
+            mujoco_c.simulate_batch(group, angles, cfg, threads=threads)
     setup_s, open_loop_s = 0.0, 0.0
-    for group in groups:
+    for half in (half for group in groups for half in mujoco_c.halves(group, threads)):
         start = time.perf_counter()
-        runs = mujoco_c.setup(group, angles, cfg, threads)
+        runs = mujoco_c.setup(half.designs, angles, cfg, half.threads)
         setup_s += time.perf_counter() - start
         if not setup_only:
             open_loop_s += _open_loop_of(runs, threads)

@@ -360,11 +360,9 @@ def _chunk(designs: list[Design], angles: np.ndarray, cfg: RunConfig, threads: i
     single Batch leaves idle then (measured on the loaded 2-core CPU, 96 runs x 200 steps: the
     closed loop 1.16x as fast, on the same two threads, its results the same bit for bit). The
     halves are cut by design count alone, so the results do not depend on `threads`."""
-    cut = (len(designs) + 1) // 2
-    halves = [half for half in (designs[:cut], designs[cut:]) if half]
-    shares = [max(1, (threads + 1) // 2), max(1, threads // 2)][: len(halves)]
-    with ThreadPoolExecutor(min(len(halves), threads)) as pool:
-        parts = list(pool.map(lambda half, share: run_metrics(setup(half, angles, cfg, share), cfg), halves, shares))
+    parts = halves(designs, threads)
+    with ThreadPoolExecutor(min(len(parts), threads)) as pool:
+        parts = list(pool.map(lambda part: run_metrics(setup(part.designs, angles, cfg, part.threads), cfg), parts))
 
     def mine(*each):  # the halves' (designs x angles, ...) -> (designs, angles, ...)
         return np.concatenate(each).reshape(len(designs), len(angles), *each[0].shape[1:])
@@ -372,6 +370,20 @@ def _chunk(designs: list[Design], angles: np.ndarray, cfg: RunConfig, threads: i
     metrics, traces = zip(*parts)
     trace = None if traces[0] is None else jax.tree.map(mine, *traces)
     return {key: mine(*(m[key] for m in metrics)) for key in metrics[0]}, trace
+
+
+class Half(NamedTuple):
+    """One of the two parts of a chunk that `_chunk` runs side by side."""
+
+    designs: list[Design]
+    threads: int
+
+
+def halves(designs: list[Design], threads: int) -> list[Half]:
+    """A chunk's halves (one if it has one design), cut by design count, with their shares of `threads`."""
+    cut = (len(designs) + 1) // 2
+    parts = [part for part in (designs[:cut], designs[cut:]) if part]
+    return [Half(part, share) for part, share in zip(parts, (max(1, (threads + 1) // 2), max(1, threads // 2)))]
 
 
 def run_metrics(runs: Runs, cfg: RunConfig):
