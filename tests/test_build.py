@@ -10,59 +10,13 @@ import numpy as np
 import pytest
 from mujoco import mjx
 
+from helpers import ANGLES, INVERSE, RANGES, SPEC, SUMS, random_designs
 from wallbot_mjx.engines import mjx as mjx_engine
 from wallbot_mjx.engines import mjx_model, mjx_private
 from wallbot_mjx.engines.fold import RunConfig
-from wallbot_mjx.robot import components, spec
-from wallbot_mjx.robot.design import CATEGORICAL_FIELDS, NUMERIC_FIELDS, Design, Params
+from wallbot_mjx.robot import spec
+from wallbot_mjx.robot.design import NUMERIC_FIELDS, Design, Params
 
-# Sensible ranges around the baseline for every numeric design field; all give valid designs
-# (vacuum below every pump's maximum, tube wall below half the width).
-RANGES = {
-    "a1_m": (0.05, 0.09),
-    "a2_m": (0.05, 0.09),
-    "a3_m": (0.04, 0.06),
-    "a4_m": (0.05, 0.07),
-    "approach_angle_deg": (45.0, 75.0),
-    "standoff_m": (0.06, 0.08),
-    "reach_fraction": (0.4, 0.8),
-    "body_length_m": (0.16, 0.24),
-    "body_width_m": (0.11, 0.17),
-    "body_thickness_m": (0.003, 0.006),
-    "link_width_m": (0.015, 0.025),
-    "link_wall_m": (0.001, 0.003),
-    "cup_diameter_m": (0.03, 0.06),
-    "cup_height_m": (0.008, 0.016),
-    "vacuum_kpa": (30.0, 60.0),
-    "cup_area_factor": (0.6, 0.9),
-    "n_pumps": (1, 4),
-    "payload_kg": (0.0, 0.3),
-    "stride_m": (0.02, 0.06),
-    "period_s": (3.0, 6.0),
-    "lift_height_m": (0.01, 0.03),
-    "attach_dwell_s": (0.2, 0.4),
-    "release_dwell_s": (0.1, 0.2),
-    "cup_press_m": (0.0, 0.002),
-    "foothold_feedback": (0.0, 1.0),  # gait only: no model field
-    "heading_deg": (-180.0, 180.0),
-    "turn_deg_s": (-5.0, 5.0),  # gait only, as is the obstacle (a flat wall here):
-    "obstacle_height_m": (0.0, 0.03),
-    "obstacle_width_m": (0.0, 0.05),
-    "obstacle_at_m": (0.1, 0.5),
-}
-
-# (rtol, atol) per field the builder sets. Both sides start from the same float32 Params and
-# model.py evaluates mass.py / ik.py in float32 too (jnp without x64), so what is left is
-# float32 rounding order against MuJoCo's float64 storage and derivations.
-SPEC = (1e-6, 1e-9)  # the same float32 formulas: a few ulp (1.2e-7 each); atol for zeros that come out 1e-10
-ANGLES = (0.0, 2e-6)  # IK angles (|x| < 6 rad, float32 ulp <= 4.8e-7) jitted here, op by op in model.py:
-# arctan2/arcsin differ by a few ulp between the two; observed 9.5e-7
-SUMS = (1e-5, 1e-8)  # sums of float32 products over the tree (CRB, subtree masses): observed < 3e-6
-# relative; atol: the CRB takes inertias about the tree's centre of mass, ~0.2 m from the feet, where
-# a 0.19 kg magnet is ~8e-3 kg m^2 that cancels to its ball joint's 1.3e-4: ~3e-9 left (observed 2.6e-9)
-INVERSE = (1e-4, 0.0)  # through M^-1 at qpos0: cond(M) ~ 2e4 bounds the float32 error by ~1e-3; observed
-# < 3e-6, so 1e-4 has margin yet catches a wrong formula (not averaging the free joint's dofs moves
-# them by 5-30 %, a missing cup armature by orders of magnitude)
 TOLERANCES = {
     "body_pos": SPEC,
     "body_quat": SPEC,
@@ -96,20 +50,6 @@ TOLERANCES = {
 }
 # Design-dependent fields the builder leaves at the template's: MJX reads none of them.
 UNSET = {"stat.meansize", "stat.extent", "stat.center"}
-
-
-def random_designs(n: int, seed: int) -> list[Design]:
-    rng = np.random.default_rng(seed)
-    designs = []
-    for _ in range(n):
-        values = {
-            k: (int(rng.integers(lo, hi + 1)) if isinstance(lo, int) else float(rng.uniform(lo, hi)))
-            for k, (lo, hi) in RANGES.items()
-        }
-        # an obstacle adds scene geometry (a topology the MJX template lacks: MJX refuses it)
-        values.update({k: str(rng.choice(components.choices(k))) for k in CATEGORICAL_FIELDS if k != "obstacle"})
-        designs.append(Design.from_dict(values))
-    return designs
 
 
 def compiled(design: Design) -> mjx.Model:

@@ -28,7 +28,9 @@ def module_name(path: Path) -> str:
 
 def _without_type_checking(tree: ast.Module) -> ast.Module:
     """The module without its `if TYPE_CHECKING:` blocks: imports for annotations never run."""
-    tree.body = [node for node in tree.body if not (isinstance(node, ast.If) and ast.unparse(node.test) == "TYPE_CHECKING")]
+    tree.body = [
+        node for node in tree.body if not (isinstance(node, ast.If) and ast.unparse(node.test) == "TYPE_CHECKING")
+    ]
     return tree
 
 
@@ -61,8 +63,12 @@ def test_imports_point_one_way():
 
 
 def test_no_library_module_imports_a_command_module():
-    offenders = [(a, b) for a, targets in graph().items() for b in targets
-                 if b.startswith("wallbot_mjx.cli") and not a.startswith("wallbot_mjx.cli")]
+    offenders = [
+        (a, b)
+        for a, targets in graph().items()
+        for b in targets
+        if b.startswith("wallbot_mjx.cli") and not a.startswith("wallbot_mjx.cli")
+    ]
     assert not offenders
 
 
@@ -85,7 +91,39 @@ def test_import_chains_are_short():
 def test_mjx_private_names_live_in_one_module():
     private = re.compile(r"mujoco\.mjx\._src|mjx\._src|\._impl\b")
     allowed = PACKAGE / "engines" / "mjx_private.py"
-    offenders = [str(p.relative_to(ROOT)) for folder in ("wallbot_mjx", "benchmarks", "tests")
-                 for p in (ROOT / folder).rglob("*.py")
-                 if p not in (allowed, Path(__file__)) and private.search(p.read_text())]
+    offenders = [
+        str(p.relative_to(ROOT))
+        for folder in ("wallbot_mjx", "benchmarks", "tests")
+        for p in (ROOT / folder).rglob("*.py")
+        if p not in (allowed, Path(__file__)) and private.search(p.read_text())
+    ]
     assert not offenders
+
+
+def _parameters(function: ast.FunctionDef) -> list[tuple[str, str, bool]]:
+    """(name, kind, has a default) of each parameter, `self` left out."""
+    args = function.args
+    positional = args.posonlyargs + args.args
+    defaults = [False] * (len(positional) - len(args.defaults)) + [True] * len(args.defaults)
+    out = [(a.arg, "positional", d) for a, d in zip(positional, defaults)]
+    out += [(a.arg, "keyword", d is not None) for a, d in zip(args.kwonlyargs, args.kw_defaults)]
+    return [p for p in out if p[0] != "self"]
+
+
+def _function(path: Path, name: str, within: str | None = None) -> ast.FunctionDef:
+    body = ast.parse(path.read_text()).body
+    if within:
+        body = next(n for n in body if isinstance(n, ast.ClassDef) and n.name == within).body
+    return next(n for n in body if isinstance(n, ast.FunctionDef) and n.name == name)
+
+
+def test_every_engine_satisfies_the_engine_protocol():
+    """Each module of engines.ENGINES has a simulate_batch with engines.Engine's parameters, read from
+    the source (the Warp engine's module needs warp-lang to import)."""
+    from wallbot_mjx.engines import ENGINES
+
+    want = _parameters(_function(PACKAGE / "engines" / "__init__.py", "__call__", within="Engine"))
+    assert [name for name, _, _ in want] == ["designs", "inclinations_deg", "cfg", "threads", "devices"]
+    for engine, module in ENGINES.items():
+        path = ROOT / (module.replace(".", "/") + ".py")
+        assert _parameters(_function(path, "simulate_batch")) == want, engine

@@ -121,8 +121,14 @@ def sealed_on_wall(p: Params, faces, axis_normal_cos) -> jnp.ndarray:
     """adhesion.sealed on the design's wall (terrain.py): faces (4, 3) in the wall frame,
     axis_normal_cos (4,); the face's height is taken above the wall under it, and a lip seals
     only on a flat patch."""
-    s = terrain.along(p, faces[:, :2])
-    return adhesion.sealed(faces[:, 2] - terrain.height(p, s), axis_normal_cos) & terrain.flat(p, s)
+    return seals(terrain.band(p), faces, axis_normal_cos)
+
+
+def seals(band: terrain.Band, faces, axis_normal_cos):
+    """sealed_on_wall from the wall's numbers, with any leading axes: faces (..., 4, 3), axis_normal_cos
+    (..., 4). Operators only: numpy arrays give numpy (the MuJoCo C engine judges all its runs so)."""
+    s = band.along(faces[..., :2])
+    return adhesion.sealed(faces[..., 2] - band.height(s), axis_normal_cos) & band.flat(s)
 
 
 def torso_yaw(quat) -> jnp.ndarray:
@@ -150,17 +156,35 @@ def window(p: Params, cfg: RunConfig) -> tuple[jnp.ndarray, jnp.ndarray]:
 def initial_accumulator(faces, reachable) -> Accumulator:
     """Before the first step: cup faces (4, 3) at the start, the start pose's IK reachability (4,)."""
     return Accumulator(
-        xy_start=jnp.zeros(2), xy_end=jnp.zeros(2), yaw=jnp.zeros(()), yaw_start=jnp.zeros(()),
-        yaw_end=jnp.zeros(()), energy_j=jnp.zeros(4), peak_torque_ratio=jnp.zeros(()),
-        min_load_factor=jnp.asarray(adhesion.LOAD_FACTOR_CAP), slip_m=jnp.zeros(4),
-        face_xy=faces[:, :2], fell=jnp.zeros((), bool), peeled=jnp.zeros((), bool),
-        min_attached=jnp.asarray(ik.N_LEGS), reachable=jnp.all(reachable),
-        min_shear_margin=jnp.asarray(adhesion.LOAD_FACTOR_CAP), min_pull_off_margin=jnp.asarray(adhesion.LOAD_FACTOR_CAP),
-        measured_steps=jnp.zeros((), jnp.int32), torque_sq=jnp.zeros(N_SERVOS), leading=jnp.ones(N_SERVOS, bool),
-        above_lead=jnp.zeros(N_SERVOS, jnp.int32), above_run=jnp.zeros(N_SERVOS, jnp.int32),
-        above_longest=jnp.zeros(N_SERVOS, jnp.int32), current_peak_a=jnp.zeros(()), current_sq=jnp.zeros(()),
-        battery_peak_a=jnp.zeros(()), reached_s=jnp.asarray(jnp.inf), cleared_s=jnp.asarray(jnp.inf),
-        fell_at_s=jnp.asarray(jnp.inf))
+        xy_start=jnp.zeros(2),
+        xy_end=jnp.zeros(2),
+        yaw=jnp.zeros(()),
+        yaw_start=jnp.zeros(()),
+        yaw_end=jnp.zeros(()),
+        energy_j=jnp.zeros(4),
+        peak_torque_ratio=jnp.zeros(()),
+        min_load_factor=jnp.asarray(adhesion.LOAD_FACTOR_CAP),
+        slip_m=jnp.zeros(4),
+        face_xy=faces[:, :2],
+        fell=jnp.zeros((), bool),
+        peeled=jnp.zeros((), bool),
+        min_attached=jnp.asarray(ik.N_LEGS),
+        reachable=jnp.all(reachable),
+        min_shear_margin=jnp.asarray(adhesion.LOAD_FACTOR_CAP),
+        min_pull_off_margin=jnp.asarray(adhesion.LOAD_FACTOR_CAP),
+        measured_steps=jnp.zeros((), jnp.int32),
+        torque_sq=jnp.zeros(N_SERVOS),
+        leading=jnp.ones(N_SERVOS, bool),
+        above_lead=jnp.zeros(N_SERVOS, jnp.int32),
+        above_run=jnp.zeros(N_SERVOS, jnp.int32),
+        above_longest=jnp.zeros(N_SERVOS, jnp.int32),
+        current_peak_a=jnp.zeros(()),
+        current_sq=jnp.zeros(()),
+        battery_peak_a=jnp.zeros(()),
+        reached_s=jnp.asarray(jnp.inf),
+        cleared_s=jnp.asarray(jnp.inf),
+        fell_at_s=jnp.asarray(jnp.inf),
+    )
 
 
 def attached_and_power(p: Params, obs: Observation):
@@ -168,8 +192,9 @@ def attached_and_power(p: Params, obs: Observation):
     # Attached is the seal's geometry and the vacuum, not contact: a sealed lip may lose
     # contact for a step while it rests across the contact margin.
     attached = sealed_on_wall(p, obs.faces, obs.axis_cos) & (obs.vacuum >= adhesion.ATTACHED_VACUUM)
-    watts = power.power(p, obs.servo_force, obs.servo_speed, obs.valve_open,
-                        adhesion.pump_load(p, obs.vacuum, obs.valve_open))
+    watts = power.power(
+        p, obs.servo_force, obs.servo_speed, obs.valve_open, adhesion.pump_load(p, obs.vacuum, obs.valve_open)
+    )
     return attached, watts
 
 
@@ -186,8 +211,12 @@ def accumulate(p: Params, cfg: RunConfig, acc: Accumulator, obs: Observation):
     load = jnp.where(holding, adhesion.load_factor(p, obs.applied, obs.cup_force), adhesion.LOAD_FACTOR_CAP)
     xy = obs.torso_pos[:2]
     yaw = acc.yaw + _wrap(obs.torso_yaw - acc.yaw)  # unwrapped: a step turns the body far less than pi
-    fell = ((obs.torso_pos[2] - p.standoff_m > FALL_LIFT_M) | (xy[1] - obs.body_xy[1] < -FALL_DROP_M)
-            | (obs.torso_up < FALL_TILT_COS) | ~obs.finite)
+    fell = (
+        (obs.torso_pos[2] - p.standoff_m > FALL_LIFT_M)
+        | (xy[1] - obs.body_xy[1] < -FALL_DROP_M)
+        | (obs.torso_up < FALL_TILT_COS)
+        | ~obs.finite
+    )
     moved = jnp.linalg.norm(obs.faces[:, :2] - acc.face_xy, axis=1)
     gate = jnp.where(measuring, 1.0, 0.0)
     shear = jnp.where(holding, limits.shear_margin(p, obs.applied, obs.cup_force), adhesion.LOAD_FACTOR_CAP)
@@ -206,7 +235,8 @@ def accumulate(p: Params, cfg: RunConfig, acc: Accumulator, obs: Observation):
         yaw_end=jnp.where(after <= end, yaw, acc.yaw_end),
         energy_j=acc.energy_j + gate * TIMESTEP_S * jnp.stack(watts),
         peak_torque_ratio=jnp.maximum(
-            acc.peak_torque_ratio, gate * jnp.max(jnp.abs(obs.servo_force)) / p.servo_stall_torque_nm),
+            acc.peak_torque_ratio, gate * jnp.max(jnp.abs(obs.servo_force)) / p.servo_stall_torque_nm
+        ),
         min_load_factor=jnp.where(measuring, jnp.minimum(acc.min_load_factor, load.min()), acc.min_load_factor),
         slip_m=acc.slip_m + jnp.where(measuring & holding, moved, 0.0),
         face_xy=obs.faces[:, :2],
@@ -215,8 +245,9 @@ def accumulate(p: Params, cfg: RunConfig, acc: Accumulator, obs: Observation):
         min_attached=jnp.where(settled, jnp.minimum(acc.min_attached, attached.sum()), acc.min_attached),
         reachable=acc.reachable & jnp.all(obs.reachable),
         min_shear_margin=jnp.where(measuring, jnp.minimum(acc.min_shear_margin, shear.min()), acc.min_shear_margin),
-        min_pull_off_margin=jnp.where(measuring, jnp.minimum(acc.min_pull_off_margin, pull_off.min()),
-                                      acc.min_pull_off_margin),
+        min_pull_off_margin=jnp.where(
+            measuring, jnp.minimum(acc.min_pull_off_margin, pull_off.min()), acc.min_pull_off_margin
+        ),
         measured_steps=acc.measured_steps + measuring,
         torque_sq=acc.torque_sq + gate * power.winding_torque_nm(p, obs.servo_force, obs.servo_speed) ** 2,
         leading=jnp.where(measuring, acc.leading & above, acc.leading),
@@ -242,10 +273,11 @@ def fold_steps(p: Params, cfg: RunConfig, faces, steps: Observation):
     if not cfg.trace_every:
         return summarize(p, acc, *window(p, cfg)), None
     # the trace's steps only, outside the scan: its compile stays the metrics' alone
-    rows = jax.tree.map(lambda x: x[cfg.trace_every - 1::cfg.trace_every], steps)
+    rows = jax.tree.map(lambda x: x[cfg.trace_every - 1 :: cfg.trace_every], steps)
     attached, watts = jax.vmap(lambda obs: attached_and_power(p, obs))(rows)
-    return summarize(p, acc, *window(p, cfg)), Trace(rows.t + TIMESTEP_S, rows.torso_pos, watts.total, rows.vacuum,
-                                                     attached)
+    return summarize(p, acc, *window(p, cfg)), Trace(
+        rows.t + TIMESTEP_S, rows.torso_pos, watts.total, rows.vacuum, attached
+    )
 
 
 # The keys of metrics.json / results.csv, in order, with what they mean.
@@ -273,7 +305,7 @@ METRICS = {
     "min_pull_off_margin": "smallest F / P of a holding cup: its safety factor against being pulled off the wall",
     "rms_torque_ratio": "largest servo RMS winding torque over the window / its continuous rating (1 = at the rating)",
     "time_above_continuous_s": "longest run of one servo above its continuous rating, the window's ends joined "
-                               "(its gait cycles repeat; inf: it never drops below)",
+    "(its gait cycles repeat; inf: it never drops below)",
     "servo_current_peak_a": "largest summed supply current of the 16 servos",
     "servo_current_rms_a": "RMS of that summed current over the window",
     "regulator_peak_ratio": "servo_current_peak_a / the regulator's peak current",
@@ -285,29 +317,54 @@ METRICS = {
     "mass_kg": "total mass",
     "cup_force_n": "holding force of one cup (claw, magnet) at full vacuum (engagement)",
     "max_payload_kg": "heaviest payload carried with the smallest shear, pull-off and combined margins at the data "
-                      "file's safety factors: margins scaled by weight (limits.max_payload_kg); 0 if it peeled",
+    "file's safety factors: margins scaled by weight (limits.max_payload_kg); 0 if it peeled",
     "cycle_period_s": "gait cycle actually run (stretched if the vacuum or swing needs it)",
     "measured_s": "length of the measurement window",
     "reachable": "every IK target of the run was reachable within the servo range",
     "finite": "the simulation stayed finite",
     "crossed": "the body passed the obstacle (its rear cups beyond it) with three cups attached throughout, no "
-               "peel and no fall; None: its front cups never reached the obstacle (without an obstacle: the run "
-               "kept three cups and did not fall)",
+    "peel and no fall; None: its front cups never reached the obstacle (without an obstacle: the run "
+    "kept three cups and did not fall)",
     "obstacle_reached_s": "when the front cups reached the obstacle (None without one, or if they never did)",
     "crossing_time_s": "time from the front cups reaching the obstacle to the rear cups clearing it "
-                       "(None without an obstacle or if it did not cross)",
+    "(None without an obstacle or if it did not cross)",
     "crossing_delay_s": "crossing_time_s minus the gait's time over the same distance on a flat wall",
 }
 
 
 # Measured over the window: undefined (NaN) where the run fell or the window holds no whole gait cycle.
 WINDOW_METRICS = (
-    "climb_speed_m_s", "speed_m_s", "lateral_drift_m_s", "heading_error_deg", "yaw_rate_deg_s", "mean_power_w",
-    "servo_power_w", "pump_power_w", "valve_power_w", "electronics_power_w", "energy_per_m_j", "cost_of_transport",
-    "slip_m", "peak_torque_ratio", "min_adhesion_margin", "min_shear_margin", "min_pull_off_margin",
-    "rms_torque_ratio", "time_above_continuous_s", "servo_current_peak_a", "servo_current_rms_a",
-    "regulator_peak_ratio", "regulator_continuous_ratio", "battery_current_peak_a", "battery_current_ratio",
-    "endurance_s", "climb_height_per_charge_m", "max_payload_kg", "crossing_time_s", "crossing_delay_s")
+    "climb_speed_m_s",
+    "speed_m_s",
+    "lateral_drift_m_s",
+    "heading_error_deg",
+    "yaw_rate_deg_s",
+    "mean_power_w",
+    "servo_power_w",
+    "pump_power_w",
+    "valve_power_w",
+    "electronics_power_w",
+    "energy_per_m_j",
+    "cost_of_transport",
+    "slip_m",
+    "peak_torque_ratio",
+    "min_adhesion_margin",
+    "min_shear_margin",
+    "min_pull_off_margin",
+    "rms_torque_ratio",
+    "time_above_continuous_s",
+    "servo_current_peak_a",
+    "servo_current_rms_a",
+    "regulator_peak_ratio",
+    "regulator_continuous_ratio",
+    "battery_current_peak_a",
+    "battery_current_ratio",
+    "endurance_s",
+    "climb_height_per_charge_m",
+    "max_payload_kg",
+    "crossing_time_s",
+    "crossing_delay_s",
+)
 
 
 def summarize(p: Params, acc, start, end) -> dict:
@@ -334,8 +391,13 @@ def summarize(p: Params, acc, start, end) -> dict:
     longest = jnp.where(always, jnp.inf, jnp.maximum(acc.above_longest, acc.above_lead + acc.above_run) * TIMESTEP_S)
     current_rms = jnp.sqrt(acc.current_sq / steps)
     obstacle = p.obstacle_kind > 0
-    crossed = ((~obstacle | jnp.isfinite(acc.cleared_s)) & ~acc.fell & finite & ~acc.peeled
-               & (acc.min_attached >= ik.N_LEGS - 1))
+    crossed = (
+        (~obstacle | jnp.isfinite(acc.cleared_s))
+        & ~acc.fell
+        & finite
+        & ~acc.peeled
+        & (acc.min_attached >= ik.N_LEGS - 1)
+    )
     crossing = jnp.where(obstacle & crossed, acc.cleared_s - acc.reached_s, jnp.nan)
     reach, clear = terrain.crossing_places(p, ik.stance_feet(p)[:, :2])
     flat_time = (clear - reach) * gait.timing(p).cycle / jnp.maximum(p.stride_m, 1e-9)
@@ -344,8 +406,9 @@ def summarize(p: Params, acc, start, end) -> dict:
         "climb_speed_m_s": climb,
         "speed_m_s": speed,
         "lateral_drift_m_s": across / span,
-        "heading_error_deg": jnp.where(jnp.hypot(along, across) > TRAVELLED_M,
-                                       jnp.degrees(jnp.arctan2(across, along)), jnp.nan),
+        "heading_error_deg": jnp.where(
+            jnp.hypot(along, across) > TRAVELLED_M, jnp.degrees(jnp.arctan2(across, along)), jnp.nan
+        ),
         "yaw_rate_deg_s": jnp.degrees(acc.yaw_end - acc.yaw_start) / span,
         "mean_power_w": total,
         "servo_power_w": watts[0],
@@ -374,8 +437,11 @@ def summarize(p: Params, acc, start, end) -> dict:
         "climb_height_per_charge_m": endurance * jnp.maximum(climb, 0.0),
         "mass_kg": total_mass,
         "cup_force_n": adhesion.cup_force_n(p),
-        "max_payload_kg": jnp.where(acc.peeled, 0.0, limits.max_payload_kg(
-            p, acc.min_shear_margin, acc.min_pull_off_margin, acc.min_load_factor)),
+        "max_payload_kg": jnp.where(
+            acc.peeled,
+            0.0,
+            limits.max_payload_kg(p, acc.min_shear_margin, acc.min_pull_off_margin, acc.min_load_factor),
+        ),
         "cycle_period_s": gait.timing(p).cycle,
         "measured_s": end - start,
         "reachable": acc.reachable,
@@ -386,8 +452,7 @@ def summarize(p: Params, acc, start, end) -> dict:
         "crossing_delay_s": crossing - flat_time,
         "fell_at_s": acc.fell_at_s,
     }
-    return {key: jnp.where(undefined, jnp.nan, value) if key in WINDOW_METRICS else value
-            for key, value in out.items()}
+    return {key: jnp.where(undefined, jnp.nan, value) if key in WINDOW_METRICS else value for key, value in out.items()}
 
 
 def records(out: dict, inclinations_deg, design, engine: str) -> list[dict]:
@@ -436,9 +501,12 @@ def check_duration(designs, cfg: RunConfig, where: str = "duration") -> None:
     cycle of some design: its metrics would all be None."""
     shortest = shortest_duration_s(designs, cfg)
     if cfg.n_steps * TIMESTEP_S < shortest - 1e-6:
-        what = (f"the robot settles on its cups for the first {HOLD_SETTLE_S:g} s" if cfg.hold else
-                f"{cfg.warmup_cycles} gait cycle of {shortest / (cfg.warmup_cycles + 1):.4g} s is warm-up, "
-                "and the metrics need one whole cycle more")
+        what = (
+            f"the robot settles on its cups for the first {HOLD_SETTLE_S:g} s"
+            if cfg.hold
+            else f"{cfg.warmup_cycles} gait cycle of {shortest / (cfg.warmup_cycles + 1):.4g} s is warm-up, "
+            "and the metrics need one whole cycle more"
+        )
         step = TIMESTEP_S * max(cfg.trace_every, 1)  # n_steps keeps whole trace frames
         shortest = math.ceil(shortest / step - 1e-6) * step
         raise ValueError(f"{where}: {cfg.duration_s:g} s measures nothing ({what}); give at least {shortest:.4g} s")

@@ -32,21 +32,25 @@ class OpenLoop(NamedTuple):
 
     @property
     def ctrl(self) -> np.ndarray:
-        """(n, 20) every actuator's control in actuator order: 16 servos, then 4 cups."""
-        return np.concatenate([self.servo, self.vacuum], axis=1)
+        """(..., n, 20) every actuator's control in actuator order: 16 servos, then 4 cups."""
+        return np.concatenate([self.servo, self.vacuum], axis=-1)
 
 
-def open_loop(p: Params, n_steps: int, hold: bool = False) -> OpenLoop:
+def open_loop(p: Params, n_steps: int, hold: bool = False, obstacle: bool = True) -> OpenLoop:
     """The rollout's controls without the physics: the same gait (or, with `hold`,
     gait.hold_command's stance), IK and vacuum dynamics (mjx_rollout.step), with each cup taken
-    as sealed whenever its valve is open."""
-    return OpenLoop(np.arange(n_steps) * TIMESTEP_S, *(np.asarray(x) for x in _open_loop(p, n_steps, hold)))
+    as sealed whenever its valve is open; obstacle=False for designs on a flat wall alone
+    (gait.command's). p of one design (scalar leaves) gives rows (n, ...); of N designs (leaves
+    (N,)), rows (N, n, ...) from one batched call."""
+    batched = np.ndim(p.a1_m) > 0
+    rows = (_many if batched else _one)(p, n_steps, hold, obstacle)
+    times = np.arange(n_steps) * TIMESTEP_S
+    return OpenLoop(np.broadcast_to(times, (len(p.a1_m), n_steps)) if batched else times, *map(np.asarray, rows))
 
 
-@functools.partial(jax.jit, static_argnums=(1, 2), compiler_options=HOST_COMPILE)
-def _open_loop(p: Params, n_steps: int, hold: bool):
+def _rows(p: Params, n_steps: int, hold: bool, obstacle: bool):
     times = jnp.arange(n_steps) * TIMESTEP_S
-    command = gait.hold_command if hold else gait.command
+    command = gait.hold_command if hold else functools.partial(gait.command, obstacle=obstacle)
 
     def at(t):
         cmd = command(p, t)
@@ -62,6 +66,12 @@ def _open_loop(p: Params, n_steps: int, hold: bool):
     return servo, vacuum, gait.let_go(times), valve, loaded, body_xy, reachable
 
 
+_one = jax.jit(_rows, static_argnums=(1, 2, 3), compiler_options=HOST_COMPILE)
+# A chunk's tables run for seconds, so XLA's full optimisation pays: measured on the 2-core CPU,
+# 96 designs x 1 500 steps run in 0.49 s against 4.6 s with HOST_COMPILE, for the same compile time.
+_many = jax.jit(jax.vmap(_rows, in_axes=(0, None, None, None)), static_argnums=(1, 2, 3))
+
+
 def check_reachable(p: Params, table: OpenLoop) -> None:
     """Raises ValueError if a cup cannot reach its stance foothold or a gait target."""
     stance = ik.solve_legs(p, ik.stance_feet(p)).reachable
@@ -71,7 +81,7 @@ def check_reachable(p: Params, table: OpenLoop) -> None:
     bad = ~table.reachable
     if bad.any():
         step, leg = np.argwhere(bad)[0]
-        raise ValueError(f"unreachable: leg {leg} cannot reach its gait target at t = {table.time_s[step]:.3f} s "
-                         "within the servo range")
-
-
+        raise ValueError(
+            f"unreachable: leg {leg} cannot reach its gait target at t = {table.time_s[step]:.3f} s "
+            "within the servo range"
+        )

@@ -39,17 +39,37 @@ from wallbot_mjx.robot.design import Design, Params
 # both models (they share every body, joint, dof, geom, site and pair). The others it sets,
 # dof_M0 and stat, are not in MuJoCo Warp.
 WORLD_FIELDS = (
-    "body_pos", "body_quat", "body_ipos", "body_iquat", "body_mass", "body_inertia", "body_subtreemass",
-    "body_invweight0", "geom_size", "geom_pos", "geom_rbound", "geom_friction", "site_pos", "pair_friction",
-    "jnt_range", "qpos0", "qpos_spring", "dof_damping", "dof_armature", "dof_invweight0",
+    "body_pos",
+    "body_quat",
+    "body_ipos",
+    "body_iquat",
+    "body_mass",
+    "body_inertia",
+    "body_subtreemass",
+    "body_invweight0",
+    "geom_size",
+    "geom_pos",
+    "geom_rbound",
+    "geom_friction",
+    "site_pos",
+    "pair_friction",
+    "jnt_range",
+    "qpos0",
+    "qpos_spring",
+    "dof_damping",
+    "dof_armature",
+    "dof_invweight0",
 )
 # Per-actuator fields: the servo rows come from model_fields; the suction rows keep the
 # template's but for their gain (MuJoCo Warp reads acc0 for muscles alone).
 SERVO_FIELDS = ("actuator_gainprm", "actuator_biasprm", "actuator_forcerange", "actuator_ctrlrange", "actuator_acc0")
 # The most contacts one wall pair makes in MuJoCo Warp's plane colliders (collision_primitive.py).
 PLANE_CONTACTS = {mujoco.mjtGeom.mjGEOM_BOX: 8, mujoco.mjtGeom.mjGEOM_CYLINDER: 4, mujoco.mjtGeom.mjGEOM_SPHERE: 1}
-ENUM_OPTIONS = {"cone": (mujoco.mjtCone, "mjCONE_"), "solver": (mujoco.mjtSolver, "mjSOL_"),
-                "jacobian": (mujoco.mjtJacobian, "mjJAC_")}
+ENUM_OPTIONS = {
+    "cone": (mujoco.mjtCone, "mjCONE_"),
+    "solver": (mujoco.mjtSolver, "mjSOL_"),
+    "jacobian": (mujoco.mjtJacobian, "mjJAC_"),
+}
 
 wp.config.quiet = True  # Warp's start-up banner and per-module load lines would mix into the CLI's output
 
@@ -108,10 +128,18 @@ def template(options: Options = Options()) -> Template:
     host = physics.compile()
     graph_mode = None if options.graph_mode is None else wp.JaxCallableGraphMode[options.graph_mode.upper()]
     base, base_idx = mjx_engine.template()
-    suction = np.array([mujoco.mj_name2id(host, mujoco.mjtObj.mjOBJ_ACTUATOR, spec.name(leg, "suction"))
-                        for leg in range(ik.N_LEGS)])
-    return Template(host, mjx.put_model(host, impl="warp", graph_mode=graph_mode), base, base_idx,
-                    spec.index(host), suction, mujoco_c.sensor_layout(host)["cup_force"])
+    suction = np.array(
+        [mujoco.mj_name2id(host, mujoco.mjtObj.mjOBJ_ACTUATOR, spec.name(leg, "suction")) for leg in range(ik.N_LEGS)]
+    )
+    return Template(
+        host,
+        mjx.put_model(host, impl="warp", graph_mode=graph_mode),
+        base,
+        base_idx,
+        spec.index(host),
+        suction,
+        mujoco_c.sensor_layout(host)["cup_force"],
+    )
 
 
 def world_sizes(m: mujoco.MjModel) -> tuple[int, int]:
@@ -172,19 +200,34 @@ def step(t: Template, mx: mjx.Model, p: Params, cfg: RunConfig, state: State, i)
     faces = d.site_xpos[idx.cup_sites]
     axis_cos = d.site_xmat[idx.cup_sites][:, 2, 2]
     obs = Observation(
-        t=time_s, torso_pos=d.xpos[idx.torso_body], torso_up=d.xmat[idx.torso_body][2, 2],
+        t=time_s,
+        torso_pos=d.xpos[idx.torso_body],
+        torso_up=d.xmat[idx.torso_body][2, 2],
         torso_yaw=fold.torso_yaw(d.qpos[3:7]),
-        finite=jnp.all(jnp.isfinite(d.qpos)), servo_force=d.actuator_force[idx.servo_actuators],
-        servo_speed=d.qvel[idx.leg_dof.reshape(-1)], faces=faces, axis_cos=axis_cos,
-        cup_force=cup_force(t, d), applied=vacuum * adhesion.cup_force_n(p),
-        vacuum=adhesion.update_vacuum(p, vacuum, cmd.valve_open, fold.sealed_on_wall(p, faces, axis_cos),
-                                      spec.TIMESTEP_S),
-        valve_open=cmd.valve_open, loaded=cmd.loaded, body_xy=cmd.body_xy, reachable=angles.reachable)
+        finite=jnp.all(jnp.isfinite(d.qpos)),
+        servo_force=d.actuator_force[idx.servo_actuators],
+        servo_speed=d.qvel[idx.leg_dof.reshape(-1)],
+        faces=faces,
+        axis_cos=axis_cos,
+        cup_force=cup_force(t, d),
+        applied=vacuum * adhesion.cup_force_n(p),
+        vacuum=adhesion.update_vacuum(
+            p, vacuum, cmd.valve_open, fold.sealed_on_wall(p, faces, axis_cos), spec.TIMESTEP_S
+        ),
+        valve_open=cmd.valve_open,
+        loaded=cmd.loaded,
+        body_xy=cmd.body_xy,
+        reachable=angles.reachable,
+    )
     acc = fold.accumulate(p, cfg, acc, obs)[0]
     niter = mjx_private.solver_iterations(d)
     limited, overflow = mjx_private.overflow(d)
-    solver = SolverStats(solver.iterations + niter, jnp.maximum(solver.max_iterations, niter),
-                         solver.limited_steps + limited, solver.overflow | overflow)
+    solver = SolverStats(
+        solver.iterations + niter,
+        jnp.maximum(solver.max_iterations, niter),
+        solver.limited_steps + limited,
+        solver.overflow | overflow,
+    )
     return State(d, obs.vacuum, acc, solver)
 
 
@@ -192,8 +235,9 @@ def rollout_world(t: Template, data: mjx.Data, p: Params, inclination_deg, cfg: 
     """One robot at one inclination: (metrics dict of scalars, SolverStats)."""
     mx = world_model(t, p, inclination_deg)
     state = initial_state(t, mx, data, p, cfg)
-    state, _ = jax.lax.scan(lambda s, i: (step(t, mx, p, cfg, s, i), None), state, jnp.arange(cfg.n_steps),
-                            unroll=cfg.unroll)
+    state, _ = jax.lax.scan(
+        lambda s, i: (step(t, mx, p, cfg, s, i), None), state, jnp.arange(cfg.n_steps), unroll=cfg.unroll
+    )
     return fold.summarize(p, state.acc, *fold.window(p, cfg)), state.solver
 
 
@@ -214,14 +258,19 @@ def run_worlds(designs: list[Design], inclinations_deg, cfg: RunConfig, options:
     out, stats = batched_rollout(cfg, options)(data, params, jnp.asarray(np.tile(angles, len(designs))))
     out, stats = jax.tree.map(np.asarray, (out, stats))
     if stats.overflow.any():
-        raise RuntimeError(f"MuJoCo Warp overflow bits {np.unique(stats.overflow[stats.overflow != 0])}: "
-                           "raise naconmax or njmax (world_sizes), or opt.contact_sensor_maxmatch")
+        raise RuntimeError(
+            f"MuJoCo Warp overflow bits {np.unique(stats.overflow[stats.overflow != 0])}: "
+            "raise naconmax or njmax (world_sizes), or opt.contact_sensor_maxmatch"
+        )
     return out, stats
 
 
-def simulate_batch(designs: list[Design], inclinations_deg, cfg: RunConfig = RunConfig()):
+def simulate_batch(
+    designs: list[Design], inclinations_deg, cfg: RunConfig = RunConfig(), *, threads: int | None = None, devices=None
+):
     """The engine interface on MuJoCo Warp: (metrics dict of numpy arrays (n_designs,
-    n_inclinations), None); no trace rows (cfg.trace_every is ignored)."""
+    n_inclinations), None); no trace rows (cfg.trace_every is ignored); threads and devices are
+    the other engines' options and not read (engines.Engine)."""
     designs = list(designs)
     refuse_obstacles(designs, "warp")
     k = np.asarray(inclinations_deg).size
@@ -249,17 +298,29 @@ def bench_run(designs: list[Design], inclination_deg: float, n_steps: int, optio
     out, stats = jax.block_until_ready(compiled(data, params, angles))
     run_s = time.perf_counter() - start
     memory = compiled.memory_analysis()
-    per_world = None if memory is None else (
-        memory.temp_size_in_bytes + memory.argument_size_in_bytes + memory.output_size_in_bytes) / batch
+    per_world = (
+        None
+        if memory is None
+        else (memory.temp_size_in_bytes + memory.argument_size_in_bytes + memory.output_size_in_bytes) / batch
+    )
     contacts, rows = world_sizes(t.host)
     return {
-        "engine": "warp", "device": str(jax.devices()[0].device_kind), "batch": batch, "steps": n_steps,
-        "compile_s": compile_s, "first_run_s": first_run_s, "run_s": run_s,
-        "steps_per_s": batch * n_steps / run_s, "evals_per_s": batch / run_s, "bytes_per_world": per_world,
+        "engine": "warp",
+        "device": str(jax.devices()[0].device_kind),
+        "batch": batch,
+        "steps": n_steps,
+        "compile_s": compile_s,
+        "first_run_s": first_run_s,
+        "run_s": run_s,
+        "steps_per_s": batch * n_steps / run_s,
+        "evals_per_s": batch / run_s,
+        "bytes_per_world": per_world,
         "solver_iterations_mean": float(np.mean(stats.iterations) / n_steps),
         "solver_iterations_max": int(np.max(stats.max_iterations)),
         "limited_step_fraction": float(np.mean(stats.limited_steps) / n_steps),
         "overflow": int(np.bitwise_or.reduce(np.asarray(stats.overflow))),
-        "naconmax": contacts * batch, "njmax": rows, "finite_fraction": float(np.mean(out["finite"])),
+        "naconmax": contacts * batch,
+        "njmax": rows,
+        "finite_fraction": float(np.mean(out["finite"])),
         "options": {k: v for k, v in options._asdict().items() if v is not None},
     }

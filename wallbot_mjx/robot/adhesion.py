@@ -15,6 +15,7 @@ a surface it cannot grip) and decays through its release time constant.
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING, NamedTuple
 
 import jax.numpy as jnp
@@ -39,16 +40,21 @@ def cup_force_n(p: Params) -> jnp.ndarray:
 
 def cup_volume_m3(p: Params) -> jnp.ndarray:
     """Air a cup's pump-down removes: the cup's inside and its tube."""
-    return (cup_area_m2(p) * components.constant("cups", "depth_fraction") * p.cup_diameter_m
-            + components.constant("cups", "tube_volume_m3"))
+    return cup_area_m2(p) * components.constant("cups", "depth_fraction") * p.cup_diameter_m + components.constant(
+        "cups", "tube_volume_m3"
+    )
 
 
 def leak_m3_s_pa(p: Params) -> jnp.ndarray:
     """The lip's leak conductance, atmospheric m^3/s per Pa of vacuum: Poiseuille flow through
     the gap h under the lip, perimeter h^3 / (12 mu lip_width)."""
     gap = p.lip_gap_um * 1e-6
-    return (jnp.pi * p.cup_diameter_m * gap**3
-            / (12 * components.constant("cups", "air_viscosity_pa_s") * components.constant("cups", "lip_width_m")))
+    return (
+        jnp.pi
+        * p.cup_diameter_m
+        * gap**3
+        / (12 * components.constant("cups", "air_viscosity_pa_s") * components.constant("cups", "lip_width_m"))
+    )
 
 
 def _pump_down(p: Params) -> tuple[jnp.ndarray, jnp.ndarray, jnp.ndarray]:
@@ -93,13 +99,43 @@ def release_wait_s(p: Params) -> jnp.ndarray:
     return -p.release_tau_s * jnp.log(1.0 - LOAD_VACUUM)
 
 
-def sealed(face_height: jnp.ndarray, axis_normal_cos: jnp.ndarray) -> jnp.ndarray:
+def sealed(face_height, axis_normal_cos):
     """Whether each cup lip seals: face close to the wall and the cup axis near its normal.
 
-    face_height: (4,) height of the face centre above the wall; axis_normal_cos: (4,)."""
+    face_height: (..., 4) height of the face centre above the wall; axis_normal_cos: (..., 4).
+    Comparisons only, so numpy arrays give numpy (the MuJoCo C engine's closed loop) and jax arrays jax."""
     near = face_height < components.constant("cups", "seal_distance_m")
-    aligned = axis_normal_cos > jnp.cos(jnp.radians(components.constant("cups", "seal_tilt_deg")))
+    aligned = axis_normal_cos > math.cos(math.radians(components.constant("cups", "seal_tilt_deg")))
     return near & aligned
+
+
+class VacuumRates(NamedTuple):
+    """The numbers of one design that `step_vacuum` reads for steps of dt (scalars; or (R, 1) arrays,
+    one row a run): _pump_down's ODE, V dv/dt = a (v - r1)(v - r2), in fractions of the set point."""
+
+    gain: jnp.ndarray  # dt a set_point / V: one explicit Euler step's gain
+    near: jnp.ndarray  # r1 / set_point
+    far: jnp.ndarray  # r2 / set_point
+    engage_step: jnp.ndarray  # dt / engage time: a claw's or magnet's ramp
+    held: jnp.ndarray  # held_vacuum_fraction: its full engagement
+    leak_keep: jnp.ndarray  # exp(-dt / LEAK_TAU_S): what a lifted lip keeps of its vacuum in a step
+    release_keep: jnp.ndarray  # exp(-dt / release_tau_s): what a vented cup (or released effector) keeps
+    suction: jnp.ndarray  # a cup (pump-down) rather than a claw or magnet (engagement ramp)
+
+
+def vacuum_rates(p: Params, dt) -> VacuumRates:
+    a, r1, r2 = _pump_down(p)
+    set_point = jnp.maximum(p.vacuum_kpa * 1e3, 1.0)  # Pa; a cup with no vacuum set holds none (F = 0)
+    return VacuumRates(
+        dt * a * set_point / cup_volume_m3(p),
+        r1 / set_point,
+        r2 / set_point,
+        dt / p.engage_time_s,
+        held_vacuum_fraction(p),
+        jnp.exp(-dt / LEAK_TAU_S),
+        jnp.exp(-dt / p.release_tau_s),
+        p.suction > 0,
+    )
 
 
 def update_vacuum(p: Params, vacuum, valve_open, is_sealed, dt):
@@ -108,14 +144,16 @@ def update_vacuum(p: Params, vacuum, valve_open, is_sealed, dt):
     sealed, up to the set point where the vacuum switch stops pumping; toward 0 otherwise,
     first order (vent through the valve, or the leak of a lifted lip). A claw's or magnet's
     engagement ramps linearly over its engage time instead, up to held_vacuum_fraction."""
-    a, r1, r2 = _pump_down(p)
-    set_point = jnp.maximum(p.vacuum_kpa * 1e3, 1.0)  # Pa; a cup with no vacuum set holds none (F = 0)
-    pa = vacuum * set_point
-    pumped = jnp.clip(pa + dt * a * (pa - r1) * (pa - r2) / cup_volume_m3(p), 0.0, set_point) / set_point
-    engaged = jnp.minimum(vacuum + dt / p.engage_time_s, held_vacuum_fraction(p))
-    tau = jnp.where(valve_open, LEAK_TAU_S, p.release_tau_s)
-    vented = vacuum * jnp.exp(-dt / tau)
-    return jnp.where(valve_open & is_sealed, jnp.where(p.suction > 0, pumped, engaged), vented)
+    return step_vacuum(vacuum_rates(p, dt), vacuum, valve_open, is_sealed)
+
+
+def step_vacuum(r: VacuumRates, vacuum, valve_open, is_sealed, xp=jnp):
+    """update_vacuum from a design's VacuumRates, in the array library xp (jax.numpy, or numpy for
+    the MuJoCo C engine's closed loop over all its runs at once: vacuum, valve_open, is_sealed (R, 4))."""
+    pumped = xp.minimum(xp.maximum(vacuum + r.gain * (vacuum - r.near) * (vacuum - r.far), 0.0), 1.0)
+    engaged = xp.minimum(vacuum + r.engage_step, r.held)
+    vented = vacuum * xp.where(valve_open, r.leak_keep, r.release_keep)
+    return xp.where(valve_open & is_sealed, xp.where(r.suction, pumped, engaged), vented)
 
 
 def pump_load(p: Params, vacuum, valve_open) -> jnp.ndarray:

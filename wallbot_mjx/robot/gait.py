@@ -35,7 +35,9 @@ SLOT_OF_LEG = tuple(SWING_ORDER.index(leg) for leg in range(ik.N_LEGS))
 PRESS_RAMP_S = 0.2  # the cups are pressed on gradually at start-up, without a jolt
 GRAVITY_RAMP_S = 0.3  # the robot is let go on the wall gradually, not dropped onto its cups
 MIN_SWING_S = 0.2  # a hobby servo needs ~0.1 s for the swing's ~30°; the slot stretches to keep this
-CLIMB_PHASE = 0.2  # a swing over an obstacle rises (and drops) in this share of the swing, moving along the wall between
+CLIMB_PHASE = (
+    0.2  # a swing over an obstacle rises (and drops) in this share of the swing, moving along the wall between
+)
 
 
 class Timing(NamedTuple):
@@ -103,8 +105,10 @@ def planned_body_xy(p: Params, t) -> jnp.ndarray:
     return _pose(p, tm, k + smoothstep(phase))[0]
 
 
-def command(p: Params, t, body_error=None) -> Command:
-    """The gait at time t (scalar, s).
+def command(p: Params, t, body_error=None, obstacle: bool = True) -> Command:
+    """The gait at time t (scalar, s); obstacle=False (static) for designs known to be on a flat wall
+    leaves out the obstacle's footholds, which such a design never takes (the same commands, at a
+    third of the cost under vmap).
 
     body_error (2,), optional: the body's measured place in the wall plane minus where the gait
     has it, from encoders or an IMU. With p.foothold_feedback > 0 the moving leg aims that
@@ -133,16 +137,21 @@ def command(p: Params, t, body_error=None) -> Command:
     feet = jnp.concatenate([in_plane, (nominal[:, 2] + height)[:, None]], axis=1)
     # The flat wall's feet are computed as they always were, bit for bit; an obstacle's are chosen over
     # them only where it shapes the gait: a flat stretch of wall is climbed as a flat wall.
-    near = terrain.near(p, terrain.along(p, before), terrain.along(p, after))  # (4,) swings the obstacle shapes
-    over, shaped = _over_obstacle(p, mine, phase, advance, press, body_xy, body_yaw, before, after, lift, nominal, near)
-    feet = jnp.where((p.obstacle_kind > 0) & shaped, over, feet)
+    near = jnp.zeros(ik.N_LEGS, bool)  # (4,) swings the obstacle shapes
+    if obstacle:
+        near = terrain.near(p, terrain.along(p, before), terrain.along(p, after))
+        over, shaped = _over_obstacle(
+            p, mine, phase, advance, press, body_xy, body_yaw, before, after, lift, nominal, near
+        )
+        feet = jnp.where((p.obstacle_kind > 0) & shaped, over, feet)
     venting = mine & (tau < tm.release + tm.swing)
     if body_error is not None:
         # in over the release (the cup still holds), out over the attach dwell (it seats); near an
         # obstacle out only once the cup holds: dragged before it seals, it may slide off its flat patch
         seated = jnp.where(near, adhesion.load_wait_s(p), 0.0)
-        engaged = smoothstep(tau / tm.release) * (1.0 - smoothstep((tau - tm.release - tm.swing - seated)
-                                                                   / (tm.attach - seated)))
+        engaged = smoothstep(tau / tm.release) * (
+            1.0 - smoothstep((tau - tm.release - tm.swing - seated) / (tm.attach - seated))
+        )
         weight = p.foothold_feedback * engaged * mine  # (4,) the moving leg only
         shift = _rotate(-body_yaw, body_error)
         feet = feet - weight[:, None] * jnp.concatenate([shift, 0.0 * shift[:1]])
@@ -165,13 +174,20 @@ def _over_obstacle(p: Params, mine, phase, advance, press, body_xy, body_yaw, be
     climbing = mine & (top > jnp.minimum(ground_before, ground_after))
     swing = jnp.clip(phase, 0.0, 1.0)
     apex = top + p.lift_height_m + press
-    climb_height = jnp.where(swing < 0.5, ground_before + (apex - ground_before) * smoothstep(swing / CLIMB_PHASE),
-                             ground_after + (apex - ground_after) * smoothstep((1.0 - swing) / CLIMB_PHASE)) - press
+    climb_height = (
+        jnp.where(
+            swing < 0.5,
+            ground_before + (apex - ground_before) * smoothstep(swing / CLIMB_PHASE),
+            ground_after + (apex - ground_after) * smoothstep((1.0 - swing) / CLIMB_PHASE),
+        )
+        - press
+    )
     climb_advance = smoothstep((phase - CLIMB_PHASE) / (1.0 - 2.0 * CLIMB_PHASE))
     travel = jnp.where(mine, jnp.where(climbing, climb_advance, advance), 1.0)  # (4,) of the way to `after`
     on_wall = before + travel[:, None] * (after - before)
-    height = jnp.where(climbing, climb_height,
-                       ground_after + jnp.where(mine, lift, 0.0) * (p.lift_height_m + press) - press)
+    height = jnp.where(
+        climbing, climb_height, ground_after + jnp.where(mine, lift, 0.0) * (p.lift_height_m + press) - press
+    )
     levels = jnp.concatenate([ground_after, jnp.where(mine, ground_before, ground_after)])
     tilted = jnp.max(levels) > jnp.min(levels)
     height = height - jnp.where(mine & (phase >= 1.0) & (near | tilted), terrain.LANDING_PRESS_M, 0.0)
@@ -195,4 +211,3 @@ def hold_command(p: Params, t) -> Command:
     press = jnp.stack([jnp.zeros(()), jnp.zeros(()), -_press(p, t)])
     on = jnp.ones(ik.N_LEGS, bool)
     return Command(ik.stance_feet(p) + press, on, on, jnp.zeros(2), jnp.zeros(()))
-

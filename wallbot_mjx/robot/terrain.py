@@ -19,7 +19,7 @@ patch flat.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import jax.numpy as jnp
 
@@ -44,7 +44,11 @@ def heading_direction(p: Params) -> jnp.ndarray:
 def along(p: Params, xy) -> jnp.ndarray:
     """Distance along the heading (m) of wall-plane points xy (..., 2)."""
     direction = heading_direction(p)
-    return xy[..., 0] * direction[0] + xy[..., 1] * direction[1]
+    return _project(direction[0], direction[1], xy)
+
+
+def _project(x, y, xy):
+    return xy[..., 0] * x + xy[..., 1] * y
 
 
 def edges(p: Params) -> tuple[jnp.ndarray, jnp.ndarray]:
@@ -61,8 +65,7 @@ def rise_m(p: Params) -> jnp.ndarray:
 
 def height(p: Params, s) -> jnp.ndarray:
     """The wall's height above its plane at s (...)."""
-    near, far = edges(p)
-    return jnp.where((s >= near) & (s < far), rise_m(p), 0.0)
+    return band(p).height(s)
 
 
 def top_between(p: Params, s0, s1) -> jnp.ndarray:
@@ -78,14 +81,48 @@ def _keep_out(p: Params, margin) -> tuple[tuple, tuple]:
     edge or lies over the crack; one interval twice where they overlap (a narrow ridge, a crack)."""
     near, far = edges(p)
     merged = (p.obstacle_kind == CRACK) | (far - near < 2 * margin)
-    return ((near - margin, jnp.where(merged, far + margin, near + margin)),
-            (jnp.where(merged, near - margin, far - margin), far + margin))
+    return (
+        (near - margin, jnp.where(merged, far + margin, near + margin)),
+        (jnp.where(merged, near - margin, far - margin), far + margin),
+    )
 
 
 def flat(p: Params, s) -> jnp.ndarray:
     """Whether a cup centred at s (...) sits on one flat patch of wall (its lip can seal)."""
-    inside = [(s > lo) & (s < hi) for lo, hi in _keep_out(p, p.cup_diameter_m / 2)]
-    return (p.obstacle_kind == 0) | ~(inside[0] | inside[1])
+    return band(p).flat(s)
+
+
+class Band(NamedTuple):
+    """The numbers of one design's wall that along, height and flat read: scalars, or (R, 1) arrays
+    of R runs. Its methods use operators only, so numpy leaves give numpy (the MuJoCo C engine's
+    closed loop judges every run's seals so: fold.seals) and traced ones jax."""
+
+    direction_x: jnp.ndarray  # heading_direction
+    direction_y: jnp.ndarray
+    near: jnp.ndarray  # edges
+    far: jnp.ndarray
+    rise: jnp.ndarray  # rise_m
+    keep_out: tuple  # _keep_out at a cup radius: ((lo, hi), (lo, hi))
+    plain: jnp.ndarray  # no obstacle: every patch flat
+
+    def along(self, xy):
+        return _project(self.direction_x, self.direction_y, xy)
+
+    def height(self, s):
+        return self.rise * ((s >= self.near) & (s < self.far))
+
+    def flat(self, s):
+        inside = [(s > lo) & (s < hi) for lo, hi in self.keep_out]
+        return self.plain | ~(inside[0] | inside[1])
+
+
+def band(p: Params) -> Band:
+    """Collect the numbers of p's wall that Band's methods read."""
+    direction = heading_direction(p)
+    near, far = edges(p)
+    return Band(
+        direction[0], direction[1], near, far, rise_m(p), _keep_out(p, p.cup_diameter_m / 2), p.obstacle_kind == 0
+    )
 
 
 def on_flat(p: Params, xy) -> jnp.ndarray:
@@ -107,8 +144,9 @@ def near(p: Params, s0, s1) -> jnp.ndarray:
     flat and the gait is the flat wall's, to the last bit."""
     near_edge, far_edge = edges(p)
     margin = p.cup_diameter_m / 2 + FOOTHOLD_CLEARANCE_M
-    return ((p.obstacle_kind > 0) & (jnp.maximum(s0, s1) + margin >= near_edge)
-            & (jnp.minimum(s0, s1) - margin <= far_edge))
+    return (
+        (p.obstacle_kind > 0) & (jnp.maximum(s0, s1) + margin >= near_edge) & (jnp.minimum(s0, s1) - margin <= far_edge)
+    )
 
 
 def crossing_places(p: Params, stance_xy) -> tuple[jnp.ndarray, jnp.ndarray]:
