@@ -127,3 +127,17 @@ def test_every_engine_satisfies_the_engine_protocol():
     for engine, module in ENGINES.items():
         path = ROOT / (module.replace(".", "/") + ".py")
         assert _parameters(_function(path, "simulate_batch")) == want, engine
+
+
+# The MjSpec builder reads as named steps (options, wall, body, legs, pairs, actuators), each a screen.
+SPEC_FUNCTION_LINES = 40
+
+
+def test_the_spec_builder_is_short_steps():
+    tree = ast.parse((PACKAGE / "robot" / "spec.py").read_text())
+    long = [
+        (node.name, node.end_lineno - node.lineno + 1)
+        for node in ast.walk(tree)
+        if isinstance(node, ast.FunctionDef) and node.end_lineno - node.lineno + 1 > SPEC_FUNCTION_LINES
+    ]
+    assert not long, f"functions of robot/spec.py over {SPEC_FUNCTION_LINES} lines: {long}"
