@@ -135,8 +135,8 @@ def command(p: Params, t, body_error=None, obstacle: bool = True) -> Command:
     in_plane = _rotate(-body_yaw, on_wall - body_xy)
     height = jnp.where(mine, lift, 0.0) * (p.lift_height_m + press) - press
     feet = jnp.concatenate([in_plane, (nominal[:, 2] + height)[:, None]], axis=1)
-    # The flat wall's feet are computed as they always were, bit for bit; an obstacle's are chosen over
-    # them only where it shapes the gait: a flat stretch of wall is climbed as a flat wall.
+    # A flat wall's feet take no obstacle branch (its programs compile none of it); an obstacle's are
+    # chosen over them only where it shapes the gait: a flat stretch of wall is climbed as a flat wall.
     near = jnp.zeros(ik.N_LEGS, bool)  # (4,) swings the obstacle shapes
     if obstacle:
         near = terrain.near(p, terrain.along(p, before), terrain.along(p, after))
