@@ -15,6 +15,7 @@ from wallbot_mjx.engines import benchmark
 
 
 def add_arguments(parser) -> None:
+    """Adds `wallbot bench`'s options to `parser`."""
     parser.add_argument(
         "--batch",
         nargs="+",
@@ -51,6 +52,9 @@ def add_arguments(parser) -> None:
 
 
 def main(args) -> int:
+    """Runs `wallbot bench`: each --engine at each --batch (with --guard, the accuracy guard alone).
+
+    Each row is printed and, with --out, written as JSON as soon as it is measured; returns 0."""
     options = benchmark.solver_options(args)
     rows: list[dict] = []
 

@@ -56,7 +56,7 @@ class Engine(Protocol):
 
 
 def get(name: str) -> Engine:
-    """The simulate_batch of engine `name`, importing its module; ValueError if it cannot run here."""
+    """Returns the simulate_batch of engine `name`, importing its module; ValueError if it cannot run here."""
     if name not in ENGINES:
         raise ValueError(f"engine {name!r}: choose one of 'auto', {', '.join(map(repr, ENGINES))}")
     if name != "mujoco_c":
@@ -69,8 +69,10 @@ def get(name: str) -> Engine:
 
 
 def auto_name() -> str:
-    """The engine `auto` picks: Warp on a CUDA GPU where warp imports, MJX-JAX on another
-    accelerator, MuJoCo C where JAX runs on the CPU (ten times MJX's speed there)."""
+    """Returns the engine `auto` picks.
+
+    Warp on a CUDA GPU where warp imports, MJX-JAX on another accelerator, MuJoCo C where JAX runs
+    on the CPU (ten times MJX's speed there)."""
     import jax
 
     backend = jax.default_backend()
@@ -91,7 +93,7 @@ def refuse_obstacles(designs, engine: str) -> None:
 
 
 def warp_installed() -> bool:
-    """Whether warp-lang (the optional `gpu` extra) is importable here."""
+    """Tells whether warp-lang (the optional `gpu` extra) is importable here."""
     return importlib.util.find_spec("warp") is not None
 
 

@@ -48,7 +48,9 @@ def _block(tree):
 
 
 def tuned_template(options: dict):
-    """The baseline template with MJX solver options replaced (iterations, ls_iterations, cone, solver, tolerance)."""
+    """Returns the baseline template with MJX solver options replaced.
+
+    The options: iterations, ls_iterations, cone, solver, tolerance."""
     template, _ = mjx.template()
     opts = dict(options)
     if "cone" in opts:
@@ -68,8 +70,17 @@ class Inputs(NamedTuple):
 
 
 def inputs(batch: int, n_steps: int, options: dict, unroll: int = 1, seed: int = 0) -> Inputs:
-    """A benchmark's run: `batch` designs around the baseline at 90 deg for `n_steps` steps,
-    measured from the first step (no warm-up cycle), on the template with `options`."""
+    """Builds a benchmark's run: `batch` designs around the baseline at 90 deg for `n_steps` steps.
+
+    Measured from the first step (no warm-up cycle), on the template with `options`.
+
+    Args:
+        batch: the number of designs.
+        n_steps: physics steps per rollout.
+        options: MJX solver options to replace in the template (tuned_template).
+        unroll: lax.scan unroll of the physics loop.
+        seed: the seed of designs_around_baseline.
+    """
     return Inputs(
         RunConfig(duration_s=n_steps * spec.TIMESTEP_S, warmup_cycles=0, unroll=unroll),
         tuned_template(options),
@@ -79,7 +90,15 @@ def inputs(batch: int, n_steps: int, options: dict, unroll: int = 1, seed: int =
 
 
 def mjx_run(batch: int, n_steps: int, options: dict | None = None, unroll: int = 1, seed: int = 0) -> dict:
-    """Times one batched rollout of `batch` designs x 1 inclination for `n_steps` steps."""
+    """Times one batched rollout of `batch` designs x 1 inclination for `n_steps` steps.
+
+    Args:
+        batch: the number of designs.
+        n_steps: physics steps per rollout.
+        options: MJX solver options to replace in the template (None: none).
+        unroll: lax.scan unroll of the physics loop.
+        seed: the seed of designs_around_baseline.
+    """
     cfg, template, params, angles = inputs(batch, n_steps, options or {}, unroll, seed)
     fn = mjx.batched_rollout(cfg)
     start = time.perf_counter()
@@ -120,9 +139,10 @@ def guard_metrics(template, n: int = 32, duration_s: float = 12.0) -> dict:
 
 
 def compare_metrics(ref: dict, new: dict) -> dict:
-    """How many designs change their fell/peeled verdict from `ref` to `new`, and, over the
-    designs that stay on the wall under both, the largest relative change of climb speed
-    and of mean power (a fallen robot's "speed" is its slide, meaningless to compare)."""
+    """Counts the designs that change their fell/peeled verdict from `ref` to `new`.
+
+    Also, over the designs that stay on the wall under both, the largest relative change of climb
+    speed and of mean power (a fallen robot's "speed" is its slide, meaningless to compare)."""
     failed = lambda out: out["fell"] | out["peeled"]  # noqa: E731
     stayed = ~failed(ref) & ~failed(new)
     change = {}
@@ -140,8 +160,9 @@ def compare_metrics(ref: dict, new: dict) -> dict:
 
 
 def accuracy_guard(options: dict, n: int = 32, duration_s: float = 12.0) -> dict:
-    """How far tuned solver options move the metrics of n fixed designs at 90 deg from the
-    reference settings (compare_metrics)."""
+    """Measures how far tuned solver options move the metrics of n fixed designs at 90 deg.
+
+    Against the reference settings (compare_metrics)."""
     ref = guard_metrics(mjx.template()[0], n, duration_s)
     new = guard_metrics(tuned_template(options), n, duration_s)
     return {
@@ -158,8 +179,17 @@ def _device(threads: int) -> str:
 
 
 def open_loop_rollout(models: list[mujoco.MjModel], starts: np.ndarray, control: np.ndarray, threads: int) -> float:
-    """Seconds of one mujoco.rollout call of runs (R,) on their models from mjSTATE_FULLPHYSICS starts
-    (R, nstate) under mujoco_c.CONTROL_SPEC rows (R, n, ncontrol) (a warm pool: one call before it)."""
+    """Times one mujoco.rollout call of runs (R,) on their models (a warm pool: one call before it).
+
+    Args:
+        models: the runs' models, R of them.
+        starts: (R, nstate) mjSTATE_FULLPHYSICS start states.
+        control: (R, n, ncontrol) mujoco_c.CONTROL_SPEC rows.
+        threads: rollout threads.
+
+    Returns:
+        The call's seconds.
+    """
     datas = [mujoco.MjData(models[0]) for _ in range(threads)]
     with mj_rollout.Rollout(nthread=threads) as runner:
         runner.rollout(models[:1], datas, starts[:1], control[:1, :1], control_spec=mujoco_c.CONTROL_SPEC, nstep=1)
@@ -201,12 +231,22 @@ OPEN_LOOP_BYTES = 1 << 28  # of one open-loop call's controls and outputs: large
 def mujoco_c_engine_run(
     n_designs: int, n_steps: int, threads: int | None = None, setup_only: bool = False, seed: int = 0
 ) -> dict:
-    """Times the MuJoCo C engine end to end (simulate_batch: setup, closed loop, fold; warm, its
-    compiles done by a first call) on n_designs designs around the baseline at 90 deg for n_steps
-    steps, measured from the first step, beside open-loop mujoco.rollout calls of the same scenes
-    (the engine's models and start states, the gait tables' controls; one call up to
-    OPEN_LOOP_BYTES) in this process; and the engine's setup alone (mujoco_c.setup of every chunk)
-    in ms a design, as the engine runs it (mujoco_c.halves). setup_only times the setup alone."""
+    """Times the MuJoCo C engine end to end beside open-loop mujoco.rollout of the same scenes.
+
+    The engine: simulate_batch (setup, closed loop, fold; warm, its compiles done by a first call)
+    on n_designs designs around the baseline at 90 deg for n_steps steps, measured from the first
+    step. Beside it, in this process, open-loop mujoco.rollout calls of the same scenes (the
+    engine's models and start states, the gait tables' controls; one call up to OPEN_LOOP_BYTES);
+    and the engine's setup alone (mujoco_c.setup of every chunk) in ms a design, as the engine runs
+    it (mujoco_c.halves).
+
+    Args:
+        n_designs: designs around the baseline.
+        n_steps: physics steps per run.
+        threads: MuJoCo C threads (None: every core).
+        setup_only: time the setup alone.
+        seed: the seed of designs_around_baseline.
+    """
     threads = threads or len(os.sched_getaffinity(0))
     designs = designs_around_baseline(n_designs, seed)
     cfg = RunConfig(duration_s=n_steps * spec.TIMESTEP_S, warmup_cycles=0)
@@ -280,7 +320,7 @@ def _open_loop_of(runs: mujoco_c.Runs, threads: int) -> float:
 
 
 def add_solver_arguments(parser) -> None:
-    """The --iterations ... --tolerance overrides of SOLVER_OPTIONS; `solver_options` reads them."""
+    """Adds the --iterations ... --tolerance overrides of SOLVER_OPTIONS; `solver_options` reads them."""
     parser.add_argument("--iterations", type=int, default=None, help="override the solver iterations")
     parser.add_argument("--ls-iterations", type=int, default=None, help="override the line-search iterations")
     parser.add_argument("--cone", choices=("elliptic", "pyramidal"), default=None, help="override the friction cone")
@@ -289,4 +329,5 @@ def add_solver_arguments(parser) -> None:
 
 
 def solver_options(args) -> dict:
+    """Returns the solver options given on the command line (add_solver_arguments), name -> value."""
     return {k: getattr(args, k) for k in SOLVER_OPTIONS if getattr(args, k) is not None}

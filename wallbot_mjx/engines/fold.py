@@ -48,6 +48,7 @@ class RunConfig(NamedTuple):
 
     @property
     def n_steps(self) -> int:
+        """Returns the run's physics steps: duration_s in steps of TIMESTEP_S, cut to whole trace rows."""
         steps = int(round(self.duration_s / TIMESTEP_S))
         return steps - steps % self.trace_every if self.trace_every else steps
 
@@ -132,8 +133,9 @@ def seals(band: terrain.Band, faces, axis_normal_cos):
 
 
 def torso_yaw(quat) -> jnp.ndarray:
-    """The body's yaw about the wall normal (rad) from its free joint's quaternion (w, x, y, z): the
-    heading of its x axis in the wall plane. quat (..., 4) -> (...)."""
+    """Returns the body's yaw about the wall normal (rad) from its free joint's quaternion (w, x, y, z).
+
+    The yaw is the heading of its x axis in the wall plane. quat (..., 4) -> (...)."""
     w, x, y, z = (quat[..., i] for i in range(4))
     return jnp.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
@@ -188,7 +190,7 @@ def initial_accumulator(faces, reachable) -> Accumulator:
 
 
 def attached_and_power(p: Params, obs: Observation):
-    """Which cups are attached after the step, (4,), and the power drawn during it (power.Power)."""
+    """Returns which cups are attached after the step, (4,), and the power drawn during it (power.Power)."""
     # Attached is the seal's geometry and the vacuum, not contact: a sealed lip may lose
     # contact for a step while it rests across the contact margin.
     attached = sealed_on_wall(p, obs.faces, obs.axis_cos) & (obs.vacuum >= adhesion.ATTACHED_VACUUM)
@@ -199,7 +201,17 @@ def attached_and_power(p: Params, obs: Observation):
 
 
 def accumulate(p: Params, cfg: RunConfig, acc: Accumulator, obs: Observation):
-    """Folds one step into the run's metrics. Returns (accumulator, attached (4,), power W)."""
+    """Folds one step into the run's metrics.
+
+    Args:
+        p: the design's parameters.
+        cfg: the run's settings (its measurement window).
+        acc: the run's Accumulator before the step.
+        obs: the step's Observation.
+
+    Returns:
+        (accumulator, attached (4,), power W).
+    """
     start, end = window(p, cfg)
     after = obs.t + TIMESTEP_S
     measuring = (obs.t >= start) & (obs.t < end)
@@ -265,9 +277,17 @@ def accumulate(p: Params, cfg: RunConfig, acc: Accumulator, obs: Observation):
 
 
 def fold_steps(p: Params, cfg: RunConfig, faces, steps: Observation):
-    """summarize of one recorded run: the cup faces at the start (4, 3) and one Observation per step
-    (leaves with a leading (n,) axis) through accumulate, as the MJX rollout folds its steps.
-    Returns (metrics dict of scalars, Trace of every cfg.trace_every-th step, or None)."""
+    """Summarizes one recorded run, its steps through accumulate as the MJX rollout folds its steps.
+
+    Args:
+        p: the design's parameters.
+        cfg: the run's settings.
+        faces: (4, 3) the cup faces at the start.
+        steps: one Observation per step (leaves with a leading (n,) axis).
+
+    Returns:
+        (metrics dict of scalars, Trace of every cfg.trace_every-th step, or None).
+    """
     first = initial_accumulator(faces, jnp.ones(ik.N_LEGS, bool))
     acc = jax.lax.scan(lambda acc, obs: (accumulate(p, cfg, acc, obs)[0], None), first, steps)[0]
     if not cfg.trace_every:
@@ -368,7 +388,17 @@ WINDOW_METRICS = (
 
 
 def summarize(p: Params, acc, start, end) -> dict:
-    """Metrics from the rollout's accumulator; `start`, `end` bound the window (s)."""
+    """Computes the metrics from the rollout's accumulator.
+
+    Args:
+        p: the design's parameters.
+        acc: the rollout's Accumulator after its last step.
+        start: the window's start, s.
+        end: the window's end, s.
+
+    Returns:
+        Metric name -> value.
+    """
     span = jnp.maximum(end - start, 1e-9)
     travel = acc.xy_end - acc.xy_start
     heading = jnp.radians(p.heading_deg)
@@ -456,10 +486,16 @@ def summarize(p: Params, acc, start, end) -> dict:
 
 
 def records(out: dict, inclinations_deg, design, engine: str) -> list[dict]:
-    """metrics.json rows: one per inclination, JSON-ready (NaN and inf -> None; `crossed` with its
-    third state, crossed_state), with the engine that ran them and the design's fields.
+    """Builds metrics.json rows: one per inclination, with the engine that ran them and the design's fields.
 
-    out: metric -> array (n_inclinations,), as `simulate` returns."""
+    JSON-ready: NaN and inf -> None; `crossed` with its third state, crossed_state.
+
+    Args:
+        out: metric -> array (n_inclinations,), as `simulate` returns.
+        inclinations_deg: the climb angles (n_inclinations,), deg.
+        design: the Design that ran.
+        engine: the engine's name.
+    """
     rows = []
     for i, angle in enumerate(np.asarray(inclinations_deg).reshape(-1)):
         row = {"inclination_deg": float(angle)}
@@ -474,16 +510,18 @@ def records(out: dict, inclinations_deg, design, engine: str) -> list[dict]:
 
 
 def crossed_state(crossed, reached_s, obstacle: str) -> bool | None:
-    """The `crossed` metric as a row holds it: True or False, or None where the design has an
-    obstacle that its front cups never reached (reached_s None or not finite): not reached."""
+    """Returns the `crossed` metric as a row holds it: True or False, or None where not reached.
+
+    None where the design has an obstacle that its front cups never reached (reached_s None or not finite)."""
     if obstacle != "none" and (reached_s is None or not math.isfinite(reached_s)):
         return None
     return bool(crossed)
 
 
 def shortest_duration_s(designs, cfg: RunConfig) -> float:
-    """The shortest duration (s) that measures something for every design (a Design or a list):
-    cfg.warmup_cycles gait cycles of warm-up and one whole cycle (hold mode: past HOLD_SETTLE_S)."""
+    """Returns the shortest duration (s) that measures something for every design (a Design or a list).
+
+    That is cfg.warmup_cycles gait cycles of warm-up and one whole cycle (hold mode: past HOLD_SETTLE_S)."""
     if cfg.hold:
         return HOLD_SETTLE_S + TIMESTEP_S
     cycle = float(np.max(np.asarray(_cycle(Params.from_designs(designs)))))

@@ -18,7 +18,7 @@ from wallbot_mjx.robot.design import Design, Params
 
 @functools.cache
 def template() -> tuple[mjx.Model, spec.Index]:
-    """The baseline's compiled model: topology and addresses shared by every design."""
+    """Returns the baseline's compiled model: topology and addresses shared by every design."""
     m = spec.compile_model(Design.baseline())
     return mjx.put_model(m), spec.index(m)
 
@@ -55,11 +55,18 @@ def models_rollout(cfg: RunConfig):
 def simulate_batch(
     designs: list[Design], inclinations_deg, cfg: RunConfig = RunConfig(), *, threads: int | None = None, devices=None
 ):
-    """Every design at every inclination in one batch, spread over `devices` (default: every
-    local device); `threads` is the MuJoCo C engine's and not read (engines.Engine).
+    """Runs every design at every inclination in one batch, spread over `devices`.
 
-    Returns (metrics: dict of numpy arrays (n_designs, n_inclinations), trace or None) with
-    trace leaves of shape (n_designs, n_inclinations, n_rows, ...).
+    Args:
+        designs: the designs, n_designs of them.
+        inclinations_deg: the climb angles, n_inclinations of them.
+        cfg: duration, hold, warm-up (fold.RunConfig).
+        threads: the MuJoCo C engine's, not read (engines.Engine).
+        devices: JAX devices to spread the batch over (default: every local device).
+
+    Returns:
+        (metrics: dict of numpy arrays (n_designs, n_inclinations), trace or None) with
+        trace leaves of shape (n_designs, n_inclinations, n_rows, ...).
     """
     designs = list(designs)
     refuse_obstacles(designs, "mjx")
@@ -77,6 +84,6 @@ def simulate_batch(
 
 
 def simulate(design: Design, inclinations_deg, cfg: RunConfig = RunConfig()):
-    """One design at each inclination: (metrics dict of (n,) arrays, trace with leaves (n, rows, ...))."""
+    """Runs one design at each inclination: (metrics dict of (n,) arrays, trace with leaves (n, rows, ...))."""
     out, trace = simulate_batch([design], inclinations_deg, cfg)
     return jax.tree.map(lambda x: x[0], out), (None if trace is None else jax.tree.map(lambda x: x[0], trace))

@@ -46,7 +46,7 @@ def model_batch(template: mjx.Model, idx: Index, params: Params) -> mjx.Model:
 
 
 def model_fields(template: mjx.Model, idx: Index, p: Params) -> mjx.Model:
-    """The model of one design (p with scalar leaves): `template` with every design-dependent field set."""
+    """Returns the model of one design (p with scalar leaves): `template` with every design-dependent field set."""
     fields = {}
     for a in assignments(template, idx, p):
         fields[a.field] = fields.get(a.field, getattr(template, a.field)).at[a.rows].set(a.values)
@@ -81,8 +81,10 @@ def _vec(*xs) -> jnp.ndarray:
 
 
 def assignments(m, idx: Index, p: Params) -> list[Assignment]:
-    """The fields `spec.build_spec` sets, as the compiler stores them, in a model `m` (mjx.Model or
-    MjModel) of the design's topology; later assignments of a field win over earlier ones."""
+    """Returns the fields `spec.build_spec` sets, as the compiler stores them, in a model `m`.
+
+    `m` is an mjx.Model or MjModel of the design's topology; later assignments of a field win over
+    earlier ones."""
     out = []
 
     def put(field: str, rows, values) -> None:

@@ -93,7 +93,7 @@ def _sensor_groups() -> list[tuple[str, list[tuple]]]:
 
 
 def instrument(spec: mujoco.MjSpec) -> mujoco.MjSpec:
-    """A copy of a scene spec with the sensors `recording` reads (the physics is the scene's)."""
+    """Returns a copy of a scene spec with the sensors `recording` reads (the physics is the scene's)."""
     spec = spec.copy()
     for field, sensors in _sensor_groups():
         for k, (kind, obj, name) in enumerate(sensors):
@@ -113,7 +113,7 @@ def sensor_layout(m: mujoco.MjModel) -> dict[str, slice]:
 
 
 def scene(design: Design, inclination_deg: float) -> mujoco.MjModel:
-    """The export's physics (spec.mujoco_c_spec, the export's scene without its visuals), instrumented."""
+    """Compiles the export's physics (spec.mujoco_c_spec, the export's scene without its visuals), instrumented."""
     m = instrument(spec.mujoco_c_spec(design, inclination_deg)).compile()
     # A diverging run goes NaN and counts as fallen, as in MJX, instead of MuJoCo restarting it.
     m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET
@@ -144,8 +144,10 @@ _TEMPLATES: dict = {}
 
 
 def template(design: Design) -> Template:
-    """The template of `design`'s topology, compiled once a process. Keyed also by spec.mujoco_c_spec
-    itself, so that a study that swaps it for a variant (benchmarks/lip_compliance.py) runs its variant."""
+    """Returns the template of `design`'s topology, compiled once a process.
+
+    Keyed also by spec.mujoco_c_spec itself, so that a study that swaps it for a variant
+    (benchmarks/lip_compliance.py) runs its variant."""
     key = (spec.topology(design), spec.mujoco_c_spec)
     if key not in _TEMPLATES:
         m = scene(design, 90.0)
@@ -155,10 +157,11 @@ def template(design: Design) -> Template:
 
 
 def start(m: mujoco.MjModel, servo: np.ndarray) -> mujoco.MjData:
-    """The one start state of every MuJoCo C run (engine, replay, benchmark, and the export's
-    `start` keyframe): qpos0 (the body at its stand-off, level; cups at rest) with the legs at
-    the gait's first servo targets `servo` (16,), after mj_forward. The engine's Batch does the
-    same for every run at once (`_start`)."""
+    """Returns the one start state of every MuJoCo C run (engine, replay, benchmark, export's `start` keyframe).
+
+    qpos0 (the body at its stand-off, level; cups at rest) with the legs at the gait's first servo
+    targets `servo` (16,), after mj_forward. The engine's Batch does the same for every run at once
+    (`_start`)."""
     d = mujoco.MjData(m)
     d.qpos[spec.index(m).leg_qpos.reshape(-1)] = servo
     mujoco.mj_forward(m, d)
@@ -166,7 +169,15 @@ def start(m: mujoco.MjModel, servo: np.ndarray) -> mujoco.MjData:
 
 
 def play(m: mujoco.MjModel, d: mujoco.MjData, ctrl, gravity_scale, gravity) -> Iterator[int]:
-    """Plays the gait: before step i, ctrl row i and gravity * gravity_scale[i]; yields i after it."""
+    """Plays the gait: before step i, ctrl row i and gravity * gravity_scale[i]; yields i after it.
+
+    Args:
+        m: the model (its opt.gravity is set at each step).
+        d: the data, stepped in place.
+        ctrl: (n, nu) the controls, a row a step.
+        gravity_scale: (n,) the share of gravity at each step.
+        gravity: (3,) full gravity, m/s^2.
+    """
     gravity = np.asarray(gravity, np.float64)
     for i in range(len(ctrl)):
         d.ctrl[:] = ctrl[i]
@@ -176,9 +187,17 @@ def play(m: mujoco.MjModel, d: mujoco.MjData, ctrl, gravity_scale, gravity) -> I
 
 
 def controls(body_mass: np.ndarray, gravity: np.ndarray, ctrl: np.ndarray, gravity_scale: np.ndarray) -> np.ndarray:
-    """CONTROL_SPEC rows (..., n, nu + 6 nbody) of runs with body masses (..., nbody) under gravity (..., 3):
-    ctrl (..., n, nu), then each body's xfrc_applied -(1 - s) m g (force at the centre of mass, no
-    torque) for gravity_scale s (n,)."""
+    """Builds the CONTROL_SPEC rows (..., n, nu + 6 nbody) of runs.
+
+    Each row: ctrl, then each body's xfrc_applied -(1 - s) m g (force at the centre of mass, no
+    torque) for gravity_scale s.
+
+    Args:
+        body_mass: (..., nbody) the runs' body masses m.
+        gravity: (..., 3) the runs' gravity g.
+        ctrl: (..., n, nu) the actuators' controls.
+        gravity_scale: (n,) the share s of gravity at each step.
+    """
     weight = body_mass[..., :, None] * gravity[..., None, :]  # (..., nbody, 3)
     lift = -(1.0 - np.asarray(gravity_scale, np.float64))[:, None, None] * weight[..., None, :, :]
     xfrc = np.concatenate([lift, np.zeros_like(lift)], axis=-1)  # (..., n, nbody, 6)
@@ -209,12 +228,13 @@ STATE_GROUPS = ("torso_pos", "torso_axis", "torso_quat", "servo_speed", "faces",
 
 
 def recording(layout: dict[str, slice], sensordata: np.ndarray, xp=np) -> Recording:
-    """The Recording (rows (..., n + 1, ...): the start, then after each step) of `instrument`'s
-    sensor rows (..., n + 2, nsensordata): at the start (mj_forward), in each step (the sensors of
-    its starting state), and of the final state (mj_forward to mjSTAGE_VEL). So row i + 1 reads
-    the positions and forces of step i from its sensors, and the velocities, orientation and
-    finiteness after its integration from step i + 1's, as observe reads mjData after mj_step.
-    xp: numpy, or jax.numpy inside the engine's jitted fold."""
+    """Returns the Recording (rows (..., n + 1, ...): the start, then after each step) of sensor rows.
+
+    The sensor rows of `instrument` (..., n + 2, nsensordata): at the start (mj_forward), in each
+    step (the sensors of its starting state), and of the final state (mj_forward to mjSTAGE_VEL).
+    So row i + 1 reads the positions and forces of step i from its sensors, and the velocities,
+    orientation and finiteness after its integration from step i + 1's, as observe reads mjData
+    after mj_step. xp: numpy, or jax.numpy inside the engine's jitted fold."""
     lead = sensordata.shape[:-2]
     state = xp.concatenate([sensordata[..., layout[field]] for field in STATE_GROUPS], axis=-1)
     finite = xp.isfinite(state).all(axis=-1)
@@ -241,7 +261,7 @@ def recording(layout: dict[str, slice], sensordata: np.ndarray, xp=np) -> Record
 
 
 def observe(m: mujoco.MjModel, d: mujoco.MjData, idx: spec.Index) -> Recording:
-    """One Recording row, as mjx_rollout.step reads it from mjx.Data."""
+    """Returns one Recording row, as mjx_rollout.step reads it from mjx.Data."""
     con = d.contact
     active = con.dist < con.includemargin
     rows = d.efc_force[con.efc_address[:, None] + np.arange(3)] if d.ncon else np.zeros((0, 3))
@@ -265,11 +285,19 @@ def observe(m: mujoco.MjModel, d: mujoco.MjData, idx: spec.Index) -> Recording:
 def observations(
     p: Params, table: OpenLoop, rec: Recording, vacuum: np.ndarray | None = None, xp=np
 ) -> tuple[np.ndarray, fold.Observation]:
-    """What recorded_metrics reads: the cup faces at the start (..., 4, 3) and one Observation per
-    step (leaves (..., n, ...)), in the rollout's float32, of runs with leading axes (...): p's
-    leaves (...), the table's rows (..., n, ...), rec's (..., n + 1, ...) (the start, then after each
-    step). vacuum (..., n + 1, 4): the cups' vacuum during each step and after the last; by
-    default the table's (open loop, as gait.csv plays it; one run). xp as `recording`'s."""
+    """Returns what recorded_metrics reads, in the rollout's float32, of runs with leading axes (...).
+
+    Args:
+        p: the runs' designs, leaves (...).
+        table: the gait table, rows (..., n, ...).
+        rec: the Recording, rows (..., n + 1, ...) (the start, then after each step).
+        vacuum: (..., n + 1, 4) the cups' vacuum during each step and after the last; by default
+            the table's (open loop, as gait.csv plays it; one run).
+        xp: as `recording`'s.
+
+    Returns:
+        (the cup faces at the start (..., 4, 3), one Observation per step (leaves (..., n, ...))).
+    """
     if vacuum is None:
         last = adhesion.update_vacuum(p, table.vacuum[-1], table.valve_open[-1], table.valve_open[-1], spec.TIMESTEP_S)
         vacuum = np.concatenate([table.vacuum, np.asarray(last)[None]])
@@ -301,7 +329,14 @@ def observations(
 
 @functools.partial(jax.jit, static_argnums=1, compiler_options=fold.HOST_COMPILE)
 def recorded_metrics(p: Params, cfg: RunConfig, faces, steps: fold.Observation) -> dict:
-    """fold.summarize of one run from observations(): the same fold.accumulate as the MJX rollout."""
+    """Computes fold.summarize of one run from observations(): the same fold.accumulate as the MJX rollout.
+
+    Args:
+        p: the design's parameters.
+        cfg: the run's settings.
+        faces: (4, 3) the cup faces at the start.
+        steps: one Observation per step (leaves (n, ...)).
+    """
     return fold.fold_steps(p, cfg._replace(trace_every=0), faces, steps)[0]
 
 
@@ -341,11 +376,22 @@ def _pad(tree, size: int):
 def simulate_batch(
     designs: list[Design], inclinations_deg, cfg: RunConfig = RunConfig(), *, threads: int | None = None, devices=None
 ):
-    """The engine: every design at every inclination on `threads` (default: every core this process
-    may run on, so that sweeps run side by side under taskset each get their own; `devices` is the
-    MJX engines' and not read): (metrics dict of numpy arrays (n_designs, n_inclinations), fold.Trace
-    with leaves (n_designs, n_inclinations, rows, ...), or None without cfg.trace_every).
-    Bit-identical from run to run and at any thread count."""
+    """Runs every design at every inclination on `threads`: the engine.
+
+    Bit-identical from run to run and at any thread count.
+
+    Args:
+        designs: the designs, n_designs of them.
+        inclinations_deg: the climb angles, n_inclinations of them.
+        cfg: duration, hold, warm-up (fold.RunConfig).
+        threads: CPU threads (default: every core this process may run on, so that sweeps run side
+            by side under taskset each get their own).
+        devices: the MJX engines', not read.
+
+    Returns:
+        (metrics dict of numpy arrays (n_designs, n_inclinations), fold.Trace with leaves
+        (n_designs, n_inclinations, rows, ...), or None without cfg.trace_every).
+    """
     designs = list(designs)
     angles = np.asarray(inclinations_deg, np.float32).reshape(-1)  # as simulate_batch passes them
     groups = chunks(designs, len(angles), cfg)
@@ -358,8 +404,9 @@ def simulate_batch(
 
 
 def chunks(designs: list[Design], n_angles: int, cfg: RunConfig) -> list[list[Design]]:
-    """The distinct designs (the sweep pads a batch with copies), cut into the chunks the engine runs
-    one after the other: one topology each (one template, one Batch), within CHUNK_BYTES."""
+    """Cuts the distinct designs (the sweep pads a batch with copies) into the chunks the engine runs.
+
+    The chunks run one after the other: one topology each (one template, one Batch), within CHUNK_BYTES."""
     by_topology = {}
     for d in dict.fromkeys(designs):
         by_topology.setdefault(spec.topology(d), []).append(d)
@@ -407,15 +454,16 @@ class Half(NamedTuple):
 
 
 def halves(designs: list[Design], threads: int) -> list[Half]:
-    """A chunk's halves (one if it has one design), cut by design count, with their shares of `threads`."""
+    """Cuts a chunk into halves (one if it has one design) by design count, with their shares of `threads`."""
     cut = (len(designs) + 1) // 2
     parts = [part for part in (designs[:cut], designs[cut:]) if part]
     return [Half(part, share) for part, share in zip(parts, (max(1, (threads + 1) // 2), max(1, threads // 2)))]
 
 
 def run_metrics(runs: Runs, cfg: RunConfig):
-    """The runs' closed loop from their start: (metrics (R,) from the fold, fold.Trace (R, rows, ...)
-    or None without cfg.trace_every)."""
+    """Steps the runs through their closed loop from their start.
+
+    Returns (metrics (R,) from the fold, fold.Trace (R, rows, ...) or None without cfg.trace_every)."""
     sensordata, vacuum = closed_loop(runs, cfg)
     program = _metrics_batch(cfg, tuple((field, at.start, at.stop) for field, at in runs.layout.items()))
     out = program(*_pad((runs.params, sensordata, vacuum, runs.tables), _bucket(len(runs.design))))
@@ -427,9 +475,17 @@ def run_metrics(runs: Runs, cfg: RunConfig):
 
 
 def setup(designs: list[Design], angles: np.ndarray, cfg: RunConfig, threads: int) -> Runs:
-    """The runs of designs (one topology) at angles (k,) on `threads`, at their start (`start`'s
-    state, after mj_forward): the template's Batch with every run's design fields and gravity
-    expanded and set_const run, and the designs' numbers and gait tables, each from one batched call."""
+    """Sets up the runs of designs (one topology) at angles (k,) at their start (`start`'s state, after mj_forward).
+
+    The template's Batch with every run's design fields and gravity expanded and set_const run, and
+    the designs' numbers and gait tables, each from one batched call.
+
+    Args:
+        designs: the designs, of one topology.
+        angles: (k,) the climb angles, deg.
+        cfg: the runs' settings.
+        threads: CPU threads of the Batch.
+    """
     t = template(designs[0])
     params = Params.from_designs(designs + designs[-1:] * (_bucket(len(designs)) - len(designs)))
     tables = open_loop(params, cfg.n_steps, cfg.hold, obstacle=spec.topology(designs[0]) != "flat")
@@ -451,8 +507,9 @@ def setup(designs: list[Design], angles: np.ndarray, cfg: RunConfig, threads: in
 
 
 def closed_loop(runs: Runs, cfg: RunConfig):
-    """The runs (R,) from their start, n = cfg.n_steps steps, with the MJX rollout's closed-loop
-    vacuum: every SEAL_STEPS steps the rollout stops, each cup's seal is judged from its face
+    """Steps the runs (R,) from their start, n = cfg.n_steps steps, with the MJX rollout's closed-loop vacuum.
+
+    Every SEAL_STEPS steps the rollout stops, each cup's seal is judged from its face
     (fold.seals on the recorded geometry) and its vacuum stepped through the next SEAL_STEPS
     steps from it (adhesion.step_vacuum), as the suction actuators' controls; the servos follow the
     gait table, or with foothold feedback the body's measured place (gait.command).

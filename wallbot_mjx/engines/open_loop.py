@@ -37,11 +37,18 @@ class OpenLoop(NamedTuple):
 
 
 def open_loop(p: Params, n_steps: int, hold: bool = False, obstacle: bool = True) -> OpenLoop:
-    """The rollout's controls without the physics: the same gait (or, with `hold`,
-    gait.hold_command's stance), IK and vacuum dynamics (mjx_rollout.step), with each cup taken
-    as sealed whenever its valve is open; obstacle=False for designs on a flat wall alone
-    (gait.command's). p of one design (scalar leaves) gives rows (n, ...); of N designs (leaves
-    (N,)), rows (N, n, ...) from one batched call."""
+    """Computes the rollout's controls without the physics.
+
+    The same gait (or, with `hold`, gait.hold_command's stance), IK and vacuum dynamics
+    (mjx_rollout.step), with each cup taken as sealed whenever its valve is open.
+
+    Args:
+        p: one design (scalar leaves), giving rows (n, ...); or N designs (leaves (N,)), giving
+            rows (N, n, ...) from one batched call.
+        n_steps: n, the physics steps (TIMESTEP_S each).
+        hold: use gait.hold_command's stance instead of the gait.
+        obstacle: False for designs on a flat wall alone (gait.command's).
+    """
     batched = np.ndim(p.a1_m) > 0
     rows = (_many if batched else _one)(p, n_steps, hold, obstacle)
     times = np.arange(n_steps) * TIMESTEP_S

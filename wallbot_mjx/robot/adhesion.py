@@ -46,8 +46,9 @@ def cup_volume_m3(p: Params) -> jnp.ndarray:
 
 
 def leak_m3_s_pa(p: Params) -> jnp.ndarray:
-    """The lip's leak conductance, atmospheric m^3/s per Pa of vacuum: Poiseuille flow through
-    the gap h under the lip, perimeter h^3 / (12 mu lip_width)."""
+    """Returns the lip's leak conductance, atmospheric m^3/s per Pa of vacuum.
+
+    Poiseuille flow through the gap h under the lip: perimeter h^3 / (12 mu lip_width)."""
     gap = p.lip_gap_um * 1e-6
     return (
         jnp.pi
@@ -75,8 +76,9 @@ def _pump_down(p: Params) -> tuple[jnp.ndarray, jnp.ndarray, jnp.ndarray]:
 
 
 def held_vacuum_fraction(p: Params) -> jnp.ndarray:
-    """The vacuum a sealed cup reaches, as a fraction of the set point: 1 unless the leak wins first.
-    A claw or magnet engages fully where it can hold at all, not at all elsewhere."""
+    """Returns the vacuum a sealed cup reaches, as a fraction of the set point.
+
+    1 unless the leak wins first. A claw or magnet engages fully where it can hold at all, not at all elsewhere."""
     _, held, _ = _pump_down(p)
     cup = jnp.minimum(held / jnp.maximum(p.vacuum_kpa * 1e3, 1.0), 1.0)
     return jnp.where(p.suction > 0, cup, jnp.where(p.effector_hold_n > 0, 1.0, 0.0))
@@ -100,7 +102,7 @@ def release_wait_s(p: Params) -> jnp.ndarray:
 
 
 def sealed(face_height, axis_normal_cos):
-    """Whether each cup lip seals: face close to the wall and the cup axis near its normal.
+    """Tells whether each cup lip seals: face close to the wall and the cup axis near its normal.
 
     face_height: (..., 4) height of the face centre above the wall; axis_normal_cos: (..., 4).
     Comparisons only, so numpy arrays give numpy (the MuJoCo C engine's closed loop) and jax arrays jax."""
@@ -124,6 +126,7 @@ class VacuumRates(NamedTuple):
 
 
 def vacuum_rates(p: Params, dt) -> VacuumRates:
+    """Returns the VacuumRates of design p for steps of dt (s)."""
     a, r1, r2 = _pump_down(p)
     set_point = jnp.maximum(p.vacuum_kpa * 1e3, 1.0)  # Pa; a cup with no vacuum set holds none (F = 0)
     return VacuumRates(
@@ -139,17 +142,40 @@ def vacuum_rates(p: Params, dt) -> VacuumRates:
 
 
 def update_vacuum(p: Params, vacuum, valve_open, is_sealed, dt):
-    """One step of the vacuum (4,), as a fraction of the set point: _pump_down's ODE (explicit
-    Euler: its time constant, V / S ~ 0.2 s, is 100 steps) while the valve is open and the lip
-    sealed, up to the set point where the vacuum switch stops pumping; toward 0 otherwise,
-    first order (vent through the valve, or the leak of a lifted lip). A claw's or magnet's
-    engagement ramps linearly over its engage time instead, up to held_vacuum_fraction."""
+    """Advances the vacuum (4,), as a fraction of the set point, by one step.
+
+    _pump_down's ODE (explicit Euler: its time constant, V / S ~ 0.2 s, is 100 steps) while the
+    valve is open and the lip sealed, up to the set point where the vacuum switch stops pumping;
+    toward 0 otherwise, first order (vent through the valve, or the leak of a lifted lip). A claw's
+    or magnet's engagement ramps linearly over its engage time instead, up to held_vacuum_fraction.
+
+    Args:
+        p: the design's parameters.
+        vacuum: (4,) each cup's vacuum, fraction of the set point.
+        valve_open: (4,) bool, each cup's valve.
+        is_sealed: (4,) bool, whether each lip seals (`sealed`).
+        dt: the step, s.
+
+    Returns:
+        (4,) the vacuum after the step, fraction of the set point.
+    """
     return step_vacuum(vacuum_rates(p, dt), vacuum, valve_open, is_sealed)
 
 
 def step_vacuum(r: VacuumRates, vacuum, valve_open, is_sealed, xp=jnp):
-    """update_vacuum from a design's VacuumRates, in the array library xp (jax.numpy, or numpy for
-    the MuJoCo C engine's closed loop over all its runs at once: vacuum, valve_open, is_sealed (R, 4))."""
+    """Computes update_vacuum from a design's VacuumRates, in the array library xp.
+
+    Args:
+        r: the design's VacuumRates (scalars, or (R, 1) arrays, one row a run).
+        vacuum: (4,) or (R, 4) each cup's vacuum, fraction of the set point.
+        valve_open: (4,) or (R, 4) bool, each cup's valve.
+        is_sealed: (4,) or (R, 4) bool, whether each lip seals.
+        xp: the array library: jax.numpy, or numpy for the MuJoCo C engine's closed loop over all
+            its runs at once (vacuum, valve_open, is_sealed (R, 4)).
+
+    Returns:
+        The vacuum after the step, shaped as `vacuum`.
+    """
     pumped = xp.minimum(xp.maximum(vacuum + r.gain * (vacuum - r.near) * (vacuum - r.far), 0.0), 1.0)
     engaged = xp.minimum(vacuum + r.engage_step, r.held)
     vented = vacuum * xp.where(valve_open, r.leak_keep, r.release_keep)
@@ -157,8 +183,9 @@ def step_vacuum(r: VacuumRates, vacuum, valve_open, is_sealed, xp=jnp):
 
 
 def pump_load(p: Params, vacuum, valve_open) -> jnp.ndarray:
-    """The vacuum the pumps pull against (as a fraction of their maximum): the manifold is at
-    the highest vacuum of the cups open to it, none with every valve shut."""
+    """Returns the vacuum the pumps pull against, as a fraction of their maximum.
+
+    The manifold is at the highest vacuum of the cups open to it, none with every valve shut."""
     open_vacuum = jnp.where(valve_open, vacuum, 0.0).max() * p.vacuum_kpa / p.pump_max_vacuum_kpa
     return jnp.clip(open_vacuum, 0.0, 1.0)
 
@@ -186,8 +213,16 @@ def cup_contacts(contact, efc_force, geoms) -> CupContacts:
 
 
 def wrench(p: Params, vacuum, cups: CupContacts, cup_com) -> jnp.ndarray:
-    """xfrc_applied rows (4, 6) for the cup bodies: vacuum * F shared over active contacts,
-    along -normal, at the contact points; cup_com (4, 3) is each cup's centre of mass."""
+    """Returns xfrc_applied rows (4, 6) for the cup bodies.
+
+    vacuum * F shared over active contacts, along -normal, at the contact points.
+
+    Args:
+        p: the design's parameters.
+        vacuum: (4,) each cup's vacuum, fraction of the set point.
+        cups: the MJX contacts sorted by cup (`cup_contacts`).
+        cup_com: (4, 3) each cup's centre of mass.
+    """
     n_active = cups.active.sum(axis=1)
     per_contact = vacuum * cup_force_n(p) / jnp.maximum(n_active, 1)
     f = -cups.normal * (per_contact[:, None, None] * cups.active[..., None])

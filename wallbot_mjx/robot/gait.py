@@ -49,10 +49,12 @@ class Timing(NamedTuple):
 
     @property
     def slot(self):
+        """Returns one slot's duration, s."""
         return self.release + self.swing + self.attach
 
     @property
     def cycle(self):
+        """Returns one gait cycle's duration (four slots), s."""
         return 4 * self.slot
 
 
@@ -67,7 +69,9 @@ class Command(NamedTuple):
 
 
 def timing(p: Params) -> Timing:
-    """The dwells follow the effector: attach until it can hold, release until it has let go."""
+    """Returns the durations of a slot's phases; the dwells follow the effector.
+
+    Attach until it can hold, release until it has let go."""
     attach = jnp.maximum(p.attach_dwell_s, adhesion.load_wait_s(p))
     release = jnp.maximum(p.release_dwell_s, adhesion.release_wait_s(p))
     slot = jnp.maximum(p.period_s / 4, release + attach + MIN_SWING_S)
@@ -75,6 +79,7 @@ def timing(p: Params) -> Timing:
 
 
 def smoothstep(x):
+    """Returns the cubic smoothstep 3x^2 - 2x^3 of x clipped to [0, 1]."""
     x = jnp.clip(x, 0.0, 1.0)
     return x * x * (3.0 - 2.0 * x)
 
@@ -106,16 +111,22 @@ def planned_body_xy(p: Params, t) -> jnp.ndarray:
 
 
 def command(p: Params, t, body_error=None, obstacle: bool = True) -> Command:
-    """The gait at time t (scalar, s); obstacle=False (static) for designs known to be on a flat wall
-    leaves out the obstacle's footholds, which such a design never takes (the same commands, at a
-    third of the cost under vmap).
+    """Returns the gait's Command at time t.
 
-    body_error (2,), optional: the body's measured place in the wall plane minus where the gait
-    has it, from encoders or an IMU. With p.foothold_feedback > 0 the moving leg aims that
-    share of it off, so its cup lands on the foothold planned on the wall rather than one
-    shifted by the body's sag; the correction comes in over the release dwell and goes out
-    over the attach dwell, and the attached legs keep the plan, which pushes the body back
-    onto its path."""
+    With p.foothold_feedback > 0 the moving leg aims that share of body_error off, so its cup
+    lands on the foothold planned on the wall rather than one shifted by the body's sag; the
+    correction comes in over the release dwell and goes out over the attach dwell, and the
+    attached legs keep the plan, which pushes the body back onto its path.
+
+    Args:
+        p: the design's parameters.
+        t: time, s (scalar).
+        body_error: optional (2,): the body's measured place in the wall plane minus where the gait
+            has it, from encoders or an IMU.
+        obstacle: False (static) for designs known to be on a flat wall leaves out the obstacle's
+            footholds, which such a design never takes (the same commands, at a third of the cost
+            under vmap).
+    """
     tm, k, tau, phase = _slot(p, t)
     advance = smoothstep(phase)  # swing progress along the wall
     lift = jnp.where((phase > 0) & (phase < 1), jnp.sin(jnp.pi * jnp.clip(phase, 0.0, 1.0)), 0.0)
@@ -197,8 +208,9 @@ def _over_obstacle(p: Params, mine, phase, advance, press, body_xy, body_yaw, be
 
 
 def let_go(t):
-    """The share of gravity the robot carries at time t: 0 to 1 over GRAVITY_RAMP_S (it is set on
-    the wall, not dropped on it)."""
+    """Returns the share of gravity the robot carries at time t: 0 to 1 over GRAVITY_RAMP_S.
+
+    It is set on the wall, not dropped on it."""
     return smoothstep(t / GRAVITY_RAMP_S)
 
 

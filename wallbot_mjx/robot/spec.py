@@ -61,13 +61,15 @@ class Index(NamedTuple):
 
 
 def name(leg: int, part: str) -> str:
+    """Returns the MjSpec name of leg `leg`'s part `part`: leg{leg}_{part}."""
     return f"leg{leg}_{part}"
 
 
 def topology(design: Design) -> str:
-    """What the design's scene holds beyond the robot and the wall plane, the one thing numbers cannot
-    change: "flat" (nothing), "raised" (a step's or ridge's box, touched through contact pairs) or
-    "crack" (a box drawn on the wall, touched by nothing)."""
+    """Returns what the design's scene holds beyond the robot and the wall plane.
+
+    That is the one thing numbers cannot change: "flat" (nothing), "raised" (a step's or ridge's box,
+    touched through contact pairs) or "crack" (a box drawn on the wall, touched by nothing)."""
     return {"none": "flat", "crack": "crack"}.get(design.obstacle, "raised")
 
 
@@ -122,12 +124,14 @@ class Box(NamedTuple):
 
 
 def torso(p: Params) -> Torso:
+    """Returns the body of design p, level at its stand-off: its pose, mass and plate."""
     return Torso(
         (0.0, 0.0, p.standoff_m), mass.torso(p), (p.body_width_m / 2, p.body_length_m / 2, p.body_thickness_m / 2)
     )
 
 
 def legs(p: Params) -> Legs:
+    """Returns every leg's chain of links of design p: hips, lengths, inertials, capsule radius, cup frame."""
     return Legs(
         [ik.hip_position(p, leg) for leg in range(ik.N_LEGS)],
         [getattr(p, n) for n in mass.LINKS],
@@ -138,21 +142,25 @@ def legs(p: Params) -> Legs:
 
 
 def cup(p: Params) -> Cup:
+    """Returns the cup of design p below its ball joint: a cylinder, its face, and the seal body."""
     h = p.cup_height_m
     return Cup(p.cup_diameter_m / 2, h / 2, (0.0, 0.0, -h / 2), (0.0, 0.0, -h), (0.0, 0.0, -h + SEAL_RADIUS_M))
 
 
 def servos(p: Params) -> Servos:
+    """Returns the 16 position servos of design p: ranges, back-EMF damping, rotor, gain, stall torque."""
     return Servos(servo_limits(p), servo_damping(p), p.servo_armature_kg_m2, p.servo_kp_nm_rad, p.servo_stall_torque_nm)
 
 
 def suction_gain(p: Params) -> jnp.ndarray:
-    """The native adhesion actuator's gain: the cup's holding force at full vacuum."""
+    """Returns the native adhesion actuator's gain: the cup's holding force at full vacuum."""
     return adhesion.cup_force_n(p)
 
 
 def obstacle_box(p: Params) -> Box:
-    """The band across the path (terrain.edges) turned to the heading; a crack's drawing sits just on the wall."""
+    """Returns the band across the path (terrain.edges) turned to the heading.
+
+    A crack's drawing sits just on the wall."""
     near, far = terrain.edges(p)
     direction = terrain.heading_direction(p)
     depth = jnp.where(p.obstacle_kind == terrain.CRACK, CRACK_DRAWING_M, p.obstacle_height_m)
@@ -184,7 +192,9 @@ def _set_inertial(body, inertial: mass.Inertial):
 
 
 def build_spec(design: Design, inclination_deg: float = 90.0, native_adhesion: bool = False) -> mujoco.MjSpec:
-    """The MjSpec of `design` at `inclination_deg`, in named steps: options, wall, body, legs, pairs, actuators.
+    """Builds the MjSpec of `design` at `inclination_deg`.
+
+    In named steps: options, wall, body, legs, pairs, actuators.
 
     native_adhesion adds one MuJoCo adhesion actuator per cup (after the 16 servos), for
     MuJoCo C; the MJX rollout applies the same force itself (adhesion.py).
@@ -387,9 +397,10 @@ def _actuators(spec: mujoco.MjSpec, p: Params, native_adhesion: bool) -> None:
 
 
 def mujoco_c_spec(design: Design, inclination_deg: float) -> mujoco.MjSpec:
-    """The robot for MuJoCo C: native adhesion, and MuJoCo's own solver budget rather than
-    MJX's: at 10 line-search iterations MuJoCo C's Newton solver can give up with 0
-    iterations when a cup lands, and kick the robot off."""
+    """Builds the robot's MjSpec for MuJoCo C: native adhesion, and MuJoCo's own solver budget.
+
+    MuJoCo's budget rather than MJX's: at 10 line-search iterations MuJoCo C's Newton solver can
+    give up with 0 iterations when a cup lands, and kick the robot off."""
     spec = build_spec(design, inclination_deg, native_adhesion=True)
     defaults = mujoco.MjSpec().option
     spec.option.iterations, spec.option.ls_iterations = defaults.iterations, defaults.ls_iterations
@@ -397,11 +408,12 @@ def mujoco_c_spec(design: Design, inclination_deg: float) -> mujoco.MjSpec:
 
 
 def compile_model(design: Design, inclination_deg: float = 90.0, native_adhesion: bool = False) -> mujoco.MjModel:
+    """Compiles build_spec's MjSpec of `design` at `inclination_deg` into an MjModel."""
     return build_spec(design, inclination_deg, native_adhesion).compile()
 
 
 def index(m: mujoco.MjModel) -> Index:
-    """The address table of a compiled robot (any design, any engine's copy of it)."""
+    """Returns the address table of a compiled robot (any design, any engine's copy of it)."""
     obj = mujoco.mjtObj
 
     def ids(kind, parts) -> np.ndarray:
@@ -443,7 +455,7 @@ def servo_damping(p: Params) -> jnp.ndarray:
 
 
 def cup_mount_quat(p: Params) -> jnp.ndarray:
-    """The cup's frame in link a4's: turned back by k about y, so it hangs level at the stance."""
+    """Returns the cup's frame in link a4's: turned back by k about y, so it hangs level at the stance."""
     half = -p.approach_angle_rad / 2
     return jnp.stack([jnp.cos(half), 0.0 * half, jnp.sin(half), 0.0 * half])
 
@@ -456,12 +468,12 @@ def gravity(inclination_deg) -> jnp.ndarray:
 
 
 def inclination_of(m: mujoco.MjModel) -> float:
-    """The climb angle of a scene's gravity (inverse of `gravity`)."""
+    """Returns the climb angle of a scene's gravity (inverse of `gravity`)."""
     return round(math.degrees(math.atan2(-m.opt.gravity[1], -m.opt.gravity[2])), 4)  # to_xml keeps 6 digits
 
 
 def check_inclinations(angles) -> list[float]:
-    """The climb angles as floats, or ValueError naming the first outside [0, 180] degrees."""
+    """Returns the climb angles as floats, or raises ValueError naming the first outside [0, 180] degrees."""
     out = []
     for angle in angles:
         if not 0.0 <= angle <= 180.0:  # also refuses NaN

@@ -58,18 +58,18 @@ def edges(p: Params) -> tuple[jnp.ndarray, jnp.ndarray]:
 
 
 def rise_m(p: Params) -> jnp.ndarray:
-    """How far the band stands above the wall plane: a step's or ridge's height, 0 otherwise."""
+    """Returns how far the band stands above the wall plane: a step's or ridge's height, 0 otherwise."""
     raised = (p.obstacle_kind == STEP) | (p.obstacle_kind == RIDGE)
     return jnp.where(raised, p.obstacle_height_m, 0.0)
 
 
 def height(p: Params, s) -> jnp.ndarray:
-    """The wall's height above its plane at s (...)."""
+    """Returns the wall's height above its plane at s (...)."""
     return band(p).height(s)
 
 
 def top_between(p: Params, s0, s1) -> jnp.ndarray:
-    """The highest wall a cup's rim passes over from s0 to s1 (...)."""
+    """Returns the highest wall a cup's rim passes over from s0 to s1 (...)."""
     near, far = edges(p)
     radius = p.cup_diameter_m / 2
     crosses = (jnp.maximum(s0, s1) + radius > near) & (jnp.minimum(s0, s1) - radius < far)
@@ -88,7 +88,7 @@ def _keep_out(p: Params, margin) -> tuple[tuple, tuple]:
 
 
 def flat(p: Params, s) -> jnp.ndarray:
-    """Whether a cup centred at s (...) sits on one flat patch of wall (its lip can seal)."""
+    """Tells whether a cup centred at s (...) sits on one flat patch of wall (its lip can seal)."""
     return band(p).flat(s)
 
 
@@ -106,12 +106,15 @@ class Band(NamedTuple):
     plain: jnp.ndarray  # no obstacle: every patch flat
 
     def along(self, xy):
+        """Returns the distance along the heading (m) of wall-plane points xy (..., 2)."""
         return _project(self.direction_x, self.direction_y, xy)
 
     def height(self, s):
+        """Returns the wall's height above its plane at s."""
         return self.rise * ((s >= self.near) & (s < self.far))
 
     def flat(self, s):
+        """Tells whether a cup centred at s sits on one flat patch of wall."""
         inside = [(s > lo) & (s < hi) for lo, hi in self.keep_out]
         return self.plain | ~(inside[0] | inside[1])
 
@@ -139,9 +142,10 @@ def on_flat(p: Params, xy) -> jnp.ndarray:
 
 
 def near(p: Params, s0, s1) -> jnp.ndarray:
-    """Whether a cup going from s0 to s1 (...) comes within a cup radius and FOOTHOLD_CLEARANCE_M of
-    the obstacle's band: the swings and landings the obstacle shapes. Everywhere else the wall is
-    flat and the gait is the flat wall's, to the last bit."""
+    """Tells whether a cup going from s0 to s1 (...) comes near the obstacle's band.
+
+    Near: within a cup radius and FOOTHOLD_CLEARANCE_M, the swings and landings the obstacle shapes.
+    Everywhere else the wall is flat and the gait is the flat wall's, to the last bit."""
     near_edge, far_edge = edges(p)
     margin = p.cup_diameter_m / 2 + FOOTHOLD_CLEARANCE_M
     return (
