@@ -84,7 +84,7 @@ def auto_name() -> str:
 
 
 def refuse_obstacles(designs, engine: str) -> None:
-    """ValueError if a design has an obstacle: the MJX engines batch one template scene, a flat wall."""
+    """Raises ValueError if a design has an obstacle: the MJX engines batch one template scene, a flat wall."""
     if any(d.obstacle != "none" for d in designs):
         raise ValueError(
             f"engine {engine!r} runs flat walls only (one template scene for the batch); "
@@ -98,5 +98,5 @@ def warp_installed() -> bool:
 
 
 def choose(name: str = "auto") -> Engine:
-    """simulate_batch of an engine: 'auto' (auto_name) or one of ENGINES."""
+    """Returns the simulate_batch of an engine: 'auto' (auto_name) or one of ENGINES."""
     return get(auto_name() if name == "auto" else name)

@@ -33,7 +33,7 @@ SOLVER_OPTIONS = ("iterations", "ls_iterations", "cone", "solver", "tolerance") 
 
 
 def designs_around_baseline(n: int, seed: int = 0) -> list[Design]:
-    """n designs with link lengths, cup and stand-off within +-15 % of the baseline's."""
+    """Draws n designs with link lengths, cup and stand-off within +-15 % of the baseline's."""
     rng = np.random.default_rng(seed)
     base = Design.baseline()
     varied = ("a1_m", "a2_m", "a3_m", "a4_m", "cup_diameter_m", "standoff_m", "stride_m")
@@ -131,7 +131,7 @@ def mjx_run(batch: int, n_steps: int, options: dict | None = None, unroll: int =
 
 
 def guard_metrics(template, n: int = 32, duration_s: float = 12.0) -> dict:
-    """Metrics (numpy, (n, 1)) of the accuracy guard's n fixed designs at 90 deg on `template`."""
+    """Computes the metrics (numpy, (n, 1)) of the accuracy guard's n fixed designs at 90 deg on `template`."""
     params = Params.from_designs(designs_around_baseline(n, seed=1))
     angles = jnp.full((1,), BENCH_INCLINATION_DEG, jnp.float32)
     out, _ = mjx.batched_rollout(RunConfig(duration_s=duration_s))(template, params, angles)

@@ -119,15 +119,18 @@ class Observation(NamedTuple):
 
 
 def sealed_on_wall(p: Params, faces, axis_normal_cos) -> jnp.ndarray:
-    """adhesion.sealed on the design's wall (terrain.py): faces (4, 3) in the wall frame,
-    axis_normal_cos (4,); the face's height is taken above the wall under it, and a lip seals
-    only on a flat patch."""
+    """Computes adhesion.sealed on the design's wall (terrain.py).
+
+    faces (4, 3) in the wall frame, axis_normal_cos (4,); the face's height is taken above the wall
+    under it, and a lip seals only on a flat patch."""
     return seals(terrain.band(p), faces, axis_normal_cos)
 
 
 def seals(band: terrain.Band, faces, axis_normal_cos):
-    """sealed_on_wall from the wall's numbers, with any leading axes: faces (..., 4, 3), axis_normal_cos
-    (..., 4). Operators only: numpy arrays give numpy (the MuJoCo C engine judges all its runs so)."""
+    """Computes sealed_on_wall from the wall's numbers, with any leading axes.
+
+    faces (..., 4, 3), axis_normal_cos (..., 4). Operators only: numpy arrays give numpy (the MuJoCo C
+    engine judges all its runs so)."""
     s = band.along(faces[..., :2])
     return adhesion.sealed(faces[..., 2] - band.height(s), axis_normal_cos) & band.flat(s)
 
@@ -145,7 +148,7 @@ def _wrap(angle):
 
 
 def window(p: Params, cfg: RunConfig) -> tuple[jnp.ndarray, jnp.ndarray]:
-    """[start, end) of the measurement window, s: whole gait cycles after the warm-up."""
+    """Returns [start, end) of the measurement window, s: whole gait cycles after the warm-up."""
     duration = cfg.n_steps * TIMESTEP_S
     if cfg.hold:
         return jnp.asarray(HOLD_SETTLE_S), jnp.asarray(duration)
@@ -156,7 +159,9 @@ def window(p: Params, cfg: RunConfig) -> tuple[jnp.ndarray, jnp.ndarray]:
 
 
 def initial_accumulator(faces, reachable) -> Accumulator:
-    """Before the first step: cup faces (4, 3) at the start, the start pose's IK reachability (4,)."""
+    """Returns the Accumulator before the first step.
+
+    From the cup faces (4, 3) at the start and the start pose's IK reachability (4,)."""
     return Accumulator(
         xy_start=jnp.zeros(2),
         xy_end=jnp.zeros(2),
@@ -535,8 +540,9 @@ def _cycle(p: Params) -> jnp.ndarray:
 
 
 def check_duration(designs, cfg: RunConfig, where: str = "duration") -> None:
-    """ValueError, one line naming the shortest valid duration, if cfg's run measures no whole gait
-    cycle of some design: its metrics would all be None."""
+    """Raises ValueError, one line naming the shortest valid duration, if cfg's run measures no whole cycle.
+
+    That is, no whole gait cycle of some design: its metrics would all be None."""
     shortest = shortest_duration_s(designs, cfg)
     if cfg.n_steps * TIMESTEP_S < shortest - 1e-6:
         what = (

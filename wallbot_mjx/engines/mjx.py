@@ -32,7 +32,7 @@ def _over_designs(cfg: RunConfig):
 
 @functools.cache
 def batched_rollout(cfg: RunConfig):
-    """jit of (template, params with leaves (n,), inclinations (k,)) -> (metrics (n, k), trace).
+    """Returns the jit of (template, params with leaves (n,), inclinations (k,)) -> (metrics (n, k), trace).
 
     The designs' models are built on device from the baseline's template (mjx_model.py), inside
     the same compiled function: no host compile per design, one compile per batch shape
@@ -48,7 +48,7 @@ def batched_rollout(cfg: RunConfig):
 
 @functools.cache
 def models_rollout(cfg: RunConfig):
-    """jit of (models with a leading (n,) axis, params, inclinations) for models built elsewhere."""
+    """Returns the jit of (models with a leading (n,) axis, params, inclinations) for models built elsewhere."""
     return jax.jit(_over_designs(cfg))
 
 

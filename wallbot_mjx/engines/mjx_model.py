@@ -41,7 +41,7 @@ class Assignment(NamedTuple):
 
 
 def model_batch(template: mjx.Model, idx: Index, params: Params) -> mjx.Model:
-    """Models of n designs: params leaves (n,) -> every traced field of `template` with a leading (n,) axis."""
+    """Builds n designs' models: params leaves (n,) -> every traced field of `template` with a leading (n,) axis."""
     return jax.vmap(model_fields, in_axes=(None, None, 0))(template, idx, params)
 
 

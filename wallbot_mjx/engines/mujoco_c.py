@@ -104,7 +104,7 @@ def instrument(spec: mujoco.MjSpec) -> mujoco.MjSpec:
 
 
 def sensor_layout(m: mujoco.MjModel) -> dict[str, slice]:
-    """Where each sensor group of `instrument` lies in sensordata."""
+    """Returns where each sensor group of `instrument` lies in sensordata."""
     out = {}
     for field, sensors in _sensor_groups():
         first, last = m.sensor(f"rec_{field}_0"), m.sensor(f"rec_{field}_{len(sensors) - 1}")

@@ -32,7 +32,7 @@ class OpenLoop(NamedTuple):
 
     @property
     def ctrl(self) -> np.ndarray:
-        """(..., n, 20) every actuator's control in actuator order: 16 servos, then 4 cups."""
+        """Returns (..., n, 20) every actuator's control in actuator order: 16 servos, then 4 cups."""
         return np.concatenate([self.servo, self.vacuum], axis=-1)
 
 

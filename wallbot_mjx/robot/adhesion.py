@@ -33,13 +33,13 @@ LOAD_FACTOR_CAP = 100.0  # unloaded cups have an unbounded margin; report this i
 
 
 def cup_force_n(p: Params) -> jnp.ndarray:
-    """Holding force of one effector at full vacuum (engagement): a cup's vacuum x effective area,
+    """Returns the holding force of one effector at full vacuum (engagement): a cup's vacuum x effective area,
     a claw's or magnet's from the data file (effectors.py)."""
     return jnp.where(p.suction > 0, p.vacuum_kpa * 1e3 * cup_area_m2(p) * p.cup_area_factor, p.effector_hold_n)
 
 
 def cup_volume_m3(p: Params) -> jnp.ndarray:
-    """Air a cup's pump-down removes: the cup's inside and its tube."""
+    """Returns the air a cup's pump-down removes: the cup's inside and its tube."""
     return cup_area_m2(p) * components.constant("cups", "depth_fraction") * p.cup_diameter_m + components.constant(
         "cups", "tube_volume_m3"
     )
@@ -85,7 +85,7 @@ def held_vacuum_fraction(p: Params) -> jnp.ndarray:
 
 
 def load_wait_s(p: Params) -> jnp.ndarray:
-    """Time from sealing until the vacuum reaches LOAD_VACUUM of the set point (the integral of
+    """Returns the time from sealing until the vacuum reaches LOAD_VACUUM of the set point (the integral of
     _pump_down's ODE from no vacuum, in closed form); inf if the pumps cannot hold that much.
     A claw or magnet: LOAD_VACUUM of its engage time (the gait cannot tell a surface it will not grip)."""
     a, r1, r2 = _pump_down(p)
@@ -97,7 +97,7 @@ def load_wait_s(p: Params) -> jnp.ndarray:
 
 
 def release_wait_s(p: Params) -> jnp.ndarray:
-    """Time from release until the hold has fallen to 1 - LOAD_VACUUM of full (first-order decay)."""
+    """Returns the time from release until the hold has fallen to 1 - LOAD_VACUUM of full (first-order decay)."""
     return -p.release_tau_s * jnp.log(1.0 - LOAD_VACUUM)
 
 
@@ -231,7 +231,7 @@ def wrench(p: Params, vacuum, cups: CupContacts, cup_com) -> jnp.ndarray:
 
 
 def load_factor(p: Params, applied, cup_force) -> jnp.ndarray:
-    """By how much each cup's load could grow before it slips or peels, (4,).
+    """Returns by how much each cup's load could grow before it slips or peels, (4,).
 
     applied: (4,) suction force; cup_force: (4, 3) the wall's contact force on each cup
     (normal, tangent1, tangent2). The leg pulls the cup off the wall with P = suction - N

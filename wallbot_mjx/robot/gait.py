@@ -105,7 +105,9 @@ def _rotate(yaw, xy):
 
 
 def planned_body_xy(p: Params, t) -> jnp.ndarray:
-    """(2,) where the gait has the body in the wall plane at time t: a quarter stride along the heading per slot."""
+    """Returns (2,) where the gait has the body in the wall plane at time t.
+
+    A quarter stride along the heading per slot."""
     tm, k, _, phase = _slot(p, t)
     return _pose(p, tm, k + smoothstep(phase))[0]
 
@@ -219,7 +221,7 @@ def _press(p: Params, t):
 
 
 def hold_command(p: Params, t) -> Command:
-    """All four cups on their stance footholds, pressed, valves open, no motion."""
+    """Returns the Command of all four cups on their stance footholds, pressed, valves open, no motion."""
     press = jnp.stack([jnp.zeros(()), jnp.zeros(()), -_press(p, t)])
     on = jnp.ones(ik.N_LEGS, bool)
     return Command(ik.stance_feet(p) + press, on, on, jnp.zeros(2), jnp.zeros(()))

@@ -442,14 +442,14 @@ def index(m: mujoco.MjModel) -> Index:
 
 
 def servo_limits(p: Params) -> jnp.ndarray:
-    """(4, 4, 2) joint and control range of each servo: its range centred on the stance pose."""
+    """Returns (4, 4, 2) the joint and control range of each servo: its range centred on the stance pose."""
     centre = ik.stance_angles(p)
     half = p.servo_range_rad / 2
     return jnp.stack([centre - half, centre + half], axis=-1)
 
 
 def servo_damping(p: Params) -> jnp.ndarray:
-    """Back-EMF as joint damping (power.back_emf_nm_s_rad): with the force limit at stall torque
+    """Returns the back-EMF as joint damping (power.back_emf_nm_s_rad): with the force limit at stall torque
     the servo follows its torque-speed line."""
     return power.back_emf_nm_s_rad(p)
 
@@ -461,7 +461,7 @@ def cup_mount_quat(p: Params) -> jnp.ndarray:
 
 
 def gravity(inclination_deg) -> jnp.ndarray:
-    """Gravity for a climb angle (traceable): 0 floor, 90 vertical wall, 180 ceiling; up-slope is +y."""
+    """Returns the gravity for a climb angle (traceable): 0 floor, 90 vertical wall, 180 ceiling; up-slope is +y."""
     a = jnp.radians(inclination_deg)
     g = components.constant("physics", "gravity_m_s2")
     return jnp.stack([0.0 * a, -g * jnp.sin(a), -g * jnp.cos(a)])

@@ -36,13 +36,15 @@ LANDING_PRESS_M = components.constant("terrain", "landing_press_m")
 
 
 def heading_direction(p: Params) -> jnp.ndarray:
-    """(2,) the unit vector of the heading in the wall plane: 0 deg up-slope (+y), 90 deg to the right (+x)."""
+    """Returns (2,) the unit vector of the heading in the wall plane.
+
+    0 deg up-slope (+y), 90 deg to the right (+x)."""
     heading = jnp.radians(p.heading_deg)
     return jnp.stack([jnp.sin(heading), jnp.cos(heading)])
 
 
 def along(p: Params, xy) -> jnp.ndarray:
-    """Distance along the heading (m) of wall-plane points xy (..., 2)."""
+    """Returns the distance along the heading (m) of wall-plane points xy (..., 2)."""
     direction = heading_direction(p)
     return _project(direction[0], direction[1], xy)
 
@@ -52,7 +54,7 @@ def _project(x, y, xy):
 
 
 def edges(p: Params) -> tuple[jnp.ndarray, jnp.ndarray]:
-    """(near, far) edges of the band, s in m: a step's far edge is STEP_LENGTH_M on, past the wall."""
+    """Returns the (near, far) edges of the band, s in m: a step's far edge is STEP_LENGTH_M on, past the wall."""
     far = jnp.where(p.obstacle_kind == STEP, STEP_LENGTH_M, p.obstacle_width_m)
     return p.obstacle_at_m, p.obstacle_at_m + far
 
@@ -120,7 +122,7 @@ class Band(NamedTuple):
 
 
 def band(p: Params) -> Band:
-    """Collect the numbers of p's wall that Band's methods read."""
+    """Collects the numbers of p's wall that Band's methods read."""
     direction = heading_direction(p)
     near, far = edges(p)
     return Band(
@@ -154,7 +156,7 @@ def near(p: Params, s0, s1) -> jnp.ndarray:
 
 
 def crossing_places(p: Params, stance_xy) -> tuple[jnp.ndarray, jnp.ndarray]:
-    """(reach, clear): the body's s when its front cups reach the obstacle and when its rear cups
+    """Returns (reach, clear): the body's s when its front cups reach the obstacle and when its rear cups
     have cleared it; stance_xy (4, 2): its stance footholds relative to it (ik.stance_feet)."""
     feet = along(p, stance_xy)
     near, far = edges(p)
