@@ -6,6 +6,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from wallbot_mjx.engines.fold import RunConfig
 from wallbot_mjx.engines.mjx import simulate_batch
@@ -25,6 +26,7 @@ print(json.dumps({"devices": len(jax.local_devices()), **{k: np.asarray(v).tolis
 """
 
 
+@pytest.mark.slow  # 2.5 min of MJX compiles on a 2-core CPU; the two-host test below runs in the default suite
 def test_four_device_sharding_equals_one_device():
     env = dict(os.environ, XLA_FLAGS=os.environ.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count=4")
     run = subprocess.run(

@@ -38,6 +38,9 @@ def both_engines() -> dict:
     }
 
 
+# MJX's compile on a 2-core CPU makes this 3+ minutes; the default suite checks the C engine against the
+# export's replay and its own fields, and benchmarks/engine_agreement.py is the full MJX comparison.
+@pytest.mark.slow
 @pytest.mark.parametrize("mode", CONFIGS)
 def test_both_engines_give_the_same_metrics(both_engines, mode):
     mjx, c = both_engines[mode]
@@ -109,7 +112,9 @@ def test_runs_start_as_the_export_does():
     for field in ("body_mass", "body_inertia", "actuator_gainprm", "geom_size", "pair_solreffriction"):
         np.testing.assert_array_equal(getattr(m, field), getattr(exported, field), err_msg=field)
     runs = mujoco_c.setup([design], np.array([45.0], np.float32), SHORT, 1)
-    np.testing.assert_allclose(runs.batch.qpos[0], exported.key("start").qpos, rtol=0, atol=1e-9)  # float32 fields
+    # The start pose is float32 IK: the engine's batched gait program and the export's one-run program are
+    # compiled with different XLA options, which may round a joint angle 1 ulp apart (measured 1.2e-7 rad).
+    np.testing.assert_allclose(runs.batch.qpos[0], exported.key("start").qpos, rtol=0, atol=5e-7)
     assert m.nsensordata == 3 + 3 + 4 + 16 + 16 + 4 * (3 + 3 + 3)
 
 

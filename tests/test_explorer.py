@@ -34,7 +34,7 @@ SMALL = config.parse(
         "samples": 40,
         "sampler": "sobol",
         "inclinations_deg": [0, 45, 90],
-        "duration_s": 1.0,
+        "duration_s": 8.0,  # the shortest that measures a whole gait cycle (the synthetic engine simulates none)
         "chunk_size": 16,
         # link width and wall each make valid designs alone, not together: some draws fail validation
         "design": {

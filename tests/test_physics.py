@@ -1,11 +1,12 @@
-"""The robot in MJX against closed-form statics and the paper's reported trends."""
+"""The robot model (on the MuJoCo C engine, the one `auto` runs on a CPU) against closed-form statics and the
+paper's reported trends; MJX runs the same model, checked against it by tests/test_engine_c.py and the panel."""
 
 import numpy as np
 import pytest
 
 from wallbot_mjx.engines import fold
 from wallbot_mjx.engines.fold import HOLD_SETTLE_S, RunConfig
-from wallbot_mjx.engines.mjx import simulate, simulate_batch
+from wallbot_mjx.engines.mujoco_c import simulate_batch
 from wallbot_mjx.robot import adhesion, components, spec
 from wallbot_mjx.robot.design import Design, Params
 
@@ -46,8 +47,8 @@ def holds():
 
 @pytest.fixture(scope="module")
 def climbs():
-    out, _ = simulate(BASE, [0.0, 45.0, 90.0], RunConfig(duration_s=12.0))
-    return out
+    out, _ = simulate_batch([BASE], [0.0, 45.0, 90.0], RunConfig(duration_s=12.0))
+    return {k: v[0] for k, v in out.items()}
 
 
 def test_hold_with_ample_suction_moves_less_than_a_millimetre_in_five_seconds(holds):
