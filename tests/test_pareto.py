@@ -62,8 +62,9 @@ def _row(design_id, speed, power, feasible, angle):
     }
 
 
-def test_design_ranks_only_among_feasible_designs():
-    cfg = config.parse(
+def two_angle_config(**extra):
+    """Returns a sweep config at 0 and 90 deg over one field, with `extra` keys of the sweep file."""
+    return config.parse(
         {
             "name": "t",
             "samples": 2,
@@ -71,8 +72,13 @@ def test_design_ranks_only_among_feasible_designs():
             "inclinations_deg": [0, 90],
             "duration_s": 8.0,
             "design": {"a1_m": [0.05, 0.09]},
+            **extra,
         }
     )
+
+
+def test_design_ranks_only_among_feasible_designs():
+    cfg = two_angle_config()
     rng = np.random.default_rng(0)
     n = 40
     speeds, powers = rng.random((n, 2)), 10 + rng.random((n, 2))
@@ -97,17 +103,7 @@ def test_design_ranks_only_among_feasible_designs():
 
 
 def test_worst_aggregate_and_flags():
-    cfg = config.parse(
-        {
-            "name": "t",
-            "samples": 2,
-            "sampler": "random",
-            "inclinations_deg": [0, 90],
-            "duration_s": 8.0,
-            "aggregate": "worst",
-            "design": {"a1_m": [0.05, 0.09]},
-        }
-    )
+    cfg = two_angle_config(aggregate="worst")
     rows = [_row(0, 0.02, 10.0, True, 0.0), _row(0, 0.01, 30.0, True, 90.0)]
     rows[1].update(fell=True, reachable=False, min_adhesion_margin=1.2, peak_torque_ratio=0.9)
     (design,) = tables.designs(rows, cfg)

@@ -1,5 +1,6 @@
 """The robot model (on the MuJoCo C engine, the one `auto` runs on a CPU) against closed-form statics and the
-paper's reported trends; MJX runs the same model, checked against it by tests/test_engine_c.py and the panel."""
+paper's reported trends; MJX runs the same model, checked against it by
+benchmarks/engine_agreement.py and, behind `slow`, tests/test_engine_c.py."""
 
 import numpy as np
 import pytest
