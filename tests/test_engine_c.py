@@ -128,7 +128,7 @@ TOPOLOGIES = [Design.from_dict(d.to_dict()) for d in random_designs(3, seed=21)]
     Design.baseline().replace(obstacle="crack", obstacle_width_m=0.03, effector="magnet", surface="painted_steel"),
 ]
 # (rtol, atol) of the fields the builder sets or MuJoCo's set_const derives from them: the builder's
-# float32 numbers (mjx_model.assignments) against the compiler's float64 ones, as tests/test_build.py
+# float32 numbers (fields.assignments) against the compiler's float64 ones, as tests/test_build.py
 # measured them for MJX; set_const derives in float64 here, so its fields are as close as their inputs.
 C_TOLERANCES = {
     "jnt_range": ANGLES,

@@ -49,3 +49,8 @@ def import_mjx_quietly() -> None:
 
 
 __version__ = "0.1.0"
+# XLA options for the small host-side programs (the spec's numbers, the MuJoCo C engine's fields
+# and gait tables, the export's replay fold), which compile for seconds and run for milliseconds:
+# measured on the 2-core CPU, the gait table's program compiles in 3.6 s instead of 6.7 s and
+# runs in 0.09 s instead of 0.04 s, its numbers the same to float32 rounding.
+HOST_COMPILE = {"xla_backend_optimization_level": 0, "xla_llvm_disable_expensive_passes": True}

@@ -19,6 +19,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from wallbot_mjx import HOST_COMPILE
 from wallbot_mjx.robot import adhesion, components, gait, ik, limits, mass, power, terrain
 from wallbot_mjx.robot.design import Params
 from wallbot_mjx.robot.spec import TIMESTEP_S
@@ -30,11 +31,6 @@ FALL_DROP_M = 0.2  # body this far below its start: it has slid off
 FALL_TILT_COS = np.cos(np.radians(45.0))
 TRAVELLED_M = 1e-3  # below this the direction of travel is noise: no heading error
 N_SERVOS = 4 * ik.N_LEGS
-# XLA options for the small host-side programs of the recorded engines (MuJoCo C, the export's
-# replay: the gait table, the vacuum, this fold), which compile for seconds and run for
-# milliseconds: measured on the 2-core CPU, the gait table's program compiles in 3.6 s instead of
-# 6.7 s and runs in 0.09 s instead of 0.04 s, its numbers the same to float32 rounding.
-HOST_COMPILE = {"xla_backend_optimization_level": 0, "xla_llvm_disable_expensive_passes": True}
 
 
 class RunConfig(NamedTuple):

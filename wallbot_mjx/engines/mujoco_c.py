@@ -9,7 +9,7 @@ MJX rollout's closed-loop vacuum (`closed_loop`).
 No design is compiled. The designs of one topology (spec.topology: a flat wall, a raised
 obstacle, a crack) share one compiled template (`template`); each run is a simulation of one
 Batch whose design-dependent fields are expanded per simulation (Batch.expand) and filled
-from the field builder the MJX engine reads too (mjx_model.assignments), with its climb
+from the field builder the MJX engine reads too (fields.assignments), with its climb
 angle's opt.gravity, and Batch.set_const derives the rest as the compiler does. Every field
 that differs between the compiled scenes of one topology is among them, obstacle boxes
 included (tests/test_engine_c.py), so no topology needs Batch.set_models: a run is its
@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import functools
 import os
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from typing import Iterator, NamedTuple
 
@@ -45,7 +46,8 @@ import mujoco
 import numpy as np
 from mujoco import batch as mj_batch
 
-from wallbot_mjx.engines import fold, mjx_model
+from wallbot_mjx import HOST_COMPILE
+from wallbot_mjx.engines import fields, fold
 from wallbot_mjx.engines.fold import RunConfig
 from wallbot_mjx.engines.open_loop import OpenLoop, open_loop
 from wallbot_mjx.robot import adhesion, gait, ik, spec, terrain
@@ -126,7 +128,7 @@ class Template(NamedTuple):
     model: mujoco.MjModel  # `scene` of the first design of the topology seen; its numbers are overwritten
     idx: spec.Index
     layout: dict[str, slice]  # sensor_layout
-    numbers: mjx_model.BatchAssignments  # the fields of designs, with their vacuum rates and walls (Numbers)
+    numbers: fields.BatchAssignments  # the fields of designs, with their vacuum rates and walls (Numbers)
 
 
 class Numbers(NamedTuple):
@@ -141,6 +143,9 @@ def _numbers(p: Params) -> Numbers:
 
 
 _TEMPLATES: dict = {}
+# The two halves of a chunk (`_chunk`) ask for their template at once: one builds it and its
+# field program, the other waits for it (unlocked, both compiled their own: 4 s more).
+_TEMPLATES_LOCK = threading.Lock()
 
 
 def template(design: Design) -> Template:
@@ -149,11 +154,12 @@ def template(design: Design) -> Template:
     Keyed also by spec.mujoco_c_spec itself, so that a study that swaps it for a variant
     (benchmarks/lip_compliance.py) runs its variant."""
     key = (spec.topology(design), spec.mujoco_c_spec)
-    if key not in _TEMPLATES:
-        m = scene(design, 90.0)
-        idx = spec.index(m)
-        _TEMPLATES[key] = Template(m, idx, sensor_layout(m), mjx_model.BatchAssignments(m, idx, _numbers))
-    return _TEMPLATES[key]
+    with _TEMPLATES_LOCK:
+        if key not in _TEMPLATES:
+            m = scene(design, 90.0)
+            idx = spec.index(m)
+            _TEMPLATES[key] = Template(m, idx, sensor_layout(m), fields.BatchAssignments(m, idx, _numbers))
+        return _TEMPLATES[key]
 
 
 def start(m: mujoco.MjModel, servo: np.ndarray) -> mujoco.MjData:
@@ -327,7 +333,7 @@ def observations(
     return as_rollout(rec.face_pos[(*at, 0)]), jax.tree.map(as_rollout, steps)
 
 
-@functools.partial(jax.jit, static_argnums=1, compiler_options=fold.HOST_COMPILE)
+@functools.partial(jax.jit, static_argnums=1, compiler_options=HOST_COMPILE)
 def recorded_metrics(p: Params, cfg: RunConfig, faces, steps: fold.Observation) -> dict:
     """Computes fold.summarize of one run from observations(): the same fold.accumulate as the MJX rollout.
 
@@ -488,11 +494,12 @@ def setup(designs: list[Design], angles: np.ndarray, cfg: RunConfig, threads: in
     """
     t = template(designs[0])
     params = Params.from_designs(designs + designs[-1:] * (_bucket(len(designs)) - len(designs)))
-    tables = open_loop(params, cfg.n_steps, cfg.hold, obstacle=spec.topology(designs[0]) != "flat")
-    fields, numbers = t.numbers(params)
+    obstacle, turning = spec.topology(designs[0]) != "flat", any(d.turn_deg_s != 0 for d in designs)
+    tables = open_loop(params, cfg.n_steps, cfg.hold, obstacle=obstacle, turning=turning)
+    assigned, numbers = t.numbers(params)
     design = np.repeat(np.arange(len(designs)), len(angles))
     b = mj_batch.Batch(t.model, len(design), threads)
-    for a in fields:
+    for a in assigned:
         b.expand(a.field)[(slice(None), *a.rows)] = a.values[design]
     gravity = np.array([np.asarray(spec.gravity(float(angle)), np.float64) for angle in angles])
     b.expand("opt.gravity")[:] = np.tile(gravity, (len(designs), 1))
@@ -523,7 +530,7 @@ def closed_loop(runs: Runs, cfg: RunConfig):
     rates, band = runs.numbers
     flat = bool(band.plain.all())  # no obstacle: the wall is its plane, every patch flat (fold.seals)
     feedback = not cfg.hold and bool(np.any(runs.params.foothold_feedback > 0))
-    servo_steps = _servo_steps(not flat)
+    servo_steps = _servo_steps(not flat, bool(np.any(runs.params.turn_deg_s != 0)))
     ramp = int(np.flatnonzero(tables.gravity_scale[0] < 1.0).max(initial=-1)) + 1  # steps of the let-go ramp
     weight = (b.expand("body_mass").copy(), b.expand("opt.gravity").copy())
 
@@ -593,13 +600,13 @@ def _roll(b: mj_batch.Batch, running: np.ndarray, control: np.ndarray, control_s
 
 
 @functools.cache
-def _servo_steps(obstacle: bool):
+def _servo_steps(obstacle: bool, turning: bool):
     """jit of runs (R,): the servo targets (R, k, 16) at `times` (k,) of the gait with foothold feedback
     from the body's measured place torso_xy (R, 2), as the MJX rollout computes them."""
 
     def one(p, times, xy):
         def at(t):
-            cmd = gait.command(p, t, xy - gait.planned_body_xy(p, t), obstacle=obstacle)
+            cmd = gait.command(p, t, xy - gait.planned_body_xy(p, t), obstacle=obstacle, turning=turning)
             return ik.solve_legs(p, cmd.feet).theta.reshape(-1)
 
         return jax.vmap(at)(times)

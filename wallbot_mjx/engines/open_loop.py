@@ -12,7 +12,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from wallbot_mjx.engines.fold import HOST_COMPILE
+from wallbot_mjx import HOST_COMPILE
 from wallbot_mjx.robot import adhesion, gait, ik
 from wallbot_mjx.robot.design import Params
 from wallbot_mjx.robot.spec import TIMESTEP_S
@@ -36,7 +36,7 @@ class OpenLoop(NamedTuple):
         return np.concatenate([self.servo, self.vacuum], axis=-1)
 
 
-def open_loop(p: Params, n_steps: int, hold: bool = False, obstacle: bool = True) -> OpenLoop:
+def open_loop(p: Params, n_steps: int, hold: bool = False, obstacle: bool = True, turning: bool = True) -> OpenLoop:
     """Computes the rollout's controls without the physics.
 
     The same gait (or, with `hold`, gait.hold_command's stance), IK and vacuum dynamics
@@ -48,16 +48,17 @@ def open_loop(p: Params, n_steps: int, hold: bool = False, obstacle: bool = True
         n_steps: n, the physics steps (TIMESTEP_S each).
         hold: use gait.hold_command's stance instead of the gait.
         obstacle: False for designs on a flat wall alone (gait.command's).
+        turning: False for designs that do not turn alone (gait.command's).
     """
     batched = np.ndim(p.a1_m) > 0
-    rows = (_many if batched else _one)(p, n_steps, hold, obstacle)
+    rows = (_many if batched else _one)(p, n_steps, hold, obstacle, turning)
     times = np.arange(n_steps) * TIMESTEP_S
     return OpenLoop(np.broadcast_to(times, (len(p.a1_m), n_steps)) if batched else times, *map(np.asarray, rows))
 
 
-def _rows(p: Params, n_steps: int, hold: bool, obstacle: bool):
+def _rows(p: Params, n_steps: int, hold: bool, obstacle: bool, turning: bool):
     times = jnp.arange(n_steps) * TIMESTEP_S
-    command = gait.hold_command if hold else functools.partial(gait.command, obstacle=obstacle)
+    command = gait.hold_command if hold else functools.partial(gait.command, obstacle=obstacle, turning=turning)
 
     def at(t):
         cmd = command(p, t)
@@ -73,10 +74,10 @@ def _rows(p: Params, n_steps: int, hold: bool, obstacle: bool):
     return servo, vacuum, gait.let_go(times), valve, loaded, body_xy, reachable
 
 
-_one = jax.jit(_rows, static_argnums=(1, 2, 3), compiler_options=HOST_COMPILE)
+_one = jax.jit(_rows, static_argnums=(1, 2, 3, 4), compiler_options=HOST_COMPILE)
 # A chunk's tables run for seconds, so XLA's full optimisation pays: measured on the 2-core CPU,
 # 96 designs x 1 500 steps run in 0.49 s against 4.6 s with HOST_COMPILE, for the same compile time.
-_many = jax.jit(jax.vmap(_rows, in_axes=(0, None, None, None)), static_argnums=(1, 2, 3))
+_many = jax.jit(jax.vmap(_rows, in_axes=(0, None, None, None, None)), static_argnums=(1, 2, 3, 4))
 
 
 def check_reachable(p: Params, table: OpenLoop) -> None:

@@ -112,7 +112,7 @@ def planned_body_xy(p: Params, t) -> jnp.ndarray:
     return _pose(p, tm, k + smoothstep(phase))[0]
 
 
-def command(p: Params, t, body_error=None, obstacle: bool = True) -> Command:
+def command(p: Params, t, body_error=None, obstacle: bool = True, turning: bool = True) -> Command:
     """Returns the gait's Command at time t.
 
     With p.foothold_feedback > 0 the moving leg aims that share of body_error off, so its cup
@@ -128,7 +128,12 @@ def command(p: Params, t, body_error=None, obstacle: bool = True) -> Command:
         obstacle: False (static) for designs known to be on a flat wall leaves out the obstacle's
             footholds, which such a design never takes (the same commands, at a third of the cost
             under vmap).
+        turning: False (static) for designs known not to turn (p.turn_deg_s == 0) leaves out the
+            rotations by their yaw, which is then 0 (the same commands to float32 rounding, 2e-6 rad
+            at most: XLA fuses the shorter program otherwise; 15 % of the gait table's cost,
+            measured on the 2-core CPU, 160 designs x 6 000 steps).
     """
+    rotate = _rotate if turning else lambda yaw, xy: xy
     tm, k, tau, phase = _slot(p, t)
     advance = smoothstep(phase)  # swing progress along the wall
     lift = jnp.where((phase > 0) & (phase < 1), jnp.sin(jnp.pi * jnp.clip(phase, 0.0, 1.0)), 0.0)
@@ -141,11 +146,11 @@ def command(p: Params, t, body_error=None, obstacle: bool = True) -> Command:
 
     def foothold(landing):  # (4, 2) on the wall: the nominal feet when the body is mid-stance
         xy, yaw = _pose(p, tm, landing + 2.5)
-        return xy + _rotate(yaw, nominal[:, :2])
+        return xy + rotate(yaw, nominal[:, :2])
 
     before, after = foothold(landed - 4.0), foothold(landed)
     on_wall = before + jnp.where(mine, advance, 1.0)[:, None] * (after - before)
-    in_plane = _rotate(-body_yaw, on_wall - body_xy)
+    in_plane = rotate(-body_yaw, on_wall - body_xy)
     height = jnp.where(mine, lift, 0.0) * (p.lift_height_m + press) - press
     feet = jnp.concatenate([in_plane, (nominal[:, 2] + height)[:, None]], axis=1)
     # A flat wall's feet take no obstacle branch (its programs compile none of it); an obstacle's are
@@ -154,7 +159,7 @@ def command(p: Params, t, body_error=None, obstacle: bool = True) -> Command:
     if obstacle:
         near = terrain.near(p, terrain.along(p, before), terrain.along(p, after))
         over, shaped = _over_obstacle(
-            p, mine, phase, advance, press, body_xy, body_yaw, before, after, lift, nominal, near
+            p, mine, phase, advance, press, body_xy, body_yaw, before, after, lift, nominal, near, rotate
         )
         feet = jnp.where((p.obstacle_kind > 0) & shaped, over, feet)
     venting = mine & (tau < tm.release + tm.swing)
@@ -166,12 +171,14 @@ def command(p: Params, t, body_error=None, obstacle: bool = True) -> Command:
             1.0 - smoothstep((tau - tm.release - tm.swing - seated) / (tm.attach - seated))
         )
         weight = p.foothold_feedback * engaged * mine  # (4,) the moving leg only
-        shift = _rotate(-body_yaw, body_error)
+        shift = rotate(-body_yaw, body_error)
         feet = feet - weight[:, None] * jnp.concatenate([shift, 0.0 * shift[:1]])
     return Command(feet, ~venting, ~mine, body_xy, body_yaw)
 
 
-def _over_obstacle(p: Params, mine, phase, advance, press, body_xy, body_yaw, before, after, lift, nominal, near):
+def _over_obstacle(
+    p: Params, mine, phase, advance, press, body_xy, body_yaw, before, after, lift, nominal, near, rotate
+):
     """command's feet (4, 3) on a wall with an obstacle (terrain.py): footholds moved onto flat patches
     and set at the wall's height; over higher wall the cup rises first, to clear the highest wall
     between its footholds by the lift height, then moves along the wall, then drops onto its foothold;
@@ -179,7 +186,7 @@ def _over_obstacle(p: Params, mine, phase, advance, press, body_xy, body_yaw, be
     pushed a further LANDING_PRESS_M; the body keeps its stand-off above the mean height of its
     footholds. Returns (feet, shaped): shaped is false where no foot is near the obstacle or off the
     wall plane, and the flat wall's feet are then the ones to use (these equal them but for the
-    float rounding of another formula)."""
+    float rounding of another formula). `rotate` is command's rotation by a yaw."""
     before, after = terrain.on_flat(p, before), terrain.on_flat(p, after)
     wall_before, wall_after = terrain.along(p, before), terrain.along(p, after)
     ground_before, ground_after = terrain.height(p, wall_before), terrain.height(p, wall_after)
@@ -205,7 +212,7 @@ def _over_obstacle(p: Params, mine, phase, advance, press, body_xy, body_yaw, be
     tilted = jnp.max(levels) > jnp.min(levels)
     height = height - jnp.where(mine & (phase >= 1.0) & (near | tilted), terrain.LANDING_PRESS_M, 0.0)
     rise = jnp.mean(ground_before + travel * (ground_after - ground_before))
-    feet = jnp.concatenate([_rotate(-body_yaw, on_wall - body_xy), (nominal[:, 2] + height - rise)[:, None]], axis=1)
+    feet = jnp.concatenate([rotate(-body_yaw, on_wall - body_xy), (nominal[:, 2] + height - rise)[:, None]], axis=1)
     return feet, jnp.any(near) | (jnp.max(levels) > 0)
 
 

@@ -100,8 +100,9 @@ def solve(p: Params, leg: int, target: jnp.ndarray) -> LegAngles:
     cos2 = (r2 - l1**2 - l2**2) / (2 * l1 * l2)
     ok_plane = jnp.abs(cos2) <= 1.0
     cos2 = jnp.clip(cos2, -1.0, 1.0)
-    theta2 = jnp.arctan2(ELBOW_BRANCH[leg] * jnp.sqrt(1.0 - cos2**2), cos2)
-    theta1 = jnp.arctan2(y, x) - jnp.arctan2(l2 * jnp.sin(theta2), l1 + l2 * jnp.cos(theta2))
+    sin2 = ELBOW_BRANCH[leg] * jnp.sqrt(1.0 - cos2**2)
+    theta2 = jnp.arctan2(sin2, cos2)
+    theta1 = jnp.arctan2(y, x) - jnp.arctan2(l2 * sin2, l1 + l2 * cos2)
     return LegAngles(jnp.stack([theta1, theta2, theta3, theta4]), ok_wall & ok_plane)
 
 

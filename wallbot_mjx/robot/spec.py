@@ -4,12 +4,14 @@ One topology for every design on a flat wall (an obstacle adds its box: `topolog
 numbers (lengths, masses, gains, limits) change between designs, which keeps every design on
 one compiled MJX function and one MuJoCo C template. The numbers come from the per-part
 functions (`torso`, `legs`, `cup`, `servos`, `suction_gain`, `obstacle_box`): `build_spec`
-writes them into a spec in named steps (options, wall, body, legs, pairs, actuators), the
-field builder (engines/mjx_model.py) straight into compiled models of either engine.
+computes them in one compiled program (`parts`) and writes them into a spec in named steps
+(options, wall, body, legs, pairs, actuators), the field builder (engines/fields.py) straight
+into compiled models of either engine.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import NamedTuple
 
@@ -18,6 +20,7 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 
+from wallbot_mjx import HOST_COMPILE
 from wallbot_mjx.robot import adhesion, components, ik, mass, power, terrain
 from wallbot_mjx.robot.design import Design, Params
 
@@ -74,7 +77,7 @@ def topology(design: Design) -> str:
 
 
 # The model's numbers, part by part: pure functions of Params, read by build_spec below (host
-# floats) and by the field builder (engines/mjx_model.py, traced), so each number has one source.
+# floats, through `parts`) and by the field builder (engines/fields.py, traced), so each number has one source.
 
 
 class Torso(NamedTuple):
@@ -173,6 +176,24 @@ def obstacle_box(p: Params) -> Box:
     )
 
 
+class Parts(NamedTuple):
+    """Every part's numbers of one design, as build_spec writes them."""
+
+    torso: Torso
+    legs: Legs
+    cup: Cup
+    servos: Servos
+    suction_gain: jnp.ndarray
+    obstacle: Box
+
+
+@functools.partial(jax.jit, compiler_options=HOST_COMPILE)
+def parts(p: Params) -> Parts:
+    """Computes every part's numbers of design p in one program: eager, its ~70 operations would
+    compile one by one (3 s of a first sweep with a fresh compile cache, on the 2-core CPU)."""
+    return Parts(torso(p), legs(p), cup(p), servos(p), suction_gain(p), obstacle_box(p))
+
+
 def _host(p: Params) -> Params:
     return jax.tree.map(lambda x: np.asarray(x, np.float64), p)
 
@@ -200,12 +221,13 @@ def build_spec(design: Design, inclination_deg: float = 90.0, native_adhesion: b
     MuJoCo C; the MJX rollout applies the same force itself (adhesion.py).
     """
     p = _host(Params.from_designs(design))
+    numbers = parts(p)
     spec = _options(inclination_deg)
-    walls = _wall(spec, design, p)
-    body = _body(spec, p)
-    _legs(spec, body, p)
+    walls = _wall(spec, design, p, numbers.obstacle)
+    body = _body(spec, p, numbers.torso)
+    _legs(body, p, numbers)
     _pairs(spec, walls, p)
-    _actuators(spec, p, native_adhesion)
+    _actuators(spec, numbers, native_adhesion)
     return spec
 
 
@@ -233,7 +255,7 @@ def _friction(p: Params) -> list[float]:
     return [float(p.friction), *ROLLING_FRICTION]
 
 
-def _wall(spec: mujoco.MjSpec, design: Design, p: Params) -> list[str]:
+def _wall(spec: mujoco.MjSpec, design: Design, p: Params, box: Box) -> list[str]:
     """The wall plane and the obstacle across the path: a step or a ridge the robot's cups and body plate
     touch, or a crack drawn on the wall (no contact: fold.sealed_on_wall keeps cups from sealing over it).
     Returns the names of the geoms the robot touches, for their contact pairs."""
@@ -249,7 +271,6 @@ def _wall(spec: mujoco.MjSpec, design: Design, p: Params) -> list[str]:
     kind = topology(design)
     if kind == "flat":
         return ["wall"]
-    box = obstacle_box(p)
     spec.worldbody.add_geom(
         name="obstacle",
         type=mujoco.mjtGeom.mjGEOM_BOX,
@@ -264,9 +285,8 @@ def _wall(spec: mujoco.MjSpec, design: Design, p: Params) -> list[str]:
     return ["wall", "obstacle"] if kind == "raised" else ["wall"]
 
 
-def _body(spec: mujoco.MjSpec, p: Params) -> mujoco.MjsBody:
+def _body(spec: mujoco.MjSpec, p: Params, part: Torso) -> mujoco.MjsBody:
     """The free-floating body and its plate."""
-    part = torso(p)
     body = spec.worldbody.add_body(name="torso", pos=_floats(part.pos))
     body.add_freejoint(name="root")
     _set_inertial(body, part.inertial)
@@ -283,9 +303,9 @@ def _body(spec: mujoco.MjSpec, p: Params) -> mujoco.MjsBody:
     return body
 
 
-def _legs(spec: mujoco.MjSpec, torso_body: mujoco.MjsBody, p: Params) -> None:
+def _legs(torso_body: mujoco.MjsBody, p: Params, numbers: Parts) -> None:
     """Four chains of hinges M1..M4 and capsule links, each ending in a cup on a passive ball joint."""
-    part, joints = legs(p), servos(p)
+    part, joints = numbers.legs, numbers.servos
     limits = np.asarray(joints.limits, np.float64)
     for leg in range(ik.N_LEGS):
         parent, pos, quat = torso_body, _floats(part.hips[leg]), _quat_z(ik.LEG_YAWS[leg])
@@ -313,12 +333,12 @@ def _legs(spec: mujoco.MjSpec, torso_body: mujoco.MjsBody, p: Params) -> None:
             )
             parent, pos, quat = body, [length, 0, 0], [1, 0, 0, 0]
         # The cup hangs level when link a4 is at the approach angle k.
-        _cup(spec, parent.add_body(name=name(leg, "cup"), pos=pos, quat=_floats(part.cup_quat)), leg, part, p)
+        cup_body = parent.add_body(name=name(leg, "cup"), pos=pos, quat=_floats(part.cup_quat))
+        _cup(cup_body, leg, part, p, numbers.cup)
 
 
-def _cup(spec: mujoco.MjSpec, body: mujoco.MjsBody, leg: int, part: Legs, p: Params) -> None:
+def _cup(body: mujoco.MjsBody, leg: int, part: Legs, p: Params, shape: Cup) -> None:
     """A cup on its passive ball joint, its face site, and its seal body."""
-    shape = cup(p)
     _set_inertial(body, part.inertials[4])
     body.add_joint(
         name=name(leg, "cup"),
@@ -373,9 +393,9 @@ def _pairs(spec: mujoco.MjSpec, walls: list[str], p: Params) -> None:
             pair.solreffriction = FRICTION_SOLREF
 
 
-def _actuators(spec: mujoco.MjSpec, p: Params, native_adhesion: bool) -> None:
+def _actuators(spec: mujoco.MjSpec, numbers: Parts, native_adhesion: bool) -> None:
     """A position servo on every hinge, leg-major; with native_adhesion, an adhesion actuator per seal body."""
-    joints = servos(p)
+    joints = numbers.servos
     limits, kp, stall = np.asarray(joints.limits, np.float64), float(joints.kp), float(joints.stall)
     for leg in range(ik.N_LEGS):
         for j, joint in enumerate(JOINTS):
@@ -386,7 +406,7 @@ def _actuators(spec: mujoco.MjSpec, p: Params, native_adhesion: bool) -> None:
             act.forcerange = [-stall, stall]
             act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
     if native_adhesion:
-        force = float(suction_gain(p))
+        force = float(numbers.suction_gain)
         for leg in range(ik.N_LEGS):
             act = spec.add_actuator(
                 name=name(leg, "suction"), target=name(leg, "seal"), trntype=mujoco.mjtTrn.mjTRN_BODY
