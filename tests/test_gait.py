@@ -110,3 +110,18 @@ def test_cups_that_hold_stay_put_on_the_wall(design):
                     atol=2e-6,
                     err_msg=f"leg {leg}",
                 )
+
+
+@pytest.mark.parametrize("design", DESIGNS)
+def test_the_gait_without_rotations_is_the_gait_of_a_design_that_does_not_turn(design):
+    """command(turning=False), which the MuJoCo C engine asks for where no design turns, leaves out
+    rotations by a yaw that is 0: the same commands but for float32 rounding, as XLA fuses the
+    shorter program otherwise (measured: 2.4e-6 rad at most in the servo angles of 160 designs x
+    6 000 steps, so ~1e-7 m on feet ~0.1 m out; the body's place to 1 ulp); the same schedule."""
+    p, times = Params.from_designs(design), np.arange(0.0, 12.0, 0.01, dtype=np.float32)
+    with_turns = commands(p, times)
+    without = jax.jit(jax.vmap(lambda t: gait.command(p, t, turning=False)))(times)
+    np.testing.assert_allclose(without.feet, with_turns.feet, atol=1e-6)
+    np.testing.assert_allclose(without.body_xy, with_turns.body_xy, rtol=1e-6, atol=1e-9)
+    for field in ("valve_open", "loaded", "body_yaw"):
+        np.testing.assert_array_equal(getattr(without, field), getattr(with_turns, field), err_msg=field)
