@@ -18,7 +18,7 @@ from mujoco import sysid
 from wallbot_mjx import cli, engines
 from wallbot_mjx.robot import components, spec
 from wallbot_mjx.robot.design import Design, Params
-from wallbot_mjx.study import calibrate, tables
+from wallbot_mjx.study import calibrate, calibration_options, tables
 from wallbot_mjx.study import config as sweep_config
 
 needs_toolbox = pytest.mark.skipif(
@@ -137,6 +137,12 @@ def test_the_modifiers_write_into_the_mjspec_what_the_engines_build():
     for field in ("actuator_gainprm", "actuator_biasprm", "pair_friction"):
         np.testing.assert_allclose(getattr(modified, field), getattr(built, field), rtol=1e-6, atol=1e-9)
     assert not np.allclose(modified.actuator_gainprm, spec.mujoco_c_spec(BASE, 90.0).compile().actuator_gainprm)
+
+
+def test_the_command_offers_the_estimates_the_fit_knows():
+    """`wallbot calibrate --help` reads calibration_options, which imports nothing heavy."""
+    assert calibration_options.ESTIMATES == tuple(calibrate.KNOBS)
+    assert calibrate.FitOptions().max_iters == calibration_options.MAX_ITERS
 
 
 def test_each_estimate_has_a_range_around_its_value_in_the_data_file():

@@ -116,7 +116,7 @@ def test_help_and_input_errors_start_no_jax():
         from wallbot_mjx import cli
         for argv in (["--help"], ["simulate", "--help"], ["simulate", "--set", "bogus=1"],
                      ["simulate", "--inclination", "200"], ["export", "--duration", "-1"],
-                     ["replay", "x", "--inclination", "300"]):
+                     ["replay", "x", "--inclination", "300"], ["calibrate", "--help"]):
             try:
                 cli.main(argv)
             except SystemExit:

@@ -5,14 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from wallbot_mjx import engines
 from wallbot_mjx.cli import add_engine_argument
-from wallbot_mjx.export import calibration
-from wallbot_mjx.robot import components
-from wallbot_mjx.robot.design import Design
-from wallbot_mjx.study import calibrate
-from wallbot_mjx.study import config as sweep_config
-from wallbot_mjx.study.tables import text_table
+from wallbot_mjx.study import calibration_options as offered
 
 
 def add_arguments(parser) -> None:
@@ -20,16 +14,16 @@ def add_arguments(parser) -> None:
     parser.add_argument(
         "measured",
         type=Path,
-        help=f"folder of measured runs ({calibrate.RUNS_TOML} and its CSV files; docs/calibration.md)",
+        help=f"folder of measured runs ({offered.RUNS_TOML} and its CSV files; docs/calibration.md)",
     )
     parser.add_argument("--design", type=Path, help="the prototype's design TOML (default: the baseline)")
     parser.add_argument(
         "--fit",
         nargs="+",
         required=True,
-        choices=tuple(calibrate.KNOBS),
+        choices=offered.ESTIMATES,
         metavar="ESTIMATE",
-        help=f"data-file estimates to fit: {', '.join(calibrate.KNOBS)}",
+        help=f"data-file estimates to fit: {', '.join(offered.ESTIMATES)}",
     )
     parser.add_argument(
         "--front",
@@ -38,23 +32,23 @@ def add_arguments(parser) -> None:
         help="a sweep's or search's folder whose designs to re-run on the fitted numbers: which "
         "front designs stay on the front and which leave it",
     )
-    parser.add_argument("--bin", type=float, default=calibrate.BIN_S, help="seconds a comparison bin spans")
+    parser.add_argument("--bin", type=float, default=offered.BIN_S, help="seconds a comparison bin spans")
     parser.add_argument(
         "--max-iters",
         type=int,
-        default=calibrate.FitOptions().max_iters,
+        default=offered.MAX_ITERS,
         help="Levenberg-Marquardt iterations at most (each one engine call for its Jacobian)",
     )
     parser.add_argument(
         "--jitter-runs",
         type=int,
-        default=calibrate.JITTER_REPLICAS,
+        default=offered.JITTER_REPLICAS,
         help="runs that measure the model's own jitter, at the start and at the fit",
     )
     parser.add_argument(
         "--restarts",
         type=int,
-        default=calibrate.RESTARTS,
+        default=offered.RESTARTS,
         help="fits started again, from the best of spread points, where the first leaves a run unexplained",
     )
     parser.add_argument(
@@ -71,6 +65,14 @@ def main(args) -> int:
 
     Returns 1 where the fit leaves a measured run unexplained (a residual RMS above REPRODUCE_RMS).
     """
+    from wallbot_mjx import engines
+    from wallbot_mjx.export import calibration
+    from wallbot_mjx.robot import components
+    from wallbot_mjx.robot.design import Design
+    from wallbot_mjx.study import calibrate
+    from wallbot_mjx.study import config as sweep_config
+    from wallbot_mjx.study.tables import text_table
+
     calibrate.require_toolbox()
     design = Design.from_toml(args.design) if args.design else Design.baseline()
     measured = calibrate.read_measured(args.measured)

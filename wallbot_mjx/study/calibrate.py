@@ -38,19 +38,18 @@ from wallbot_mjx.engines.open_loop import open_loop
 from wallbot_mjx.robot import components, ik, spec
 from wallbot_mjx.robot.design import FIELD_TYPES, Design, Params
 from wallbot_mjx.study import files, pareto, sweep, tables
+from wallbot_mjx.study.calibration_options import BIN_S, JITTER_REPLICAS, MAX_ITERS, RESTARTS, RUNS_TOML
 
-RUNS_TOML = "runs.toml"
 COLUMNS = ("time_s", "travel_m", "current_a")  # a run's CSV
 CUPS = ("front_right", "front_left", "rear_left", "rear_right")  # the model's legs 0-3
 EVENTS = ("slip", "peel")
 RUN_NUMERIC = "calibration_run"  # the run's index, carried by its MjSpec (the rollout hook reads it)
 SIGNALS = ("travel_m", "current_a")  # a run's two signals, as the measured TimeSeries' columns
 START_S = 0.5  # the fit compares the runs from here: the robot is set on the wall and gravity ramped in by then
-BIN_S = 0.25  # the runs are compared as means over bins this long (the model's contacts jitter step to step)
 FD_FRACTION = 0.1  # finite-difference step, of each estimate's range: its signal must stand above the model's jitter
 REPRODUCE_RMS = 2.5  # a run whose travel or current residual RMS exceeds this many times the expected noise
 # is not reproduced: a fit that explains a run has ~1 (0.4-1.8 in benchmarks/calibration.py's draws)
-SCAN, RESTARTS = 16, 2  # where the first fit leaves a run unexplained: points tried, fits started again
+SCAN = 16  # where the first fit leaves a run unexplained: points tried for its restarts
 CORRELATED = 0.9  # |correlation| of two estimates above which the data cannot separate them
 CANDIDATE_INCLINATIONS_DEG = (0.0, 30.0, 45.0, 60.0, 90.0, 135.0, 180.0)  # extra runs tried for a suggestion
 
@@ -526,7 +525,6 @@ def _blocks(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 JITTER_STEP = 1e-3  # of each estimate's range: its physics moves the runs < 0.1 mm, the jitter ~0.3 mm
-JITTER_REPLICAS = 8
 
 
 def jitter(
@@ -741,7 +739,7 @@ class Calibration(NamedTuple):
 
 class FitOptions(NamedTuple):
     bin_s: float = BIN_S
-    max_iters: int = 15
+    max_iters: int = MAX_ITERS
     log: object = None  # where the optimiser's iterations are printed (a file); None: nowhere
     replicas: int = JITTER_REPLICAS  # runs that measure the model's jitter, at the start and at the fit
     restarts: int = RESTARTS  # fits started again where the first leaves a run unexplained
