@@ -52,6 +52,19 @@ def predict(design: Design, values: dict[str, float], evaluate) -> dict[str, flo
     return {k: float(out.metrics[k][0, 0]) for k in (*KEYS, "fell", "peeled")}
 
 
+def held_out_jitter(design: Design, truth: dict[str, float], evaluate) -> float:
+    """The standard deviation, mm/s, of the held-out climb speed over calibrate.JITTER_REPLICAS runs at
+    the hidden values moved a calibrate.JITTER_STEP (calibrate.jitter_columns): the model's own
+    scatter at the held-out angle, which no fit can beat."""
+    bounds = np.array([calibrate.KNOBS[name].bounds(design) for name in truth])
+    x = np.array(list(truth.values()))
+    columns = calibrate.jitter_columns(x, bounds[:, 0], bounds[:, 1], calibrate.JITTER_REPLICAS)
+    placeholder = np.zeros(1)
+    run = calibrate.Run(HELD_OUT[0], HELD_OUT[1], HELD_OUT[2], placeholder, placeholder, placeholder)
+    out = calibrate.simulate(design, list(truth), columns, (run,), DURATION_S, evaluate)
+    return float(1e3 * np.std(np.asarray(out.metrics["climb_speed_m_s"])[:, 0], ddof=1))
+
+
 def climbs(metrics: dict) -> bool:
     """The robot climbed: on the wall, no cup peeled, it went up."""
     return not (np.any(metrics["fell"]) or np.any(metrics["peeled"])) and bool(np.all(metrics["climb_speed_m_s"] > 0))
@@ -81,6 +94,7 @@ def one(design: Design, truth: dict[str, float], measured, evaluate) -> dict:
         "held_out_error": error(fit_60),
         "held_out_error_nominal": error(nominal_60),
         "held_out_speed_error_mm_s": 1e3 * abs(fit_60["climb_speed_m_s"] - truth_60["climb_speed_m_s"]),
+        "held_out_jitter_sd_mm_s": held_out_jitter(design, truth, evaluate),
         "findings": list(cal.findings),
         "fit_s": round(seconds, 1),
         "engine_calls": cal.toolbox["engine_calls"],
@@ -121,10 +135,13 @@ def summary(draws: list[dict], rejected: int) -> dict:
             {
                 "truth_speed_mm_s": round(1e3 * d["held_out_truth"]["climb_speed_m_s"], 3),
                 "error_pct": {k: round(100 * v, 2) for k, v in d["held_out_error"].items()},
+                "speed_error_mm_s": round(d["held_out_speed_error_mm_s"], 3),
+                "jitter_sd_mm_s": round(d["held_out_jitter_sd_mm_s"], 3),
             }
             for d, ok in zip(draws, within)
             if not ok
         ],
+        "held_out_jitter_sd_mm_s": spread([d["held_out_jitter_sd_mm_s"] for d in draws]),
         "fit_s_median": float(np.median([d["fit_s"] for d in draws])),
     }
 
@@ -139,6 +156,11 @@ def main() -> None:
         "--resume",
         action="store_true",
         help="continue the run in --out: its draws, rejected draws and the generator's state",
+    )
+    parser.add_argument(
+        "--add-held-out-jitter",
+        action="store_true",
+        help="add held_out_jitter_sd_mm_s to the draws in --out that lack it (a run made before it was measured)",
     )
     args = parser.parse_args()
     evaluate = engines.choose(args.engine)
@@ -155,12 +177,18 @@ def main() -> None:
         "seed": args.seed,
         "engine": args.engine,
     }
-    if args.resume:
+    if args.resume or args.add_held_out_jitter:
         done = json.loads(args.out.read_text())
         if json.loads(json.dumps(setup)) != done["setup"]:
             raise SystemExit(f"{args.out}: another setup ({done['setup']}); run without --resume")
         draws, rejected = done["draws"], done["summary"]["rejected_draws"]
         rng.bit_generator.state = done["rng_state"]
+    if args.add_held_out_jitter:
+        for d in draws:
+            d.setdefault("held_out_jitter_sd_mm_s", held_out_jitter(design, d["truth"], evaluate))
+        save(args.out, setup, draws, rejected, rng)
+        print(json.dumps(summary(draws, rejected), indent=1))
+        return
     while len(draws) < args.draws:
         truth = draw(rng, design)
         measured, metrics = calibrate.synthesize(
@@ -177,19 +205,14 @@ def main() -> None:
             f"{d['identified']} held-out error {d['held_out_error']} ({d['fit_s']} s)",
             flush=True,
         )
-        args.out.write_text(
-            json.dumps(
-                {
-                    "setup": setup,
-                    "summary": summary(draws, rejected),
-                    "draws": draws,
-                    "rng_state": rng.bit_generator.state,
-                },
-                indent=1,
-            )
-            + "\n"
-        )
+        save(args.out, setup, draws, rejected, rng)
     print(json.dumps(summary(draws, rejected), indent=1))
+
+
+def save(out: Path, setup: dict, draws: list[dict], rejected: int, rng: np.random.Generator) -> None:
+    """Writes the run so far: its setup, summary, draws and the generator's state (--resume reads them)."""
+    state = {"setup": setup, "summary": summary(draws, rejected), "draws": draws, "rng_state": rng.bit_generator.state}
+    out.write_text(json.dumps(state, indent=1) + "\n")
 
 
 if __name__ == "__main__":
