@@ -91,7 +91,11 @@ def test_a_flat_stretch_before_an_obstacle_climbs_as_a_flat_wall():
     out, _ = mujoco_c.simulate_batch(designs, [90.0], RunConfig(duration_s=MEASURED_S))
     for flat, stepped in ((0, 1), (2, 3)):
         for key in set(fold.METRICS) - {"crossed", "obstacle_reached_s"}:
-            np.testing.assert_allclose(out[key][stepped], out[key][flat], rtol=1e-6, err_msg=key)
+            # The two gait programs (with and without the obstacle's branch) fuse differently, so
+            # float32 positions of ~0.1 m (an ulp: 7.5e-9 m) round apart: measured, a slip of 5e-4 m
+            # differed by 8.8e-9 m, a heading error of 0.12 deg by 2.3e-6 of itself, a drift of
+            # 2e-5 m/s by 5e-11 m/s; the landing press the test guards against moved power 3.6 %.
+            np.testing.assert_allclose(out[key][stepped], out[key][flat], rtol=1e-5, atol=3e-8, err_msg=key)
         (row,) = fold.records({k: v[stepped] for k, v in out.items()}, [90.0], designs[stepped], "mujoco_c")
         assert row["crossed"] is None and row["obstacle_reached_s"] is None  # not reached
         (row,) = fold.records({k: v[flat] for k, v in out.items()}, [90.0], designs[flat], "mujoco_c")
