@@ -94,10 +94,10 @@ SEARCHED_FOLDER = MODELS / "quick_search"
 CARBON = Design.baseline().replace(material="carbon_fibre", a1_m=0.06, a2_m=0.06)
 DURATION_S = 12.0  # 3 gait cycles: one of warm-up, two measured (the export's default)
 # MuJoCo C vs MJX, relative. Measured on the engine-agreement panel (32 Sobol designs over the
-# full space x 0/45/90 deg, 12 s; benchmarks/results/agreement_cpu.json, the Batch engine): over
-# the 80 runs that stay on the wall in both, speed within 3.3 % at the 95th percentile (10 % at
-# worst, a design whose servos stall), power within 3.4 % at worst; one run (design 20 at 90 deg)
-# falls in MuJoCo C and holds in MJX.
+# full space x 0/45/90 deg, 12 s; benchmarks/results/agreement_cpu.json): over the 80 runs that
+# stay on the wall in both, speed within 3.3-5.2 % at the 95th percentile (10-15 % at worst, designs
+# whose servos stall), power within 2.2-3.4 % at worst, in its runs at commits 22bfb72 and 3d40dde
+# (docs/engines.md).
 AGREEMENT = {"climb_speed_m_s": 0.05, "mean_power_w": 0.035}
 
 
