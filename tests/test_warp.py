@@ -12,13 +12,14 @@ import pytest
 pytest.importorskip("warp", reason="the warp engine needs warp-lang (pip install warp-lang==1.18.0)")
 
 from helpers import CARBON  # noqa: E402
-from wallbot_mjx.engines import mjx, warp  # noqa: E402
+from wallbot_mjx.engines import mjx, mujoco_c, warp  # noqa: E402
 from wallbot_mjx.engines.fold import RunConfig  # noqa: E402
 from wallbot_mjx.robot.design import Design  # noqa: E402
 
 DESIGNS = [Design.baseline(), CARBON]  # aluminium and carbon fibre with shorter links: far apart
 ANGLES = [90.0, 45.0]
-CFG = RunConfig(duration_s=1.5, hold=True)  # measured over [0.5, 1.5) s, all four cups held
+# measured over [0.5, 1.5) s, all four cups held; a trace row every 25 steps (what calibrate fits)
+CFG = RunConfig(duration_s=1.5, hold=True, trace_every=25)
 # Warp against MJX-JAX on these 2 x 2 runs, measured (largest relative gap): mean power 5e-5,
 # peak torque 5e-3, adhesion margin 1.0e-2. The engines differ in where suction acts (native
 # adhesion on this step's contacts; MJX's wrench on the last step's) and in the solver budget
@@ -36,8 +37,30 @@ def on_cpu():
 
 
 @pytest.fixture(scope="module")
-def both_engines(on_cpu) -> tuple[dict, dict]:
-    return warp.simulate_batch(DESIGNS, ANGLES, CFG)[0], mjx.simulate_batch(DESIGNS, ANGLES, CFG)[0]
+def warp_runs(on_cpu):
+    return warp.simulate_batch(DESIGNS, ANGLES, CFG)
+
+
+@pytest.fixture(scope="module")
+def both_engines(warp_runs) -> tuple[dict, dict]:
+    return warp_runs[0], mjx.simulate_batch(DESIGNS, ANGLES, CFG)[0]
+
+
+def test_trace_rows_match_mujoco_c(warp_runs):
+    """The rows `wallbot calibrate --engine warp` fits, against MuJoCo C's on the same 2 x 2 runs.
+
+    Measured on these runs: the body's position within 5.3e-6 m, the power within 2.4e-3 W of ~30 W
+    (8e-5), time, vacuum and attachment equal. The bounds are ~10x that; the designs' bodies sit
+    1e-3 m and more apart, their powers 14-23 %: another world's rows fail."""
+    got = warp_runs[1]
+    want = mujoco_c.simulate_batch(DESIGNS, ANGLES, CFG)[1]
+    assert {f: np.shape(v) for f, v in got._asdict().items()} == {f: np.shape(v) for f, v in want._asdict().items()}
+    np.testing.assert_allclose(got.time_s, want.time_s, rtol=1e-6)
+    np.testing.assert_allclose(got.body_pos, want.body_pos, atol=5e-5)
+    np.testing.assert_allclose(got.power_w, want.power_w, rtol=1e-3)
+    np.testing.assert_array_equal(got.attached, want.attached)
+    np.testing.assert_allclose(got.vacuum, want.vacuum, atol=1e-6)
+    assert np.abs(got.body_pos[0] - got.body_pos[1]).max() > 1e-3
 
 
 def test_designs_x_inclinations_match_mjx(both_engines):

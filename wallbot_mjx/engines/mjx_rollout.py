@@ -133,21 +133,22 @@ def rollout(mx: mjx.Model, p: Params, inclination_deg, idx: Index, cfg: RunConfi
         (metrics dict of scalars, Trace or None).
     """
     mx = inclined(mx, inclination_deg)
-    state = initial_state(mx, p, idx, cfg)
-
-    def body(s, i):
-        return step(mx, p, idx, cfg, s, i)
-
-    steps = jnp.arange(cfg.n_steps)
-    if cfg.trace_every:
-
-        def frame(s, frame_steps):
-            s, rows = jax.lax.scan(body, s, frame_steps)
-            return s, jax.tree.map(lambda r: r[-1], rows)
-
-        state, rows = jax.lax.scan(frame, state, steps.reshape(-1, cfg.trace_every))
-        trace = Trace(*rows)
-    else:
-        state, _ = jax.lax.scan(lambda s, i: (body(s, i)[0], None), state, steps, unroll=cfg.unroll)
-        trace = None
+    state, trace = scan_steps(lambda s, i: step(mx, p, idx, cfg, s, i), initial_state(mx, p, idx, cfg), cfg)
     return fold.summarize(p, state.acc, *fold.window(p, cfg)), trace
+
+
+def scan_steps(body, state, cfg: RunConfig):
+    """Steps `state` through cfg.n_steps steps of body(state, i) -> (state, trace row) (`step`'s):
+    (the last state, Trace of the last row of every cfg.trace_every steps, or None without it).
+    The MJX and the Warp rollouts run their steps through it."""
+    steps = jnp.arange(cfg.n_steps)
+    if not cfg.trace_every:
+        state, _ = jax.lax.scan(lambda s, i: (body(s, i)[0], None), state, steps, unroll=cfg.unroll)
+        return state, None
+
+    def frame(s, frame_steps):
+        s, rows = jax.lax.scan(body, s, frame_steps)
+        return s, jax.tree.map(lambda r: r[-1], rows)
+
+    state, rows = jax.lax.scan(frame, state, steps.reshape(-1, cfg.trace_every))
+    return state, Trace(*rows)

@@ -185,8 +185,9 @@ def cup_force(t: Template, d: mjx.Data) -> jnp.ndarray:
     return -net @ jnp.asarray(mujoco_c.WALL_FRAME.T, net.dtype)
 
 
-def step(t: Template, mx: mjx.Model, p: Params, cfg: RunConfig, state: State, i) -> State:
-    """One physics step at step index i, observed and folded as the MJX engine's step does."""
+def step(t: Template, mx: mjx.Model, p: Params, cfg: RunConfig, state: State, i) -> tuple[State, tuple]:
+    """One physics step at step index i, observed and folded as the MJX engine's step does: the new
+    state and its trace row (mjx_rollout.step's)."""
     time_s = i * spec.TIMESTEP_S
     d, vacuum, acc, solver = state
     cmd = mjx_rollout.gait_command(p, time_s, cfg, d.xpos[t.idx.torso_body][:2])
@@ -219,7 +220,7 @@ def step(t: Template, mx: mjx.Model, p: Params, cfg: RunConfig, state: State, i)
         body_xy=cmd.body_xy,
         reachable=angles.reachable,
     )
-    acc = fold.accumulate(p, cfg, acc, obs)[0]
+    acc, attached, watts = fold.accumulate(p, cfg, acc, obs)
     niter = mjx_private.solver_iterations(d)
     limited, overflow = mjx_private.overflow(d)
     solver = SolverStats(
@@ -228,54 +229,58 @@ def step(t: Template, mx: mjx.Model, p: Params, cfg: RunConfig, state: State, i)
         solver.limited_steps + limited,
         solver.overflow | overflow,
     )
-    return State(d, obs.vacuum, acc, solver)
+    return State(d, obs.vacuum, acc, solver), (time_s + spec.TIMESTEP_S, obs.torso_pos, watts, obs.vacuum, attached)
 
 
 def rollout_world(t: Template, data: mjx.Data, p: Params, inclination_deg, cfg: RunConfig):
-    """One robot at one inclination: (metrics dict of scalars, SolverStats)."""
+    """One robot at one inclination: (metrics dict of scalars, SolverStats, fold.Trace or None without
+    cfg.trace_every)."""
     mx = world_model(t, p, inclination_deg)
-    state = initial_state(t, mx, data, p, cfg)
-    state, _ = jax.lax.scan(
-        lambda s, i: (step(t, mx, p, cfg, s, i), None), state, jnp.arange(cfg.n_steps), unroll=cfg.unroll
+    state, trace = mjx_rollout.scan_steps(
+        lambda s, i: step(t, mx, p, cfg, s, i), initial_state(t, mx, data, p, cfg), cfg
     )
-    return fold.summarize(p, state.acc, *fold.window(p, cfg)), state.solver
+    return fold.summarize(p, state.acc, *fold.window(p, cfg)), state.solver, trace
 
 
 @functools.cache
 def batched_rollout(cfg: RunConfig, options: Options = Options()):
-    """jit of (data, params with leaves (w,), inclinations (w,)) -> (metrics (w,), SolverStats (w,)):
-    the one vmap, over flat worlds; `data` is make_data's one world, with a pool for w."""
+    """jit of (data, params with leaves (w,), inclinations (w,)) -> (metrics (w,), SolverStats (w,),
+    fold.Trace (w, rows, ...) or None): the one vmap, over flat worlds; `data` is make_data's one
+    world, with a pool for w."""
     one = functools.partial(rollout_world, template(options), cfg=cfg)
     return jax.jit(jax.vmap(one, in_axes=(None, 0, 0)))
 
 
 def run_worlds(designs: list[Design], inclinations_deg, cfg: RunConfig, options: Options = Options()):
     """Every design at every inclination as world w = design * k + inclination (k inclinations):
-    (metrics dict of numpy (n * k,), SolverStats of numpy (n * k,))."""
+    (metrics dict of numpy (n * k,), SolverStats of numpy (n * k,), fold.Trace of numpy (n * k, rows,
+    ...) or None)."""
     angles = np.asarray(inclinations_deg, np.float32).reshape(-1)
     params = Params.from_designs([d for d in designs for _ in angles])
     data = make_data(template(options), len(designs) * len(angles))
-    out, stats = batched_rollout(cfg, options)(data, params, jnp.asarray(np.tile(angles, len(designs))))
-    out, stats = jax.tree.map(np.asarray, (out, stats))
+    out, stats, trace = batched_rollout(cfg, options)(data, params, jnp.asarray(np.tile(angles, len(designs))))
+    out, stats, trace = jax.tree.map(np.asarray, (out, stats, trace))
     if stats.overflow.any():
         raise RuntimeError(
             f"MuJoCo Warp overflow bits {np.unique(stats.overflow[stats.overflow != 0])}: "
             "raise naconmax or njmax (world_sizes), or opt.contact_sensor_maxmatch"
         )
-    return out, stats
+    return out, stats, trace
 
 
 def simulate_batch(
     designs: list[Design], inclinations_deg, cfg: RunConfig = RunConfig(), *, threads: int | None = None, devices=None
 ):
     """The engine interface on MuJoCo Warp: (metrics dict of numpy arrays (n_designs,
-    n_inclinations), None); no trace rows (cfg.trace_every is ignored); threads and devices are
-    the other engines' options and not read (engines.Engine)."""
+    n_inclinations), fold.Trace with leaves (n_designs, n_inclinations, rows, ...), or None without
+    cfg.trace_every); threads and devices are the other engines' options and not read
+    (engines.Engine)."""
     designs = list(designs)
     refuse_obstacles(designs, "warp")
     k = np.asarray(inclinations_deg).size
-    out, _ = run_worlds(designs, inclinations_deg, cfg)
-    return {key: v.reshape(len(designs), k) for key, v in out.items()}, None
+    out, _, trace = run_worlds(designs, inclinations_deg, cfg)
+    mine = lambda v: v.reshape(len(designs), k, *v.shape[1:])  # noqa: E731
+    return {key: mine(v) for key, v in out.items()}, (None if trace is None else jax.tree.map(mine, trace))
 
 
 def bench_run(designs: list[Design], inclination_deg: float, n_steps: int, options: dict | None = None) -> dict:
@@ -295,7 +300,7 @@ def bench_run(designs: list[Design], inclination_deg: float, n_steps: int, optio
     jax.block_until_ready(compiled(data, params, angles))  # Warp's kernel compiles (and graph capture)
     first_run_s = time.perf_counter() - start
     start = time.perf_counter()
-    out, stats = jax.block_until_ready(compiled(data, params, angles))
+    out, stats, _ = jax.block_until_ready(compiled(data, params, angles))
     run_s = time.perf_counter() - start
     memory = compiled.memory_analysis()
     per_world = (
