@@ -37,7 +37,7 @@ DURATION_S = 8.0  # a warm-up gait cycle and one measured cycle of the baseline 
 NOISE = (5e-4, 0.05)
 SAMPLE_HZ = 50.0
 WITHIN = 0.03  # the bar for the held-out prediction
-KEYS = ("climb_speed_m_s", "mean_power_w")
+KEYS = calibrate.PREDICTED  # climb speed and mean power
 
 
 def draw(rng: np.random.Generator, design: Design) -> dict[str, float]:
@@ -78,6 +78,8 @@ def one(design: Design, truth: dict[str, float], measured, evaluate) -> dict:
     nominal = {e.name: e.nominal for e in cal.estimates}
     truth_60, fit_60, nominal_60 = (predict(design, v, evaluate) for v in (truth, fitted, nominal))
     error = lambda got: {k: abs(got[k] / truth_60[k] - 1.0) for k in KEYS}
+    at_60 = [p for p in cal.predictions if p.inclination_deg == HELD_OUT[1] and p.climbs]
+    interval = {k: [v - h, v + h] for p in at_60 for k, v, h in zip(KEYS, p.value, p.half_width)}
     # mm/s: near a stall 3 % is a few um/s
     return {
         "truth": truth,
@@ -94,6 +96,9 @@ def one(design: Design, truth: dict[str, float], measured, evaluate) -> dict:
         "held_out_error": error(fit_60),
         "held_out_error_nominal": error(nominal_60),
         "held_out_speed_error_mm_s": 1e3 * abs(fit_60["climb_speed_m_s"] - truth_60["climb_speed_m_s"]),
+        # calibrate's own prediction of the held-out climb (Calibration.predictions): {} where it has none
+        "held_out_interval_95": interval,
+        "held_out_in_interval": {k: bool(lo <= truth_60[k] <= hi) for k, (lo, hi) in interval.items()},
         "held_out_jitter_sd_mm_s": held_out_jitter(design, truth, evaluate),
         "findings": list(cal.findings),
         "fit_s": round(seconds, 1),
@@ -131,12 +136,24 @@ def summary(draws: list[dict], rejected: int) -> dict:
         "held_out_error_pct": {k: spread(100 * errors[k]) for k in KEYS},
         "held_out_error_pct_nominal": {k: spread(100 * nominal[k]) for k in KEYS},
         "held_out_speed_error_mm_s": spread([d["held_out_speed_error_mm_s"] for d in draws]),
+        "held_out_predicted": sum(bool(d["held_out_interval_95"]) for d in draws),
+        "held_out_in_interval_95": {k: sum(d["held_out_in_interval"].get(k, False) for d in draws) for k in KEYS},
+        "held_out_half_width_pct": {
+            k: spread(
+                [
+                    100 * (hi - lo) / (hi + lo)
+                    for lo, hi in (d["held_out_interval_95"][k] for d in draws if d["held_out_interval_95"])
+                ]
+            )
+            for k in KEYS
+        },
         "held_out_misses": [
             {
                 "truth_speed_mm_s": round(1e3 * d["held_out_truth"]["climb_speed_m_s"], 3),
                 "error_pct": {k: round(100 * v, 2) for k, v in d["held_out_error"].items()},
                 "speed_error_mm_s": round(d["held_out_speed_error_mm_s"], 3),
                 "jitter_sd_mm_s": round(d["held_out_jitter_sd_mm_s"], 3),
+                "interval_95_mm_s": [round(1e3 * v, 3) for v in d["held_out_interval_95"].get("climb_speed_m_s", [])],
             }
             for d, ok in zip(draws, within)
             if not ok
@@ -157,11 +174,6 @@ def main() -> None:
         action="store_true",
         help="continue the run in --out: its draws, rejected draws and the generator's state",
     )
-    parser.add_argument(
-        "--add-held-out-jitter",
-        action="store_true",
-        help="add held_out_jitter_sd_mm_s to the draws in --out that lack it (a run made before it was measured)",
-    )
     args = parser.parse_args()
     evaluate = engines.choose(args.engine)
     design = Design.baseline()
@@ -177,18 +189,12 @@ def main() -> None:
         "seed": args.seed,
         "engine": args.engine,
     }
-    if args.resume or args.add_held_out_jitter:
+    if args.resume:
         done = json.loads(args.out.read_text())
         if json.loads(json.dumps(setup)) != done["setup"]:
             raise SystemExit(f"{args.out}: another setup ({done['setup']}); run without --resume")
         draws, rejected = done["draws"], done["summary"]["rejected_draws"]
         rng.bit_generator.state = done["rng_state"]
-    if args.add_held_out_jitter:
-        for d in draws:
-            d.setdefault("held_out_jitter_sd_mm_s", held_out_jitter(design, d["truth"], evaluate))
-        save(args.out, setup, draws, rejected, rng)
-        print(json.dumps(summary(draws, rejected), indent=1))
-        return
     while len(draws) < args.draws:
         truth = draw(rng, design)
         measured, metrics = calibrate.synthesize(
@@ -202,7 +208,8 @@ def main() -> None:
         d = draws[-1]
         print(
             f"draw {len(draws)}: truth {truth} fitted {d['fitted']} covered {d['covered']} identified "
-            f"{d['identified']} held-out error {d['held_out_error']} ({d['fit_s']} s)",
+            f"{d['identified']} held-out error {d['held_out_error']} in its interval {d['held_out_in_interval']} "
+            f"({d['fit_s']} s)",
             flush=True,
         )
         save(args.out, setup, draws, rejected, rng)

@@ -16,6 +16,7 @@ import tomllib
 from mujoco import sysid
 
 from wallbot_mjx import cli, engines
+from wallbot_mjx.export import calibration
 from wallbot_mjx.robot import components, spec
 from wallbot_mjx.robot.design import Design, Params
 from wallbot_mjx.study import calibrate, calibration_options, tables
@@ -175,6 +176,9 @@ def test_calibrate_recovers_a_hidden_stiffness_within_its_interval(tmp_path):
     assert written["calibration"]["reproduces"]
     assert written["overlay"]["servos"]["mg996r"]["full_torque_error_deg"] == fit["value"]
     assert "Findings" in (out / "report.html").read_text()
+    # a climb at each angle not measured (a 4 s run measures no gait cycle: values nan, no interval)
+    predicted = [p["inclination_deg"] for p in written["predicted"]]
+    assert predicted == [a for a in calibrate.CANDIDATE_INCLINATIONS_DEG if a != 45.0]
 
 
 @needs_toolbox
@@ -295,10 +299,44 @@ def test_the_covariance_is_the_least_squares_one_and_names_what_the_runs_cannot_
         calibrate.Estimate(n, "", 0.0, 0.0, np.inf, lo, hi, not o)
         for n, lo, hi, o in zip(("full_torque_error_deg", "friction"), (3.0, 0.45), (12.0, 0.85), open_)
     )
-    findings = calibrate._findings(estimates, correlation, (calibrate.RunFit("wall", 1.0, 1.0, ()),), (), True)
+    findings = calibrate._findings(estimates, correlation, (calibrate.RunFit("wall", 1.0, 1.0, ()),), (), (), True)
     assert any("cannot separate full_torque_error_deg from friction" in f for f in findings)
     assert open_.any() and all(
         any(f"{e.name} is not pinned down" in f and calibrate.KNOBS[e.name].measure in f for f in findings)
         for e, o in zip(estimates, open_)
         if o
     )
+
+
+def test_a_prediction_carries_the_covariance_through_the_gentler_slope_and_adds_the_jitter():
+    """predict() on climbs whose metrics are linear in two estimates (no simulation): the 95 %
+    half-width is the closed form 1.96 sqrt(g' C g + jitter variance); a slope that is steeper back
+    than ahead (a cliff on that side) takes the gentler one; a climb where a step makes the robot
+    fall has no interval, and the TOML writes a NaN as nan, not as a number."""
+    x, ahead, back = np.array([6.0, 0.6]), np.array([0.9, 0.04]), np.array([-0.9, -0.04])
+    cov = np.array([[0.04, -0.001], [-0.001, 1e-4]])
+    slope = {"climb_speed_m_s": np.array([-4e-4, 2e-3]), "mean_power_w": np.array([0.5, -3.0])}
+    jitter = np.array([-1.0, 1.0, -1.0, 1.0])  # replicas about the fit, variance 4/3 (ddof 1) of the scale
+    scale = {"climb_speed_m_s": 1e-5, "mean_power_w": 0.01}
+    columns = np.vstack([x, x + np.diag(ahead), x + np.diag(back), np.tile(x, (4, 1))])
+    metrics = {}
+    for m, g in slope.items():
+        value = 1.0 + (columns - x) @ g
+        value[3] += 10 * g[0] * back[0]  # run 1 steeper back along estimate 0: the gentler (ahead) slope is kept
+        value[5:] += scale[m] * jitter
+        metrics[m] = np.stack([value, value], 1)  # (C, R): two climbs
+    fell = np.zeros((len(columns), 2))
+    fell[2, 1] = 1.0  # the second climb falls a step ahead of estimate 1
+    metrics |= {"fell": fell, "peeled": np.zeros_like(fell)}
+    extra = calibrate.Extra(
+        tuple(calibrate.Run(f"extra_{a}", a, 0.0, np.zeros(1), np.zeros(1), np.zeros(1)) for a in (60.0, 135.0)),
+        ahead,
+        back,
+        calibrate.Outcome(None, None, None, metrics),
+    )
+    first, second = calibrate.predict(extra, cov)
+    for k, (m, g) in enumerate(slope.items()):
+        expected = 1.96 * np.sqrt(g @ cov @ g + np.var(scale[m] * jitter, ddof=1))
+        assert first.value[k] == pytest.approx(1.0) and first.half_width[k] == pytest.approx(expected, rel=1e-9)
+    assert first.climbs and not second.climbs and np.isinf(second.half_width).all()
+    assert calibration._number(float("nan")) == "nan"

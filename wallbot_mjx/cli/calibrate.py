@@ -57,7 +57,7 @@ def add_arguments(parser) -> None:
         help="folder for calibration.toml and report.html (default: results/calibration-<MEASURED_DIR's name>/)",
     )
     add_engine_argument(parser)
-    parser.set_defaults(engine="mujoco_c")  # traces come from MuJoCo C and MJX-JAX (not yet from Warp)
+    parser.set_defaults(engine="mujoco_c")  # the fastest on a CPU; every engine returns the traces a fit compares
 
 
 def main(args) -> int:
@@ -98,6 +98,16 @@ def main(args) -> int:
         )
     )
     print(text_table(["run", "travel_rms", "current_rms"], [[r.name, r.travel_rms, r.current_rms] for r in cal.runs]))
+    if cal.predictions:
+        print(
+            text_table(
+                ["predicted at deg", *(f"{m} (95 % +-)" for m in offered.PREDICTED)],
+                [
+                    [p.inclination_deg, *(f"{v:.4g} +- {h:.2g}" for v, h in zip(p.value, p.half_width))]
+                    for p in cal.predictions
+                ],
+            )
+        )
     print("\n".join(f"- {f}" for f in cal.findings + ((front.sentence(),) if front else ())))
     print(f"wrote {path} and {out / calibration.REPORT_HTML}")
     return 0 if cal.reproduces else 1

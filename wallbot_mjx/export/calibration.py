@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from wallbot_mjx.study import files
+from wallbot_mjx.study.calibration_options import PREDICTED
 
 if TYPE_CHECKING:  # for annotations: a calibration is read by field, never built here
     from wallbot_mjx.study.calibrate import Calibration, FrontShift
@@ -38,6 +39,8 @@ def write(out_dir, cal: Calibration, measured_dir, engine: str, front: FrontShif
 
 
 def _number(value: float) -> str:
+    if np.isnan(value):
+        return "nan"
     return repr(float(value)) if np.isfinite(value) else ("inf" if value > 0 else "-inf")
 
 
@@ -45,8 +48,8 @@ def calibration_toml(cal: Calibration, measured_dir, engine: str, front: FrontSh
     """Returns the calibration as TOML text.
 
     The tables: [calibration] (verdict and findings), [runs.NAME] (residuals), [fit.NAME] (each
-    estimate), [overlay] (what `--calibration` applies), [front] and [design] (so the file is also
-    a --design file).
+    estimate), [[predicted]] (the climbs at the angles not measured), [overlay] (what `--calibration`
+    applies), [front] and [design] (so the file is also a --design file).
 
     Args:
         cal: the calibration's result.
@@ -85,6 +88,17 @@ def calibration_toml(cal: Calibration, measured_dir, engine: str, front: FrontSh
             f"identified = {str(e.identified).lower()}",
             "",
         ]
+    for pr in cal.predictions:
+        lines += [
+            "[[predicted]]  # the fitted model at an angle not measured, 95 % intervals (docs/calibration.md)",
+            f"inclination_deg = {_number(pr.inclination_deg)}",
+            f"climbs = {str(pr.climbs).lower()}" + ("" if pr.climbs else "  # it falls or peels there: no interval"),
+        ]
+        for metric, value, half in zip(PREDICTED, pr.value, pr.half_width):
+            lines.append(f"{metric} = {_number(value)}")
+            if np.isfinite(half):
+                lines.append(f"{metric}_interval_95 = [{_number(value - half)}, {_number(value + half)}]")
+        lines.append("")
     for table, entries in cal.overlay.items():
         for name, values in entries.items():
             lines += [f"[overlay.{table}.{q(name)}]"] + [f"{k} = {_number(v)}" for k, v in values.items()] + [""]

@@ -38,7 +38,7 @@ from wallbot_mjx.engines.open_loop import open_loop
 from wallbot_mjx.robot import components, ik, spec
 from wallbot_mjx.robot.design import FIELD_TYPES, Design, Params
 from wallbot_mjx.study import files, pareto, sweep, tables
-from wallbot_mjx.study.calibration_options import BIN_S, JITTER_REPLICAS, MAX_ITERS, RESTARTS, RUNS_TOML
+from wallbot_mjx.study.calibration_options import BIN_S, JITTER_REPLICAS, MAX_ITERS, PREDICTED, RESTARTS, RUNS_TOML
 
 COLUMNS = ("time_s", "travel_m", "current_a")  # a run's CSV
 CUPS = ("front_right", "front_left", "rear_left", "rear_right")  # the model's legs 0-3
@@ -51,7 +51,8 @@ REPRODUCE_RMS = 2.5  # a run whose travel or current residual RMS exceeds this m
 # is not reproduced: a fit that explains a run has ~1 (0.4-1.8 in benchmarks/calibration.py's draws)
 SCAN = 16  # where the first fit leaves a run unexplained: points tried for its restarts
 CORRELATED = 0.9  # |correlation| of two estimates above which the data cannot separate them
-CANDIDATE_INCLINATIONS_DEG = (0.0, 30.0, 45.0, 60.0, 90.0, 135.0, 180.0)  # extra runs tried for a suggestion
+# the extra climbs, at those of these angles not measured: predicted, and tried for a suggestion
+CANDIDATE_INCLINATIONS_DEG = (0.0, 30.0, 45.0, 60.0, 90.0, 135.0, 180.0)
 
 
 def require_toolbox() -> None:
@@ -352,7 +353,9 @@ def simulate(design: Design, names: list[str], columns: np.ndarray, runs, durati
     with candidates(design, names, columns) as chosen:
         metrics, trace = evaluate([d.replace(heading_deg=h) for d in chosen for h in headings], angles, cfg)
     if trace is None:
-        raise ValueError("the engine returns no trace rows (cfg.trace_every); calibrate with --engine mujoco_c or mjx")
+        raise ValueError(
+            "the engine returns no trace rows (cfg.trace_every); calibrate with --engine mujoco_c, mjx or warp"
+        )
     cells = [(headings.index(r.heading_deg), angles.index(r.inclination_deg)) for r in runs]
     pick = lambda a: np.stack([np.stack([a[c * len(headings) + h, k] for h, k in cells]) for c in range(len(columns))])
     pos = pick(np.asarray(trace.body_pos, float))
@@ -710,6 +713,19 @@ class Suggestion(NamedTuple):
     half_widths: tuple[float, ...]  # 95 %, of every estimate
 
 
+class Prediction(NamedTuple):
+    """The fitted model's climb at an angle not measured (predict): each PREDICTED metric and its 95 % interval.
+
+    inf half-widths where the robot falls or peels there (at the fit, a step off it or in a jitter
+    run): no climb to predict; NaN values and half-widths where the runs are too short to measure
+    one (fold.RunConfig)."""
+
+    inclination_deg: float
+    value: tuple[float, ...]  # of each PREDICTED metric
+    half_width: tuple[float, ...]  # 95 %
+    climbs: bool
+
+
 class Calibration(NamedTuple):
     """A calibration's result (the sysid objects kept for the report)."""
 
@@ -718,6 +734,8 @@ class Calibration(NamedTuple):
     correlation: np.ndarray  # (p, p)
     runs: tuple[RunFit, ...]
     suggestions: tuple[Suggestion, ...]
+    # at the CANDIDATE_INCLINATIONS_DEG not measured; () where the fit does not reproduce the runs
+    predictions: tuple[Prediction, ...]
     reproduces: bool
     findings: tuple[str, ...]
     toolbox: dict  # sequences, initial and fitted ParameterDicts, opt_result, covariance, predictions
@@ -804,20 +822,12 @@ def calibrate(
         for k, r in enumerate(measured.runs)
     )
     reproduces = all(r.worst <= REPRODUCE_RMS for r in runs)
-    suggestions = ()
-    if reproduces and (_pairs(estimates, correlation) or not all(e.identified for e in estimates)):
-        suggestions = suggest(
-            design,
-            measured,
-            estimates,
-            (jac, steps),
-            res_star,
-            residual,
-            evaluate,
-            duration,
-            options.bin_s,
-            options.replicas,
-        )
+    suggestions, predictions = (), ()
+    if reproduces:
+        extra = extra_climbs(design, measured, estimates, evaluate, duration, options.replicas)
+        predictions = predict(extra, covariance)
+        if _pairs(estimates, correlation) or not all(e.identified for e in estimates):
+            suggestions = suggest(extra, measured, estimates, (jac, steps), res_star, residual, duration, options.bin_s)
     toolbox = dict(
         sequences=seqs,
         initial=initial,
@@ -829,8 +839,8 @@ def calibrate(
         measured=[r[0] for r in records],
         engine_calls=rollouts.engine_calls,
     )
-    findings = _findings(estimates, correlation, runs, suggestions, reproduces)
-    return Calibration(design, estimates, correlation, runs, suggestions, reproduces, findings, toolbox)
+    findings = _findings(estimates, correlation, runs, suggestions, predictions, reproduces)
+    return Calibration(design, estimates, correlation, runs, suggestions, predictions, reproduces, findings, toolbox)
 
 
 def _optimize(initial, *, residual_fn, rollouts: Rollouts, options: FitOptions):
@@ -1013,56 +1023,104 @@ def _event_mismatches(run: Run, metrics: dict, k: int, measured: Measured) -> tu
     return tuple(out)
 
 
-def suggest(
-    design: Design,
-    measured: Measured,
-    estimates,
-    jac: tuple[np.ndarray, np.ndarray],
-    res_star,
-    residual: Residual,
-    evaluate,
-    duration_s: float,
-    bin_s: float,
-    replicas: int = JITTER_REPLICAS,
-) -> tuple[Suggestion, ...]:
-    """Suggests extra climbs: what each would leave of the correlations and intervals (one engine call).
+class Extra(NamedTuple):
+    """The climbs at the CANDIDATE_INCLINATIONS_DEG not measured (up-slope), in one engine call
+    (extra_climbs): columns 0 the fit, 1..p a finite-difference step of each estimate ahead
+    (fd_steps), p+1..2p back (back_steps), the rest jitter runs (jitter_columns)."""
 
-    Each extra climb (up-slope, at a CANDIDATE_INCLINATIONS_DEG not measured, where the robot stays
-    on the wall) is simulated at the fitted values, a finite-difference step each way and `replicas`
-    jitter runs, with the measured runs' sample rate and noise: its rows, the gentler difference of
-    each estimate as the intervals take them (gentler), whitened by its own jitter, join the fit's.
+    runs: tuple[Run, ...]  # sampled as the measured runs are
+    ahead: np.ndarray  # (p,)
+    back: np.ndarray  # (p,)
+    out: Outcome
 
-    Args:
-        design: the design.
-        measured: the measured runs.
-        estimates: the fit.
-        jac: the fit's whitened Jacobian (n, p) and its steps (p,) (gentler).
-        res_star: the fit's whitened residuals per run.
-        residual: the fit's Residual (its jitter).
-        evaluate: the engine.
-        duration_s: the runs' length.
-        bin_s: the bins' length.
-        replicas: the jitter runs at each angle.
-    """
+
+def extra_climbs(
+    design: Design, measured: Measured, estimates, evaluate, duration_s: float, replicas: int = JITTER_REPLICAS
+) -> Extra:
+    """Simulates the Extra climbs of `design` at the fitted `estimates`, `replicas` jitter runs each."""
     angles = [a for a in CANDIDATE_INCLINATIONS_DEG if a not in {r.inclination_deg for r in measured.runs}]
     x = np.array([e.value for e in estimates])
     low, high = np.array([e.low for e in estimates]), np.array([e.high for e in estimates])
     ahead, back = fd_steps(x, low, high), back_steps(x, low, high)
     rate = min(len(r.time_s) / float(r.time_s[-1] - r.time_s[0]) for r in measured.runs)
     t = np.arange(0.0, duration_s, 1.0 / rate)
-    extra = tuple(Run(f"extra_{a:g}", a, 0.0, t, t, t) for a in angles)
-    p = len(x)
+    runs = tuple(Run(f"extra_{a:g}", a, 0.0, t, t, t) for a in angles)
     columns = np.vstack([x, x + np.diag(ahead), x + np.diag(back), jitter_columns(x, low, high, replicas)])
-    out = simulate(design, [e.name for e in estimates], columns, extra, duration_s, evaluate)
+    return Extra(runs, ahead, back, simulate(design, [e.name for e in estimates], columns, runs, duration_s, evaluate))
+
+
+def _off_the_wall(extra: Extra) -> np.ndarray:
+    """(R,) whether the robot falls or peels in each extra climb: at the fit, a step off it or in a jitter run."""
+    metrics = extra.out.metrics
+    return (np.asarray(metrics["fell"], bool) | np.asarray(metrics["peeled"], bool)).any(axis=0)
+
+
+def predict(extra: Extra, covariance: np.ndarray) -> tuple[Prediction, ...]:
+    """What the fitted model predicts for each extra climb, with 95 % intervals.
+
+    Each PREDICTED metric's half-width is 1.96 sd of the estimates' covariance carried through
+    its gentler finite difference (the smaller of ahead and back, as `gentler` takes the fit's),
+    with the model's own jitter there (its jitter runs' variance) added. Linear: where a metric
+    bends within the estimates' intervals (a climb near a stall) it is a first-order answer
+    (benchmarks/calibration.py measures how often it holds the truth).
+
+    Args:
+        extra: extra_climbs at the fit.
+        covariance: the estimates' (p, p) covariance (intervals).
+    """
+    p, off = len(extra.ahead), _off_the_wall(extra)
+    out = []
+    for k, run in enumerate(extra.runs):
+        values, halves = [], []
+        for metric in PREDICTED:
+            m = np.asarray(extra.out.metrics[metric], float)[:, k]
+            ahead, back = (m[1 : p + 1] - m[0]) / extra.ahead, (m[p + 1 : 2 * p + 1] - m[0]) / extra.back
+            slope = np.where(np.abs(back) < np.abs(ahead), back, ahead)
+            variance = slope @ covariance @ slope + np.var(m[2 * p + 1 :], ddof=1)
+            values.append(float(m[0]))
+            halves.append(math.inf if off[k] else float(1.96 * np.sqrt(variance)))
+        out.append(Prediction(run.inclination_deg, tuple(values), tuple(halves), not bool(off[k])))
+    return tuple(out)
+
+
+def suggest(
+    extra: Extra,
+    measured: Measured,
+    estimates,
+    jac: tuple[np.ndarray, np.ndarray],
+    res_star,
+    residual: Residual,
+    duration_s: float,
+    bin_s: float,
+) -> tuple[Suggestion, ...]:
+    """Suggests extra climbs: what each would leave of the correlations and intervals.
+
+    Each extra climb where the robot stays on the wall, sampled with the measured runs' rate and
+    noise: its rows, the gentler difference of each estimate as the intervals take them (gentler),
+    whitened by its own jitter, join the fit's.
+
+    Args:
+        extra: extra_climbs at the fit.
+        measured: the measured runs.
+        estimates: the fit.
+        jac: the fit's whitened Jacobian (n, p) and its steps (p,) (gentler).
+        res_star: the fit's whitened residuals per run.
+        residual: the fit's Residual (its jitter).
+        duration_s: the runs' length.
+        bin_s: the bins' length.
+    """
+    x = np.array([e.value for e in estimates])
+    low, high = np.array([e.low for e in estimates]), np.array([e.high for e in estimates])
+    ahead, back, out, p = extra.ahead, extra.back, extra.out, len(x)
     s2 = _variance(res_star, p)
     fit = information(jac[0], jac[1], residual.whitened_jitter)
-    climbs = ~(np.asarray(out.metrics["fell"], bool) | np.asarray(out.metrics["peeled"], bool)).any(axis=0)
+    off = _off_the_wall(extra)
     suggestions = []
-    for k, run in enumerate(extra):
-        if not climbs[k]:  # the robot falls or peels there at the fit or a step off it: no run to measure
+    for k, run in enumerate(extra.runs):
+        if off[k]:  # the robot falls or peels there: no run to measure
             continue
         b = run_bins(run, measured, duration_s, bin_s)
-        chol, whitened = whitening(b, run_jitter(out, k, b, range(2 * p + 1, len(columns))))
+        chol, whitened = whitening(b, run_jitter(out, k, b, range(2 * p + 1, len(out.travel_m))))
         feats = np.stack(
             [
                 b.features(bin_means(b.edges, out.time_s, np.stack([out.travel_m[c, k], out.current_a[c, k]], 1))[0])
@@ -1075,12 +1133,12 @@ def suggest(
         step = np.where(pick, back, ahead)
         cov = posterior(fit + information(np.where(pick, backward, forward), step, [whitened]), s2, low, high)
         keep = pinned(cov, low, high)
-        off = np.abs(_correlation(cov) - np.eye(len(x)))[np.ix_(keep, keep)]
+        off_diagonal = np.abs(_correlation(cov) - np.eye(len(x)))[np.ix_(keep, keep)]
         suggestions.append(
             Suggestion(
                 run.inclination_deg,
                 tuple(e.name for e, k in zip(estimates, keep) if k),
-                float(off.max()) if off.size else 0.0,
+                float(off_diagonal.max()) if off_diagonal.size else 0.0,
                 tuple(float(w) for w in 1.96 * np.sqrt(np.diag(cov))),
             )
         )
@@ -1088,7 +1146,7 @@ def suggest(
     return tuple(sorted(suggestions, key=lambda s: (-len(s.pinned), s.max_correlation)))
 
 
-def _findings(estimates, correlation, runs, suggestions, reproduces: bool) -> tuple[str, ...]:
+def _findings(estimates, correlation, runs, suggestions, predictions, reproduces: bool) -> tuple[str, ...]:
     """The verdict and what the fit can and cannot tell, one sentence each, most important first."""
     worst = max(runs, key=lambda r: r.worst)
     out = (
@@ -1150,7 +1208,22 @@ def _findings(estimates, correlation, runs, suggestions, reproduces: bool) -> tu
                 + ", ".join(f"{a:g}" for a in CANDIDATE_INCLINATIONS_DEG)
                 + " deg) would pin down more: the bench tests above would"
             )
+    if predictions:
+        out.append(
+            "at the angles not measured the fitted model climbs (95 %, linear in the estimates, the model's jitter "
+            "included): " + "; ".join(map(_predicted, predictions))
+        )
     return tuple(out)
+
+
+def _predicted(p: Prediction) -> str:
+    if not p.climbs:
+        return f"{p.inclination_deg:g} deg: falls or peels"
+    if not np.isfinite(p.half_width).all():
+        return f"{p.inclination_deg:g} deg: not measured (the runs are too short for a measured gait cycle)"
+    (speed, power), (speed_half, power_half) = p.value, p.half_width  # PREDICTED's order
+    speed_mm_s = f"{1e3 * speed:.2f} +- {1e3 * speed_half:.2f} mm/s"
+    return f"{p.inclination_deg:g} deg: {speed_mm_s}, {power:.1f} +- {power_half:.1f} W"
 
 
 # --- what the calibration moves ----------------------------------------------------------------

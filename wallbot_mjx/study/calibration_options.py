@@ -8,3 +8,4 @@ BIN_S = 0.25  # the runs are compared as means over bins this long (the model's 
 MAX_ITERS = 15  # Levenberg-Marquardt iterations at most
 JITTER_REPLICAS = 8  # runs that measure the model's own jitter, at the start and at the fit
 RESTARTS = 2  # fits started again where the first leaves a run unexplained
+PREDICTED = ("climb_speed_m_s", "mean_power_w")  # what the fit predicts at the angles not measured, with 95 % intervals
