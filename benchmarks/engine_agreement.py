@@ -1,7 +1,8 @@
 """The engine-agreement panel: the same designs on every engine, nobody's choice of designs.
 
 A Sobol draw (fixed seed) of `--designs` designs over sweeps/full.toml's whole design space,
-each at 0, 45 and 90 deg for 12 s, on each engine named (`--engines mujoco_c mjx [warp]`).
+each at 0, 45 and 90 deg for 12 s, on each engine named (`--engines mujoco_c mjx [warp]`);
+with `--perturb 1e-6`, each engine also against itself with every design's a1_m moved that much.
 Printed and written as JSON (every metric of every run, so each figure can be recomputed):
 how many runs change their verdict (fell, peeled, feasible under the file's constraints)
 between engines, and over the runs that stay on the wall on both, the largest and the 95th
@@ -70,16 +71,27 @@ def main() -> None:
     parser.add_argument("--engines", nargs="+", default=["mujoco_c", "mjx"], choices=tuple(engines.ENGINES))
     parser.add_argument("--designs", type=int, default=32)
     parser.add_argument("--seed", type=int, default=7)
+    parser.add_argument(
+        "--perturb",
+        type=float,
+        default=0.0,
+        help="also run each engine with every design's a1_m times (1 + PERTURB): each engine against "
+        "itself, how far a change that small moves its metrics (the panel's floor)",
+    )
     parser.add_argument("--out", type=Path)
     args = parser.parse_args()
     designs, config = panel(args.designs, args.seed)
     cfg = RunConfig(duration_s=config.duration_s)
-    runs, seconds = {}, {}
+    runs, seconds, floors = {}, {}, {}
     for name in args.engines:
         start = time.perf_counter()
         runs[name] = {k: np.asarray(v) for k, v in engines.get(name)(designs, ANGLES, cfg)[0].items()}
         seconds[name] = time.perf_counter() - start
         print(f"{name}: {len(designs)} designs x {len(ANGLES)} angles in {seconds[name]:.1f} s", flush=True)
+        if args.perturb:
+            moved = [d.replace(a1_m=d.a1_m * (1.0 + args.perturb)) for d in designs]
+            out = {k: np.asarray(v) for k, v in engines.get(name)(moved, ANGLES, cfg)[0].items()}
+            floors[f"{name} vs {name} with a1_m x (1 + {args.perturb:g})"] = compare(runs[name], out, config)
     result = {
         "designs": [d.to_dict() for d in designs],
         "angles": ANGLES,
@@ -88,7 +100,8 @@ def main() -> None:
         "metrics": {name: {k: v.tolist() for k, v in out.items()} for name, out in runs.items()},
         "comparisons": {
             f"{a} vs {b}": compare(runs[a], runs[b], config) for a, b in itertools.combinations(args.engines, 2)
-        },
+        }
+        | floors,
     }
     for pair, row in result["comparisons"].items():
         print(pair, json.dumps(row))
