@@ -3,6 +3,8 @@ model's estimates to a prototype's measured climbs (docs/calibration.md)."""
 
 from __future__ import annotations
 
+import functools
+import math
 from pathlib import Path
 
 from wallbot_mjx.cli import add_engine_argument
@@ -99,13 +101,16 @@ def main(args) -> int:
     )
     print(text_table(["run", "travel_rms", "current_rms"], [[r.name, r.travel_rms, r.current_rms] for r in cal.runs]))
     if cal.predictions:
+
+        def cell(p, value, half):
+            if not p.climbs:
+                return "falls or peels"
+            return f"{value:.4g} +- {half:.2g}" if math.isfinite(half) else "not measured (runs too short)"
+
         print(
             text_table(
                 ["predicted at deg", *(f"{m} (95 % +-)" for m in offered.PREDICTED)],
-                [
-                    [p.inclination_deg, *(f"{v:.4g} +- {h:.2g}" for v, h in zip(p.value, p.half_width))]
-                    for p in cal.predictions
-                ],
+                [[p.inclination_deg, *map(functools.partial(cell, p), p.value, p.half_width)] for p in cal.predictions],
             )
         )
     print("\n".join(f"- {f}" for f in cal.findings + ((front.sentence(),) if front else ())))

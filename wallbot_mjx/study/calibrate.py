@@ -1222,8 +1222,8 @@ def _predicted(p: Prediction) -> str:
     if not np.isfinite(p.half_width).all():
         return f"{p.inclination_deg:g} deg: not measured (the runs are too short for a measured gait cycle)"
     (speed, power), (speed_half, power_half) = p.value, p.half_width  # PREDICTED's order
-    speed_mm_s = f"{1e3 * speed:.2f} +- {1e3 * speed_half:.2f} mm/s"
-    return f"{p.inclination_deg:g} deg: {speed_mm_s}, {power:.1f} +- {power_half:.1f} W"
+    speed_mm_s = f"{1e3 * speed:.3g} +- {1e3 * speed_half:.2g} mm/s"
+    return f"{p.inclination_deg:g} deg: {speed_mm_s}, {power:.3g} +- {power_half:.2g} W"
 
 
 # --- what the calibration moves ----------------------------------------------------------------
