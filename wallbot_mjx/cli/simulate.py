@@ -95,9 +95,6 @@ def main(args) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "metrics.json").write_text(json.dumps(rows, indent=2) + "\n")
     print_table(rows, design)
-    if trace is None:
-        print(f"wrote {args.out / 'metrics.json'} (the {engine} engine records no trace: no plots)")
-        return 0
     from wallbot_mjx.study.plots import write_traces
 
     write_traces({k: v[0] for k, v in trace._asdict().items()}, rows, design, args.out, args.hold)
