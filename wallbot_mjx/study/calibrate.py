@@ -352,10 +352,6 @@ def simulate(design: Design, names: list[str], columns: np.ndarray, runs, durati
     cfg = RunConfig(duration_s=duration_s, trace_every=1)
     with candidates(design, names, columns) as chosen:
         metrics, trace = evaluate([d.replace(heading_deg=h) for d in chosen for h in headings], angles, cfg)
-    if trace is None:
-        raise ValueError(
-            "the engine returns no trace rows (cfg.trace_every); calibrate with --engine mujoco_c, mjx or warp"
-        )
     cells = [(headings.index(r.heading_deg), angles.index(r.inclination_deg)) for r in runs]
     pick = lambda a: np.stack([np.stack([a[c * len(headings) + h, k] for h, k in cells]) for c in range(len(columns))])
     pos = pick(np.asarray(trace.body_pos, float))
