@@ -277,6 +277,11 @@ def accumulate(p: Params, cfg: RunConfig, acc: Accumulator, obs: Observation):
     return acc, attached, watts.total
 
 
+def trace_row(obs: Observation, attached, watts) -> Trace:
+    """The Trace row of a step (leaves of obs with any leading axes), from accumulate's (attached, watts)."""
+    return Trace(obs.t + TIMESTEP_S, obs.torso_pos, watts, obs.vacuum, attached)
+
+
 def fold_steps(p: Params, cfg: RunConfig, faces, steps: Observation):
     """Summarizes one recorded run, its steps through accumulate as the MJX rollout folds its steps.
 
@@ -296,9 +301,7 @@ def fold_steps(p: Params, cfg: RunConfig, faces, steps: Observation):
     # the trace's steps only, outside the scan: its compile stays the metrics' alone
     rows = jax.tree.map(lambda x: x[cfg.trace_every - 1 :: cfg.trace_every], steps)
     attached, watts = jax.vmap(lambda obs: attached_and_power(p, obs))(rows)
-    return summarize(p, acc, *window(p, cfg)), Trace(
-        rows.t + TIMESTEP_S, rows.torso_pos, watts.total, rows.vacuum, attached
-    )
+    return summarize(p, acc, *window(p, cfg)), trace_row(rows, attached, watts.total)
 
 
 # The keys of metrics.json / results.csv, in order, with what they mean.

@@ -61,7 +61,7 @@ def initial_state(mx: mjx.Model, p: Params, idx: Index, cfg: RunConfig) -> State
     return State(data, jnp.ones(ik.N_LEGS), acc)
 
 
-def step(mx: mjx.Model, p: Params, idx: Index, cfg: RunConfig, state: State, i) -> tuple[State, tuple]:
+def step(mx: mjx.Model, p: Params, idx: Index, cfg: RunConfig, state: State, i) -> tuple[State, Trace]:
     """Advances one physics step at step index i; returns the new state and a trace row.
 
     Args:
@@ -110,8 +110,7 @@ def step(mx: mjx.Model, p: Params, idx: Index, cfg: RunConfig, state: State, i) 
         reachable=angles.reachable,
     )
     acc, attached, watts = fold.accumulate(p, cfg, acc, obs)
-    row = (t + TIMESTEP_S, obs.torso_pos, watts, obs.vacuum, attached)
-    return State(d, obs.vacuum, acc), row
+    return State(d, obs.vacuum, acc), fold.trace_row(obs, attached, watts)
 
 
 def inclined(mx: mjx.Model, inclination_deg) -> mjx.Model:
@@ -150,5 +149,4 @@ def scan_steps(body, state, cfg: RunConfig):
         s, rows = jax.lax.scan(body, s, frame_steps)
         return s, jax.tree.map(lambda r: r[-1], rows)
 
-    state, rows = jax.lax.scan(frame, state, steps.reshape(-1, cfg.trace_every))
-    return state, Trace(*rows)
+    return jax.lax.scan(frame, state, steps.reshape(-1, cfg.trace_every))

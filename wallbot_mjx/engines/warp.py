@@ -185,7 +185,7 @@ def cup_force(t: Template, d: mjx.Data) -> jnp.ndarray:
     return -net @ jnp.asarray(mujoco_c.WALL_FRAME.T, net.dtype)
 
 
-def step(t: Template, mx: mjx.Model, p: Params, cfg: RunConfig, state: State, i) -> tuple[State, tuple]:
+def step(t: Template, mx: mjx.Model, p: Params, cfg: RunConfig, state: State, i) -> tuple[State, fold.Trace]:
     """One physics step at step index i, observed and folded as the MJX engine's step does: the new
     state and its trace row (mjx_rollout.step's)."""
     time_s = i * spec.TIMESTEP_S
@@ -229,7 +229,7 @@ def step(t: Template, mx: mjx.Model, p: Params, cfg: RunConfig, state: State, i)
         solver.limited_steps + limited,
         solver.overflow | overflow,
     )
-    return State(d, obs.vacuum, acc, solver), (time_s + spec.TIMESTEP_S, obs.torso_pos, watts, obs.vacuum, attached)
+    return State(d, obs.vacuum, acc, solver), fold.trace_row(obs, attached, watts)
 
 
 def rollout_world(t: Template, data: mjx.Data, p: Params, inclination_deg, cfg: RunConfig):
