@@ -33,7 +33,7 @@ from wallbot_mjx.study import calibrate
 ESTIMATES = ("full_torque_error_deg", "friction", "lip_gap_um")
 FITTED = (("wall45", 45.0, 0.0), ("wall90", 90.0, 0.0))
 HELD_OUT = ("held_out60", 60.0, 0.0)
-DURATION_S = 8.0  # a warm-up gait cycle and one measured cycle of the baseline (4 s)
+DURATION_S = 8.0  # a warm-up gait cycle and one measured cycle of the baseline (4 s); --duration-s for more
 NOISE = (5e-4, 0.05)
 SAMPLE_HZ = 50.0
 WITHIN = 0.03  # the issue's bar for the held-out prediction
@@ -44,15 +44,15 @@ def draw(rng: np.random.Generator, design: Design) -> dict[str, float]:
     return {name: float(rng.uniform(*calibrate.KNOBS[name].bounds(design))) for name in ESTIMATES}
 
 
-def predict(design: Design, values: dict[str, float], evaluate) -> dict[str, float]:
+def predict(design: Design, values: dict[str, float], evaluate, duration_s: float) -> dict[str, float]:
     """The held-out climb's metrics with the estimates at `values`."""
     placeholder = np.zeros(1)
     run = calibrate.Run(HELD_OUT[0], HELD_OUT[1], HELD_OUT[2], placeholder, placeholder, placeholder)
-    out = calibrate.simulate(design, list(values), np.array([list(values.values())]), (run,), DURATION_S, evaluate)
+    out = calibrate.simulate(design, list(values), np.array([list(values.values())]), (run,), duration_s, evaluate)
     return {k: float(out.metrics[k][0, 0]) for k in (*KEYS, "fell", "peeled")}
 
 
-def held_out_jitter(design: Design, truth: dict[str, float], evaluate) -> float:
+def held_out_jitter(design: Design, truth: dict[str, float], evaluate, duration_s: float) -> float:
     """The standard deviation, mm/s, of the held-out climb speed over calibrate.JITTER_REPLICAS runs at
     the hidden values moved a calibrate.JITTER_STEP (calibrate.jitter_columns): the model's own
     scatter at the held-out angle, which no fit can beat."""
@@ -61,7 +61,7 @@ def held_out_jitter(design: Design, truth: dict[str, float], evaluate) -> float:
     columns = calibrate.jitter_columns(x, bounds[:, 0], bounds[:, 1], calibrate.JITTER_REPLICAS)
     placeholder = np.zeros(1)
     run = calibrate.Run(HELD_OUT[0], HELD_OUT[1], HELD_OUT[2], placeholder, placeholder, placeholder)
-    out = calibrate.simulate(design, list(truth), columns, (run,), DURATION_S, evaluate)
+    out = calibrate.simulate(design, list(truth), columns, (run,), duration_s, evaluate)
     return float(1e3 * np.std(np.asarray(out.metrics["climb_speed_m_s"])[:, 0], ddof=1))
 
 
@@ -70,13 +70,13 @@ def climbs(metrics: dict) -> bool:
     return not (np.any(metrics["fell"]) or np.any(metrics["peeled"])) and bool(np.all(metrics["climb_speed_m_s"] > 0))
 
 
-def one(design: Design, truth: dict[str, float], measured, evaluate) -> dict:
+def one(design: Design, truth: dict[str, float], measured, evaluate, duration_s: float) -> dict:
     started = time.perf_counter()
     cal = calibrate.calibrate(design, measured, list(ESTIMATES), evaluate)
     seconds = time.perf_counter() - started
     fitted = {e.name: e.value for e in cal.estimates}
     nominal = {e.name: e.nominal for e in cal.estimates}
-    truth_60, fit_60, nominal_60 = (predict(design, v, evaluate) for v in (truth, fitted, nominal))
+    truth_60, fit_60, nominal_60 = (predict(design, v, evaluate, duration_s) for v in (truth, fitted, nominal))
     error = lambda got: {k: abs(got[k] / truth_60[k] - 1.0) for k in KEYS}
     at_60 = [p for p in cal.predictions if p.inclination_deg == HELD_OUT[1] and p.climbs]
     interval = {k: [v - h, v + h] for p in at_60 for k, v, h in zip(KEYS, p.value, p.half_width)}
@@ -99,7 +99,7 @@ def one(design: Design, truth: dict[str, float], measured, evaluate) -> dict:
         # calibrate's own prediction of the held-out climb (Calibration.predictions): {} where it has none
         "held_out_interval_95": interval,
         "held_out_in_interval": {k: bool(lo <= truth_60[k] <= hi) for k, (lo, hi) in interval.items()},
-        "held_out_jitter_sd_mm_s": held_out_jitter(design, truth, evaluate),
+        "held_out_jitter_sd_mm_s": held_out_jitter(design, truth, evaluate, duration_s),
         "findings": list(cal.findings),
         "fit_s": round(seconds, 1),
         "engine_calls": cal.toolbox["engine_calls"],
@@ -168,6 +168,9 @@ def main() -> None:
     parser.add_argument("--draws", type=int, default=20)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--engine", default="mujoco_c")
+    parser.add_argument(
+        "--duration-s", type=float, default=DURATION_S, help="seconds of each fitted and held-out climb"
+    )
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/calibration.json"))
     parser.add_argument(
         "--resume",
@@ -183,7 +186,7 @@ def main() -> None:
         "estimates": ESTIMATES,
         "fitted_runs": FITTED,
         "held_out": HELD_OUT,
-        "duration_s": DURATION_S,
+        "duration_s": args.duration_s,
         "noise_travel_m_current_a": NOISE,
         "sample_hz": SAMPLE_HZ,
         "seed": args.seed,
@@ -198,13 +201,13 @@ def main() -> None:
     while len(draws) < args.draws:
         truth = draw(rng, design)
         measured, metrics = calibrate.synthesize(
-            design, truth, list(FITTED), DURATION_S, NOISE, rng, evaluate, SAMPLE_HZ
+            design, truth, list(FITTED), args.duration_s, NOISE, rng, evaluate, SAMPLE_HZ
         )
-        if not (climbs(metrics) and climbs(predict(design, truth, evaluate))):
+        if not (climbs(metrics) and climbs(predict(design, truth, evaluate, args.duration_s))):
             rejected += 1
             print(f"draw {truth}: does not climb, drawn again", flush=True)
             continue
-        draws.append(one(design, truth, measured, evaluate))
+        draws.append(one(design, truth, measured, evaluate, args.duration_s))
         d = draws[-1]
         print(
             f"draw {len(draws)}: truth {truth} fitted {d['fitted']} covered {d['covered']} identified "

@@ -8,8 +8,9 @@
 # again until all are done. $OUT (or ./device_out) gets six files, as the device tool returns them:
 # gpu.txt (the machine), gpu.log, gpu_progress.txt (seconds, generations done; every 10 s, so a call
 # killed at its limit still returns it), peers.log, peers.tar.gz and gpu.tar.xz or gpu.tar.gz (the
-# searches' folders, to resume from or read). Needs the cp312 wheels of mujoco and mujoco-mjx
-# (.whl) and, for the peers, theirs (.gpu/peers) carried. RESUME=DIR (carried) restores the
+# searches' folders, to resume from or read). Needs .gpu/b (../shared/gpu/stage-gpu.sh; the
+# Warp search also a first call that copied .gpu/a/* to /tmp/w) and, for the peers, their wheels
+# (.gpu/peers) carried. RESUME=DIR (carried) restores the
 # tarballs in it first, on a fresh machine: an earlier call's, or kept runs' config.json and
 # generations/ (as peers/runs/<method>/seed_<s>/) that a larger budget takes further.
 #   bash benchmarks/search_gpu.sh 520
@@ -20,8 +21,9 @@ limit=${1:-520}
 out=${OUT:-device_out}
 work=/tmp/wallbot_search
 mkdir -p "$out" "$work"
-[ -d /tmp/site/mujoco ] || python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir \
-    --target /tmp/site .whl/*.whl $(ls .gpu/peers/*.whl 2>/dev/null) || exit 1
+[ -d /tmp/site/mujoco ] || bash .gpu/b/install.sh || exit 1  # the site and warp-lang as stage-gpu.sh staged them
+ls .gpu/peers/*.whl >/dev/null 2>&1 && { python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir \
+    --target /tmp/site .gpu/peers/*.whl || exit 1; }
 export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 JAX_COMPILATION_CACHE_DIR=/tmp/jax_cache
 [ -n "${RESUME:-}" ] && [ ! -d $work/peers ] && for t in "$RESUME"/*.tar.*; do tar -xaf "$t" -C $work; done
 nvidia-smi --query-gpu=name --format=csv,noheader > "$out/gpu.txt"

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wallbot_mjx import cli
+from wallbot_mjx import LONGEST_RUN_S, cli
 from wallbot_mjx.engines import fold, mujoco_c
 from wallbot_mjx.engines.fold import RunConfig
 from wallbot_mjx.robot.design import Design, Params, parse_overrides
@@ -47,6 +47,14 @@ def test_a_run_too_short_to_measure_is_refused_naming_the_shortest(command, caps
     assert cli.main([command, "--duration", "4", "--out", str(tmp_path / "x")]) == 2
     line = one_line(capsys)
     assert "4 s measures nothing" in line and line.endswith(f"give at least {MEASURED_S:g} s")
+    assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize("command", ["simulate", "export"])
+def test_a_run_too_long_to_hold_is_refused_in_one_line(command, capsys, tmp_path):
+    """A step count past int32 crashed inside JAX; anything past LONGEST_RUN_S is refused first."""
+    assert cli.main([command, "--duration", "1e9", "--out", str(tmp_path / "x")]) == 2
+    assert f"is longer than a run may last ({LONGEST_RUN_S:g} s" in one_line(capsys)
     assert not (tmp_path / "x").exists()
 
 

@@ -54,3 +54,7 @@ __version__ = "0.1.0"
 # measured on the 2-core CPU, the gait table's program compiles in 3.6 s instead of 6.7 s and
 # runs in 0.09 s instead of 0.04 s, its numbers the same to float32 rounding.
 HOST_COMPILE = {"xla_backend_optimization_level": 0, "xla_llvm_disable_expensive_passes": True}
+# The longest run any command simulates, an hour (1.8 M steps): the MuJoCo C engine holds every
+# step of a design's runs (~1.2 kB a step, 2.2 GB a run of an hour), and the rates come from whole
+# gait cycles, which a shorter run measures as well. Far beyond it a step count overflows int32.
+LONGEST_RUN_S = 3600.0

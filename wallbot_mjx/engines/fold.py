@@ -19,7 +19,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from wallbot_mjx import HOST_COMPILE
+from wallbot_mjx import HOST_COMPILE, LONGEST_RUN_S
 from wallbot_mjx.robot import adhesion, components, gait, ik, limits, mass, power, terrain
 from wallbot_mjx.robot.design import Params
 from wallbot_mjx.robot.spec import TIMESTEP_S
@@ -541,7 +541,13 @@ def _cycle(p: Params) -> jnp.ndarray:
 def check_duration(designs, cfg: RunConfig, where: str = "duration") -> None:
     """Raises ValueError, one line naming the shortest valid duration, if cfg's run measures no whole cycle.
 
-    That is, no whole gait cycle of some design: its metrics would all be None."""
+    That is, no whole gait cycle of some design: its metrics would all be None. A run longer than
+    LONGEST_RUN_S gets one line too."""
+    if cfg.duration_s > LONGEST_RUN_S:
+        raise ValueError(
+            f"{where}: {cfg.duration_s:g} s is longer than a run may last ({LONGEST_RUN_S:g} s: every step of it is "
+            "held in memory); the rates come from whole gait cycles, which a shorter run measures as well"
+        )
     shortest = shortest_duration_s(designs, cfg)
     if cfg.n_steps * TIMESTEP_S < shortest - 1e-6:
         what = (

@@ -58,6 +58,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import NamedTuple
 
+from wallbot_mjx import LONGEST_RUN_S
 from wallbot_mjx.robot import components
 from wallbot_mjx.robot.design import CATEGORICAL_FIELDS, FIELD_TYPES, Design
 from wallbot_mjx.study import mission as missions
@@ -65,10 +66,9 @@ from wallbot_mjx.study import mission as missions
 SAMPLERS = ("grid", "random", "sobol", "lhs")
 # Sizes this tool can hold. Every design's fields and rows stay in memory (~10 kB a design
 # with three inclinations), so a million designs is ~10 GB; a batch of 65 536 designs is
-# what one GPU holds at 70 kB each in MJX; an hour of simulated climb is 1.8 M steps a run.
+# what one GPU holds at 70 kB each in MJX.
 MAX_SAMPLES = 1_000_000
 MAX_CHUNK = 65_536
-MAX_DURATION_S = 3600.0
 AGGREGATES = ("mean", "worst")
 OBJECTIVES = {"climb_speed_m_s": "max", "mean_power_w": "min"}  # the default pair
 # The second objective, beside climb speed: power, or distance per charge (a battery's mass
@@ -260,7 +260,7 @@ def parse(data: dict) -> SweepConfig:
         samples=int(_number("samples", data["samples"], low=2, high=MAX_SAMPLES, integer=True)),
         sampler=_one_of("sampler", data["sampler"], SAMPLERS),
         inclinations_deg=angles,
-        duration_s=_number("duration_s", data["duration_s"], low=0.0, high=MAX_DURATION_S, open_low=True),
+        duration_s=_number("duration_s", data["duration_s"], low=0.0, high=LONGEST_RUN_S, open_low=True),
         ranges=ranges,
         choices=choices,
         fixed=fixed,
