@@ -58,6 +58,12 @@ def test_a_run_too_long_to_hold_is_refused_in_one_line(command, capsys, tmp_path
     assert not (tmp_path / "x").exists()
 
 
+def test_a_gait_too_slow_for_the_longest_run_names_no_duration_to_give(capsys, tmp_path):
+    """A 2 m cup pumps down for hours (its attach dwell waits for it): no run can measure a cycle."""
+    assert cli.main(["simulate", "--set", "cup_diameter_m=2", "--out", str(tmp_path / "x")]) == 2
+    assert f"past the longest run ({LONGEST_RUN_S:g} s)" in one_line(capsys)
+
+
 def test_a_fall_leaves_no_rate_and_no_margin():
     """The magnet on the baseline's MG996R servos falls off painted steel at 90 deg (README: it
     climbs only with DS3218 servos; MuJoCo C): every rate and margin of the run is undefined, not

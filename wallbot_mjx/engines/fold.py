@@ -558,4 +558,10 @@ def check_duration(designs, cfg: RunConfig, where: str = "duration") -> None:
         )
         step = TIMESTEP_S * max(cfg.trace_every, 1)  # n_steps keeps whole trace frames
         shortest = math.ceil(shortest / step - 1e-6) * step
-        raise ValueError(f"{where}: {cfg.duration_s:g} s measures nothing ({what}); give at least {shortest:.4g} s")
+        remedy = (
+            f"give at least {shortest:.4g} s"
+            if shortest <= LONGEST_RUN_S
+            else f"that is {shortest:.4g} s, past the longest run ({LONGEST_RUN_S:g} s): the design's gait is too slow "
+            "to measure (its dwells wait for the effector: cycle_period_s)"
+        )
+        raise ValueError(f"{where}: {cfg.duration_s:g} s measures nothing ({what}); {remedy}")
