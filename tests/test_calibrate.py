@@ -82,6 +82,7 @@ def test_measured_runs_read_back_as_written(tmp_path):
         (lambda d: d / calibrate.RUNS_TOML, "wingspan"),
         (lambda d: d / calibrate.RUNS_TOML, "cup"),
         (lambda d: d / "wall90.csv", "time_s"),
+        (lambda d: d / "wall90.csv", "longer than a run may last"),
     ],
 )
 def test_a_bad_measured_folder_is_a_one_line_error_naming_it(tmp_path, edit, named):
@@ -97,12 +98,23 @@ def test_a_bad_measured_folder_is_a_one_line_error_naming_it(tmp_path, edit, nam
         path.write_text("wingspan = 1\n" + text)
     elif named == "cup":
         path.write_text(text + '[[run.event]]\ntime_s = 1.0\ncup = "middle"\nkind = "slip"\n')
-    else:
+    elif named == "time_s":
         lines = text.splitlines()
         path.write_text("\n".join(lines[:3] + [lines[2]] + lines[3:]) + "\n")  # a time repeated
+    else:
+        path.write_text(text + "5000.0,1.0,1.0\n")  # a sample after an hour and more
     with pytest.raises(ValueError) as err:
         calibrate.read_measured(tmp_path)
     assert "\n" not in str(err.value) and named in str(err.value)
+
+
+def test_a_run_sampled_too_sparsely_to_compare_is_a_one_line_error():
+    """Samples at 0, 0.6 and 20 s leave one bin from 0.5 s on (an empty bin joins the last; the
+    last sample closes the range): no travel to compare. It used to end in an IndexError."""
+    t = np.array([0.0, 0.6, 20.0])
+    run = calibrate.Run("sparse", 90.0, 0.0, t, 0.001 * t, 3.0 + 0 * t)
+    with pytest.raises(ValueError, match=r"^run sparse: too few samples .* every 0.25 s$"):
+        calibrate.run_bins(run, calibrate.Measured((run,), 5e-4, 0.05), 20.0, 0.25)
 
 
 def test_an_overlay_replaces_the_entries_every_engine_reads(data_file):

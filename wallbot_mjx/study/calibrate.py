@@ -33,6 +33,7 @@ import numpy as np
 from mujoco import sysid  # without its names where its needs (the `calibrate` extra) are missing
 from scipy.stats import qmc
 
+from wallbot_mjx import LONGEST_RUN_S
 from wallbot_mjx.engines.fold import RunConfig
 from wallbot_mjx.engines.open_loop import open_loop
 from wallbot_mjx.robot import components, ik, spec
@@ -151,6 +152,8 @@ def _read_run(path: Path, i: int, table) -> Run:
         raise ValueError(f"{csv_path}: every cell must be a finite number")
     if len(t) < 2 or not np.all(np.diff(t) > 0) or t[-1] <= START_S + BIN_S:
         raise ValueError(f"{csv_path}: time_s must increase and run past {START_S + BIN_S:g} s")
+    if t[-1] > LONGEST_RUN_S:
+        raise ValueError(f"{csv_path}: the run lasts {t[-1]:g} s, longer than a run may last ({LONGEST_RUN_S:g} s)")
     return Run(
         str(table["name"]),
         float(angle),
@@ -495,6 +498,11 @@ def run_bins(run: Run, measured: Measured, duration_s: float, bin_s: float) -> B
     edges = START_S + bin_s * np.arange(int(np.floor((end - START_S) / bin_s + 1e-9)) + 1)
     values = np.stack([run.travel_m, run.current_a], 1)
     edges = edges[np.concatenate([bin_means(edges, run.time_s, values)[1] > 0, [True]])]  # an empty bin joins the last
+    if len(edges) < 3:  # the travel is compared from the first bin on: one bin compares none
+        raise ValueError(
+            f"run {run.name}: too few samples from {START_S:g} s to {end:g} s to compare; sample it at least "
+            f"every {bin_s:g} s"
+        )
     means, counts = bin_means(edges, run.time_s, values)
     sigma = np.array([measured.travel_noise_m, measured.current_noise_a]) / np.sqrt(counts)[:, None]
     means[:, 0] -= means[0, 0]
