@@ -365,6 +365,8 @@ def test_bad_options_are_one_line_errors():
         search.SearchOptions(method="bayes")
     with pytest.raises(ValueError, match="budget"):
         search.SearchOptions(budget=0)
+    with pytest.raises(ValueError, match="budget: must be >= 1, got -5"):  # checked before the default method reads it
+        search.SearchOptions(budget=-5)
 
 
 def test_the_command_refuses_bad_input_in_one_line(tmp_path, capsys):

@@ -67,17 +67,17 @@ class SearchOptions:
     robust: bool = False  # judge each design by its worst case over robust.py's perturbations
 
     def __post_init__(self):
-        if self.method is None:
-            # frozen: set once, here; robust, each design costs its variants too
-            object.__setattr__(self, "method", default_method(self.budget // self.variants))
-        if self.method not in METHOD_NAMES:
-            raise ValueError(f"method: expected one of {', '.join(METHOD_NAMES)}, got {self.method!r}")
-        for key in ("budget", "members", "pairs"):
+        for key in ("budget", "members", "pairs"):  # first: the default method reads the budget
             if getattr(self, key) < 1:
                 raise ValueError(f"{key}: must be >= 1, got {getattr(self, key)}")
         for key in ("sigma", "learning_rate"):
             if not getattr(self, key) > 0:
                 raise ValueError(f"{key}: must be > 0, got {getattr(self, key)}")
+        if self.method is None:
+            # frozen: set once, here; robust, each design costs its variants too
+            object.__setattr__(self, "method", default_method(self.budget // self.variants))
+        if self.method not in METHOD_NAMES:
+            raise ValueError(f"method: expected one of {', '.join(METHOD_NAMES)}, got {self.method!r}")
 
     @property
     def batch(self) -> int:
