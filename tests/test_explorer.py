@@ -261,6 +261,24 @@ def test_a_folder_that_is_none_is_one_line(tmp_path):
     assert cli.main(["explore", str(tmp_path)]) == 2
 
 
+@pytest.mark.parametrize(
+    "name, edit, says",
+    [
+        ("designs.csv", lambda text: "garbage,,,\n", "no column design_id"),
+        ("designs.csv", lambda text: text[: text.rindex(",")] + "\n", "cells, the header"),  # the last row cut
+        ("config.json", lambda text: text[:-9], "config.json: not valid JSON"),
+    ],
+)
+def test_a_damaged_folder_is_one_line_naming_the_file(small, tmp_path, capsys, name, edit, says):
+    from wallbot_mjx import cli
+
+    folder = shutil.copytree(small, tmp_path / "damaged")
+    (folder / name).write_text(edit((folder / name).read_text()))
+    assert cli.main(["explore", str(folder), "--out", str(tmp_path / "page")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and says in err
+
+
 def _chromium_missing() -> str | None:
     if not Path(load.CHROMIUM).exists():
         return f"no {load.CHROMIUM} (Debian's chromium package; .ci/run installs it)"

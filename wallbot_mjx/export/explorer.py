@@ -244,7 +244,8 @@ def read(folder, study: Study) -> Folder:
     )
     kind = "search" if options is not None else "mission" if config.mission else "sweep"
     if complete:
-        designs, results = _columns(final), _columns(folder / "results.csv")
+        designs = _table(final, ("design_id", "feasible", "pareto_rank", "reason", *config.varied))
+        results = _table(folder / "results.csv", ("design_id",))
         history = None
         if options is not None and (folder / "history.csv").exists():
             history = {k: _floats(v) for k, v in _columns(folder / "history.csv").items()}
@@ -299,6 +300,9 @@ class _Columns(Mapping):
             self._made[name] = np.array([row[j] for row in self._rows], dtype=object)
         return self._made[name]
 
+    def __contains__(self, name) -> bool:  # without making the column
+        return name in self._at
+
     def __iter__(self):
         return iter(self._at)
 
@@ -312,6 +316,19 @@ def _columns(source) -> _Columns:
         reader = csv.reader(f)
         header = next(reader, [])
         return _Columns(header, list(reader))
+
+
+def _table(path: Path, needed) -> _Columns:
+    """A finished run's table; a ValueError, one line, where it lacks a column the page reads or a
+    row has more or fewer cells than the header (a file edited or cut short)."""
+    table = _columns(path)
+    missing = [name for name in needed if name not in table]
+    if missing:
+        raise ValueError(f"{path}: no column {', '.join(missing)}: not a table as wallbot sweep or search writes it")
+    cut = next((i for i, row in enumerate(table._rows) if len(row) != len(table)), None)
+    if cut is not None:
+        raise ValueError(f"{path}: row {cut + 1} has {len(table._rows[cut])} cells, the header {len(table)}")
+    return table
 
 
 _CELLS = {"": "nan", "True": "1", "False": "0"}  # not simulated; flags

@@ -279,7 +279,10 @@ def of_folder(folder) -> SweepConfig:
     stamp = Path(folder) / "config.json"
     if not stamp.exists():
         raise ValueError(f"{folder}: no config.json; not a results folder of wallbot sweep or search")
-    data = json.loads(stamp.read_text())
+    try:
+        data = json.loads(stamp.read_text())
+    except json.JSONDecodeError as err:
+        raise ValueError(f"{stamp}: not valid JSON ({err})") from None
     if "search" in data:  # a search's stamp holds its config and its options
         data = data["config"]
     known = {f.name for f in dataclasses.fields(SweepConfig)}
