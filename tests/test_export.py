@@ -177,6 +177,10 @@ def test_export_chooses_a_pareto_row(tmp_path):
     assert (design, name) == (CARBON, "quick_1")
     with pytest.raises(ValueError, match="--row"):
         mjcf.choose(pareto_csv=folder / "pareto.csv", row=2)
+    header = (folder / "pareto.csv").read_text().splitlines()[0]
+    (folder / "pareto.csv").write_text(header + "\n")  # a front with no feasible design
+    with pytest.raises(ValueError, match="pareto.csv has no designs"):
+        mjcf.choose(pareto_csv=folder / "pareto.csv", row=0)
 
 
 def test_render_png_shows_the_robot(tmp_path):

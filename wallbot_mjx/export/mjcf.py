@@ -153,6 +153,8 @@ def choose(design_toml=None, pareto_csv=None, row=None) -> tuple[Design, str]:
         return Design.from_toml(design_toml), Path(design_toml).stem
     if pareto_csv:
         rows = tables.read_csv(pareto_csv)
+        if not rows:
+            raise ValueError(f"{pareto_csv} has no designs (no feasible design made the front): export one by --design")
         if row is None or not 0 <= row < len(rows):
             raise ValueError(f"--row: give a row of {pareto_csv}, 0 (fastest) to {len(rows) - 1}")
         chosen = rows[row]
