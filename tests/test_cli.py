@@ -4,6 +4,7 @@ obstacle climbed exactly as a flat wall, a warning where MJX-JAX cannot hold a c
 and input errors answered without starting JAX. Physics here is MuJoCo C's (seconds on a CPU).
 """
 
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -154,6 +155,21 @@ def test_replay_refuses_an_angle_simulate_refuses_and_a_folder_that_is_not_an_ex
     assert "outside [0, 180]" in one_line(capsys)
     assert cli.main(["replay", str(tmp_path)]) == 2
     assert "not an export folder" in one_line(capsys)
+
+
+@pytest.mark.parametrize(
+    "name, edit, says",
+    [
+        ("gait.csv", lambda text: text[: len(text) // 2], "gait.csv: "),  # cut mid-row
+        ("gait.csv", lambda text: text.replace("\n0.", "\nnan,", 1), "gait.csv: "),
+        ("robot.xml", lambda text: "<mujoco", "scene.xml: XML Error"),  # the scene includes it
+    ],
+)
+def test_replay_of_a_damaged_export_is_one_line_naming_the_file(capsys, tmp_path, name, edit, says):
+    folder = shutil.copytree(BASELINE_FOLDER, tmp_path / "damaged")
+    (folder / name).write_text(edit((folder / name).read_text()))
+    assert cli.main(["replay", str(folder)]) == 2
+    assert says in one_line(capsys)
 
 
 @pytest.mark.parametrize("command", sorted(set(cli.COMMANDS) - {"bench"}))

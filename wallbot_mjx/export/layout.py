@@ -47,7 +47,12 @@ def read_gait(path) -> tuple[list[str], np.ndarray, np.ndarray]:
         header = next(csv.reader(f))
     if header[0] != TIME_COLUMN or header[-1] != GRAVITY_COLUMN:
         raise ValueError(f"{path}: expected columns {TIME_COLUMN}, actuators..., {GRAVITY_COLUMN}")
-    values = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    try:
+        values = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    except ValueError as err:  # a row cut short or a cell not a number
+        raise ValueError(f"{path}: {str(err).splitlines()[0]}") from None
+    if values.shape[1] != len(header) or not np.isfinite(values).all():
+        raise ValueError(f"{path}: every row must hold {len(header)} finite numbers")
     return header[1:-1], values[:, 1:-1], values[:, -1]
 
 

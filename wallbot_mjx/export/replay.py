@@ -49,7 +49,10 @@ def load(folder) -> Export:
     ]
     if missing:
         raise ValueError(f"{folder}: not an export folder of `wallbot export` (no {', '.join(missing)})")
-    m = mujoco.MjModel.from_xml_path(str(folder / layout.SCENE_XML))
+    try:
+        m = mujoco.MjModel.from_xml_path(str(folder / layout.SCENE_XML))
+    except ValueError as err:  # MuJoCo's XML errors span lines
+        raise ValueError(f"{folder / layout.SCENE_XML}: {' '.join(str(err).split())}") from None
     names, ctrl, gravity_scale = layout.read_gait(folder / layout.GAIT_CSV)
     expected = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, i) for i in range(m.nu)]
     if names != expected:
