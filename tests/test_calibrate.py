@@ -126,10 +126,18 @@ def test_an_overlay_replaces_the_entries_every_engine_reads(data_file):
     assert float(after.servo_kp_nm_rad) == pytest.approx(stall / math.radians(4.0), rel=1e-6)  # float32 Params
     assert float(after.friction) == pytest.approx(0.7, rel=1e-6) and float(before.friction) == pytest.approx(0.6)
     assert tables.calibration_stamp()["calibration"][0]["overlay"] == overlay
+    # a fit at its bound, rescaled from the lip gap to Ra, is a rounding off the range: accepted
+    low, high = components.bounds("surface", "painted_wall", "ra_um")
+    scale = components.constant("cups", "lip_gap_over_ra")
+    components.apply_overlay({"surfaces": {"painted_wall": {"ra_um": low * scale / scale}}}, "cal.toml")
+    components.apply_overlay({"surfaces": {"painted_wall": {"ra_um": high * scale / scale}}}, "cal.toml")
     for bad, named in (
         (({"servos": {"mg99": {"mass_kg": 1.0}}}), "mg99"),
         (({"servos": {"mg996r": {"wingspan": 1.0}}}), "wingspan"),
         (({"servos": {"mg996r": {"mass_kg": "heavy"}}}), "mass_kg"),
+        (({"servos": {"mg996r": {"full_torque_error_deg": -5.0}}}), r"-5 is outside its range \[3, 12\]"),
+        (({"servos": {"mg996r": {"stall_torque_nm": float("nan")}}}), "must be a finite number"),
+        (({"servos": {"mg996r": {"mass_kg": 0.0}}}), "must be > 0 as the data file's"),
     ):
         with pytest.raises(ValueError, match=named):
             components.apply_overlay(bad, "cal.toml")

@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import hashlib
+import math
 from pathlib import Path
 from typing import Iterator
 
@@ -99,6 +100,7 @@ def apply_overlay(overlay: dict, source: str) -> None:
                     raise ValueError(
                         f"{source}: overlay.{table}.{name}.{key} must replace a number of the data file with a number"
                     )
+                _check_value(f"{source}: overlay.{table}.{name}.{key}", float(value), entry, key)
     for table, entries in overlay.items():
         for name, values in entries.items():
             data[table][name].update({k: float(v) for k, v in values.items()})
@@ -106,6 +108,21 @@ def apply_overlay(overlay: dict, source: str) -> None:
     _APPLIED.append(
         {"source": str(source), "sha256": hashlib.sha256(text.encode()).hexdigest()[:16], "overlay": overlay}
     )
+
+
+def _check_value(where: str, value: float, entry: dict, key: str) -> None:
+    """A replacing value is finite, inside the entry's `<key>_range` where the data file gives one
+    (a fit's bounds), and positive where the data file's value is."""
+    if not math.isfinite(value):
+        raise ValueError(f"{where}: must be a finite number, got {value!r}")
+    span = entry.get(f"{key}_range")
+    if span is not None:
+        low, high = float(span[0]), float(span[1])
+        slack = 1e-9 * max(abs(low), abs(high))  # a fit at its bound, rescaled (lip gap -> Ra), rounds off it
+        if not low - slack <= value <= high + slack:
+            raise ValueError(f"{where}: {value:g} is outside its range [{low:g}, {high:g}]")
+    if entry[key] > 0 and not value > 0:
+        raise ValueError(f"{where}: must be > 0 as the data file's {entry[key]:g} is, got {value:g}")
 
 
 def read_toml(path) -> dict:
