@@ -171,6 +171,17 @@ def positive(text: str) -> float:
     return value
 
 
+def count(text: str) -> int:
+    """Parses a whole number >= 1: an argparse type."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {text}")
+    return value
+
+
 def _number(text: str) -> float:
     try:
         value = float(text)

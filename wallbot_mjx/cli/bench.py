@@ -11,6 +11,7 @@ import importlib
 import json
 from pathlib import Path
 
+from wallbot_mjx.cli import count
 from wallbot_mjx.engines import benchmark
 
 
@@ -19,11 +20,11 @@ def add_arguments(parser) -> None:
     parser.add_argument(
         "--batch",
         nargs="+",
-        type=int,
+        type=count,
         default=[64, 256],
         help="batch sizes (designs at one inclination) of each --engine",
     )
-    parser.add_argument("--steps", type=int, default=500, help="physics steps per rollout (2 ms each)")
+    parser.add_argument("--steps", type=count, default=500, help="physics steps per rollout (2 ms each)")
     parser.add_argument("--c-batch", type=int, default=256, help="rollouts for the MuJoCo C baseline (0: skip it)")
     parser.add_argument(
         "--c-engine",
@@ -31,10 +32,16 @@ def add_arguments(parser) -> None:
         help="also time the closed-loop MuJoCo C engine on --c-batch designs, a baseline row "
         "for the batched engines (ratio_vs_c_engine)",
     )
-    parser.add_argument("--threads", type=int, default=None, help="MuJoCo C threads (default: every core)")
+    parser.add_argument("--threads", type=count, default=None, help="MuJoCo C threads (default: every core)")
     parser.add_argument("--setup-only", action="store_true", help="mujoco_c: time the engine's setup alone")
+    parser.add_argument(
+        "--repeats",
+        type=count,
+        default=1,
+        help="mujoco_c: time the engine and the open loop in turn this many times, reporting medians",
+    )
     benchmark.add_solver_arguments(parser)
-    parser.add_argument("--unroll", type=int, default=1, help="lax.scan unroll of the physics loop")
+    parser.add_argument("--unroll", type=count, default=1, help="lax.scan unroll of the physics loop")
     parser.add_argument(
         "--engine",
         nargs="+",
@@ -97,7 +104,7 @@ def _run(engine: str, batch: int, args, options: dict) -> dict:
     if engine == "mjx":
         return benchmark.mjx_run(batch, args.steps, options, args.unroll)
     if engine == "mujoco_c":
-        return benchmark.mujoco_c_engine_run(batch, args.steps, args.threads, args.setup_only)
+        return benchmark.mujoco_c_engine_run(batch, args.steps, args.threads, args.setup_only, repeats=args.repeats)
     # imported here: warp-lang is optional
     warp_options = {**options, "jacobian": args.jacobian, "graph_mode": args.graph_mode}
     return importlib.import_module("wallbot_mjx.engines.warp").bench_run(

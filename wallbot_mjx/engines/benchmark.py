@@ -229,7 +229,12 @@ OPEN_LOOP_BYTES = 1 << 28  # of one open-loop call's controls and outputs: large
 
 
 def mujoco_c_engine_run(
-    n_designs: int, n_steps: int, threads: int | None = None, setup_only: bool = False, seed: int = 0
+    n_designs: int,
+    n_steps: int,
+    threads: int | None = None,
+    setup_only: bool = False,
+    seed: int = 0,
+    repeats: int = 1,
 ) -> dict:
     """Times the MuJoCo C engine end to end beside open-loop mujoco.rollout of the same scenes.
 
@@ -238,7 +243,9 @@ def mujoco_c_engine_run(
     step. Beside it, in this process, open-loop mujoco.rollout calls of the same scenes (the
     engine's models and start states, the gait tables' controls; one call up to OPEN_LOOP_BYTES);
     and the engine's setup alone (mujoco_c.setup of every chunk) in ms a design, as the engine runs
-    it (mujoco_c.halves).
+    it (mujoco_c.halves). With repeats > 1 the two are timed in turn that many times and each
+    figure is the median: a shared VM's speed drifts by ±10 % from one second to the next, and
+    a single pair can catch the engine in a slow second and the open loop in a fast one.
 
     Args:
         n_designs: designs around the baseline.
@@ -246,6 +253,7 @@ def mujoco_c_engine_run(
         threads: MuJoCo C threads (None: every core).
         setup_only: time the setup alone.
         seed: the seed of designs_around_baseline.
+        repeats: how many times each is timed, in turn (the medians are reported).
     """
     threads = threads or len(os.sched_getaffinity(0))
     designs = designs_around_baseline(n_designs, seed)
@@ -258,27 +266,34 @@ def mujoco_c_engine_run(
                 mujoco_c.setup(half.designs, angles, cfg, half.threads)
         else:
             mujoco_c.simulate_batch(group, angles, cfg, threads=threads)
-    setup_s, open_loop_s = 0.0, 0.0
-    for half in (half for group in groups for half in mujoco_c.halves(group, threads)):
+    setups, open_loops, engines = [], [], []
+    for _ in range(repeats):
+        setup_s, open_loop_s = 0.0, 0.0
+        for half in (half for group in groups for half in mujoco_c.halves(group, threads)):
+            start = time.perf_counter()
+            runs = mujoco_c.setup(half.designs, angles, cfg, half.threads)
+            setup_s += time.perf_counter() - start
+            if not setup_only:
+                open_loop_s += _open_loop_of(runs, threads)
+        setups.append(setup_s)
+        if setup_only:
+            continue
+        open_loops.append(open_loop_s)
         start = time.perf_counter()
-        runs = mujoco_c.setup(half.designs, angles, cfg, half.threads)
-        setup_s += time.perf_counter() - start
-        if not setup_only:
-            open_loop_s += _open_loop_of(runs, threads)
+        out, _ = mujoco_c.simulate_batch(designs, angles, cfg, threads=threads)
+        engines.append(time.perf_counter() - start)
     row = {
         "engine": "mujoco_c_engine",
         "device": _device(threads),
         "designs": n_designs,
         "steps": n_steps,
         "chunks": len(groups),
-        "setup_ms_per_design": 1e3 * setup_s / n_designs,
+        "repeats": repeats,
+        "setup_ms_per_design": 1e3 * float(np.median(setups)) / n_designs,
     }
     if setup_only:
         return row
-    start = time.perf_counter()
-    out, _ = mujoco_c.simulate_batch(designs, angles, cfg, threads=threads)
-    engine_s = time.perf_counter() - start
-    steps = n_designs * n_steps
+    engine_s, open_loop_s, steps = float(np.median(engines)), float(np.median(open_loops)), n_designs * n_steps
     return {
         **row,
         "engine_s": engine_s,
@@ -286,6 +301,8 @@ def mujoco_c_engine_run(
         "open_loop_s": open_loop_s,
         "open_loop_steps_per_s": steps / open_loop_s,
         "ratio_vs_open_loop": open_loop_s / engine_s,
+        # each pair's own ratio: their spread is the VM's
+        "ratios": [round(o / e, 4) for o, e in zip(open_loops, engines)],
         "finite_fraction": float(np.mean(out["finite"])),
     }
 
