@@ -64,12 +64,15 @@ def test_mujoco_c_engine_row_times_the_engine_beside_open_loop_rollouts(tmp_path
             "--c-batch",
             "2",
             "--c-engine",
+            "--repeats",
+            "2",
             "--out",
             str(out),
         ]
     )
     assert bench_cli.main(args) == 0
     baseline, row = json.loads(out.read_text())
+    assert row["repeats"] == 2 and len(row["ratios"]) == 2 and baseline["repeats"] == 1  # the baseline row: once
     assert baseline["engine"] == row["engine"] == "mujoco_c_engine" and baseline["designs"] == 2
     assert (row["designs"], row["steps"], row["chunks"]) == (3, 500, 1) and "ratio_vs_c_engine" not in row
     assert row["steps_per_s"] > 0 and row["open_loop_steps_per_s"] > 0 and row["setup_ms_per_design"] > 0
