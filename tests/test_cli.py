@@ -172,6 +172,27 @@ def test_replay_of_a_damaged_export_is_one_line_naming_the_file(capsys, tmp_path
     assert says in one_line(capsys)
 
 
+@pytest.mark.parametrize(
+    "argv, says",
+    [
+        (["simulate"], "is a file; give a folder"),
+        (["export"], "is a file; give a folder"),
+        (["sweep", "sweeps/quick.toml"], "is a file; give a folder"),
+        (["search", "sweeps/quick.toml"], "is a file; give a folder"),
+        (["calibrate", "measured", "--fit", "friction"], "is a file; give a folder"),
+        (["replay", str(BASELINE_FOLDER)], "is a folder; give a file name"),
+        (["render", str(BASELINE_FOLDER)], "is a folder; give a file name"),
+    ],
+)
+def test_an_out_of_the_wrong_kind_is_refused_before_anything_runs(argv, says, capsys, tmp_path):
+    """simulate used to run its climbs and then fail to write them (FileExistsError) into a file."""
+    target = tmp_path / "taken"
+    target.write_text("") if "file;" in says else target.mkdir()
+    with pytest.raises(SystemExit):
+        cli.main([*argv, "--out", str(target)])
+    assert says in one_line(capsys)
+
+
 @pytest.mark.parametrize("command", sorted(set(cli.COMMANDS) - {"bench"}))
 def test_every_option_has_its_own_help(command):
     (sub,) = [a for a in cli.parser(command)._actions if a.choices and command in a.choices]

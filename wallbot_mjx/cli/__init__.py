@@ -65,14 +65,15 @@ class _Parser(argparse.ArgumentParser):
 def main(argv=None) -> int:
     """Runs the `wallbot` command line `argv` (default: sys.argv[1:]); returns the exit status.
 
-    A ValueError or FileNotFoundError from the command is one line on stderr and status 2.
+    A ValueError or an OSError (a path missing, a file where a folder goes, no permission, a full
+    disk) from the command is one line on stderr and status 2.
     """
     argv = sys.argv[1:] if argv is None else argv
     args = parser(next((a for a in argv if not a.startswith("-")), None)).parse_args(argv)
     _persistent_compile_cache()
     try:
         return int(args.func(args) or 0)
-    except (ValueError, FileNotFoundError) as err:
+    except (ValueError, OSError) as err:
         print(f"wallbot {args.command}: error: {err}", file=sys.stderr)
         return 2
 
@@ -169,6 +170,22 @@ def positive(text: str) -> float:
     if not value > 0:
         raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
     return value
+
+
+def folder(text: str) -> Path:
+    """Parses an output folder: not a file that exists (found before a run, not after it): an argparse type."""
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text} is a file; give a folder")
+    return path
+
+
+def out_file(text: str) -> Path:
+    """Parses an output file: not a folder that exists: an argparse type."""
+    path = Path(text)
+    if path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text} is a folder; give a file name")
+    return path
 
 
 def count(text: str) -> int:

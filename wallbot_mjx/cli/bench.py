@@ -9,9 +9,8 @@ from __future__ import annotations
 
 import importlib
 import json
-from pathlib import Path
 
-from wallbot_mjx.cli import count
+from wallbot_mjx.cli import count, out_file
 from wallbot_mjx.engines import benchmark
 
 
@@ -55,7 +54,7 @@ def add_arguments(parser) -> None:
     parser.add_argument(
         "--guard", action="store_true", help="with solver overrides: how far they move the metrics of fixed designs"
     )
-    parser.add_argument("--out", type=Path, default=None, help="also write the rows as JSON here, row by row")
+    parser.add_argument("--out", type=out_file, default=None, help="also write the rows as JSON here, row by row")
 
 
 def main(args) -> int:

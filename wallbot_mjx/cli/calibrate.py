@@ -7,7 +7,7 @@ import functools
 import math
 from pathlib import Path
 
-from wallbot_mjx.cli import add_engine_argument
+from wallbot_mjx.cli import add_engine_argument, folder
 from wallbot_mjx.study import calibration_options as offered
 
 
@@ -55,7 +55,7 @@ def add_arguments(parser) -> None:
     )
     parser.add_argument(
         "--out",
-        type=Path,
+        type=folder,
         help="folder for calibration.toml and report.html (default: results/calibration-<MEASURED_DIR's name>/)",
     )
     add_engine_argument(parser)

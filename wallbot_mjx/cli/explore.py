@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from wallbot_mjx.cli import out_file
 from wallbot_mjx.export import explorer
 from wallbot_mjx.study import search
 from wallbot_mjx.study.config import of_folder
@@ -16,7 +17,7 @@ STUDY = explorer.Study(
 def add_arguments(parser) -> None:
     """Adds the explore command's arguments (folder, --out, --serve, --port) to its parser."""
     parser.add_argument("folder", help="a results folder of wallbot sweep or search (results/<name>/)")
-    parser.add_argument("--out", help=f"HTML file (default: <folder>/{explorer.EXPLORER_HTML})")
+    parser.add_argument("--out", type=out_file, help=f"HTML file (default: <folder>/{explorer.EXPLORER_HTML})")
     parser.add_argument(
         "--serve",
         action="store_true",

@@ -21,7 +21,7 @@ def add_arguments(parser) -> None:
         "--duration", type=cli.positive, default=12.0, help="simulated seconds of gait.csv and the prediction"
     )
     cli.add_engine_argument(parser, "the prediction in metrics.json; ")
-    parser.add_argument("--out", help="output folder (default models/<name>/)")
+    parser.add_argument("--out", type=cli.folder, help="output folder (default models/<name>/)")
 
 
 def main(args) -> int:

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from wallbot_mjx.cli import inclination, positive
+from wallbot_mjx.cli import inclination, out_file, positive
 
 
 def add_arguments(parser) -> None:
     """Adds the render command's arguments (folder, --out, angle, fps, speed, time, picture size) to its parser."""
     parser.add_argument("folder", help="an export folder (models/<name>/)")
-    parser.add_argument("--out", required=True, help="climb.gif, climb.mp4 (ffmpeg) or frame.png")
+    parser.add_argument("--out", type=out_file, required=True, help="climb.gif, climb.mp4 (ffmpeg) or frame.png")
     parser.add_argument("--inclination", type=inclination, help="climb angle, deg (default: the scene's gravity)")
     parser.add_argument("--fps", type=positive, default=15.0, help="frames per second of the video")
     parser.add_argument("--speed", type=positive, default=2.0, help="simulated seconds per video second")

@@ -5,14 +5,14 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from wallbot_mjx.cli import inclination
+from wallbot_mjx.cli import inclination, out_file
 
 
 def add_arguments(parser) -> None:
     """Adds the replay command's arguments (folder, --inclination, --out) to its parser."""
     parser.add_argument("folder", help="an export folder (models/<name>/)")
     parser.add_argument("--inclination", type=inclination, help="climb angle, deg (default: the scene's gravity)")
-    parser.add_argument("--out", help="also write the records here as JSON (metrics.json's format)")
+    parser.add_argument("--out", type=out_file, help="also write the records here as JSON (metrics.json's format)")
 
 
 def main(args) -> int:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from wallbot_mjx.cli import add_engine_argument, engine_name, starting
+from wallbot_mjx.cli import add_engine_argument, engine_name, out_file, starting
 
 
 def add_arguments(parser) -> None:
@@ -13,7 +13,7 @@ def add_arguments(parser) -> None:
 
     parser.add_argument("folder", help="a results folder (results/<name>/)")
     parser.add_argument("--design", type=int, help="design_id to report (default: the fastest on the front)")
-    parser.add_argument("--out", help="Markdown file (default: <folder>/report.md)")
+    parser.add_argument("--out", type=out_file, help="Markdown file (default: <folder>/report.md)")
     parser.add_argument(
         "--export",
         type=Path,

@@ -4,7 +4,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from wallbot_mjx.cli import add_calibration_argument, add_cluster_argument, add_engine_argument, apply_calibration
+from wallbot_mjx.cli import (
+    add_calibration_argument,
+    add_cluster_argument,
+    add_engine_argument,
+    apply_calibration,
+    folder,
+)
 from wallbot_mjx.study import config as sweep_config
 from wallbot_mjx.study.search import DEFAULT_METHODS, METHOD_NAMES, SearchOptions, run_search
 
@@ -12,7 +18,9 @@ from wallbot_mjx.study.search import DEFAULT_METHODS, METHOD_NAMES, SearchOption
 def add_arguments(parser) -> None:
     """Adds the search command's arguments (config, --out, method and its options, --robust, engine, cluster)."""
     parser.add_argument("config", help="sweep file whose design space, climbs and constraints to search")
-    parser.add_argument("--out", help="results folder (default: results/<name>-search/); resumes the search there")
+    parser.add_argument(
+        "--out", type=folder, help="results folder (default: results/<name>-search/); resumes the search there"
+    )
     defaults = SearchOptions()
     by_budget = ", ".join(f"{name} from {start}" for start, name in DEFAULT_METHODS[1:])
     parser.add_argument(

@@ -61,7 +61,10 @@ def add_arguments(parser):
     parser.add_argument("--hold", action="store_true", help="all cups attached, no gait: report the drift")
     cli.add_engine_argument(parser)
     parser.add_argument(
-        "--out", type=Path, default=Path("results/simulate"), help="folder for metrics.json, trace.npz and the plots"
+        "--out",
+        type=cli.folder,
+        default=Path("results/simulate"),
+        help="folder for metrics.json, trace.npz and the plots",
     )
     cli.add_calibration_argument(parser)
 

@@ -4,14 +4,20 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from wallbot_mjx.cli import add_calibration_argument, add_cluster_argument, add_engine_argument, apply_calibration
+from wallbot_mjx.cli import (
+    add_calibration_argument,
+    add_cluster_argument,
+    add_engine_argument,
+    apply_calibration,
+    folder,
+)
 from wallbot_mjx.study import config as sweep_config
 
 
 def add_arguments(parser) -> None:
     """Adds the sweep command's arguments (config, --out, multi-host processes, engine, cluster, calibration)."""
     parser.add_argument("config", help="sweep file, e.g. sweeps/quick.toml")
-    parser.add_argument("--out", help="results folder (default: results/<name>/); shared by every host")
+    parser.add_argument("--out", type=folder, help="results folder (default: results/<name>/); shared by every host")
     parser.add_argument("--processes", type=int, default=1, help="hosts taking part (JAX multi-controller)")
     parser.add_argument("--process-id", type=int, default=0, help="this host's index in [0, processes)")
     parser.add_argument("--coordinator", help="HOST:PORT of process 0, reachable from every host")
