@@ -187,7 +187,10 @@ def test_replay_of_a_damaged_export_is_one_line_naming_the_file(capsys, tmp_path
 def test_an_out_of_the_wrong_kind_is_refused_before_anything_runs(argv, says, capsys, tmp_path):
     """simulate used to run its climbs and then fail to write them (FileExistsError) into a file."""
     target = tmp_path / "taken"
-    target.write_text("") if "file;" in says else target.mkdir()
+    if "file;" in says:
+        target.write_text("")
+    else:
+        target.mkdir()
     with pytest.raises(SystemExit):
         cli.main([*argv, "--out", str(target)])
     assert says in one_line(capsys)
