@@ -174,29 +174,30 @@ def positive(text: str) -> float:
 
 def folder(text: str) -> Path:
     """Parses an output folder: not a file that exists (found before a run, not after it): an argparse type."""
-    path = Path(text)
-    if path.exists() and not path.is_dir():
-        raise argparse.ArgumentTypeError(f"{text} is a file; give a folder")
-    return path
+    return _output(text, folder=True)
 
 
 def out_file(text: str) -> Path:
     """Parses an output file: not a folder that exists: an argparse type."""
+    return _output(text, folder=False)
+
+
+def _output(text: str, folder: bool) -> Path:
     path = Path(text)
-    if path.is_dir():
-        raise argparse.ArgumentTypeError(f"{text} is a folder; give a file name")
+    if path.exists() and path.is_dir() != folder:
+        mismatch = "file; give a folder" if folder else "folder; give a file name"
+        raise argparse.ArgumentTypeError(f"{text} is a {mismatch}")
     return path
 
 
 def count(text: str) -> int:
     """Parses a whole number >= 1: an argparse type."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    value = _number(text)
+    if value != int(value):
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text}")
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be >= 1, got {text}")
-    return value
+    return int(value)
 
 
 def _number(text: str) -> float:
