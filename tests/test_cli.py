@@ -161,7 +161,7 @@ def test_replay_refuses_an_angle_simulate_refuses_and_a_folder_that_is_not_an_ex
     "name, edit, says",
     [
         ("gait.csv", lambda text: text[: len(text) // 2], "gait.csv: "),  # cut mid-row
-        ("gait.csv", lambda text: text.replace("\n0.", "\nnan,", 1), "gait.csv: "),
+        ("gait.csv", lambda text: text.replace(text.splitlines()[1].split(",")[1], "nan", 1), "finite numbers"),
         ("robot.xml", lambda text: "<mujoco", "scene.xml: XML Error"),  # the scene includes it
     ],
 )
