@@ -3,8 +3,6 @@ model's estimates to a prototype's measured climbs (docs/calibration.md)."""
 
 from __future__ import annotations
 
-import functools
-import math
 from pathlib import Path
 
 from wallbot_mjx.cli import add_engine_argument, folder
@@ -101,18 +99,11 @@ def main(args) -> int:
     )
     print(text_table(["run", "travel_rms", "current_rms"], [[r.name, r.travel_rms, r.current_rms] for r in cal.runs]))
     if cal.predictions:
-
-        def cell(p, value, half):
-            if not p.climbs:
-                return "falls or peels"
-            return f"{value:.4g} +- {half:.2g}" if math.isfinite(half) else "not measured (runs too short)"
-
-        print(
-            text_table(
-                ["predicted at deg", *(f"{m} (95 % +-)" for m in offered.PREDICTED)],
-                [[p.inclination_deg, *map(functools.partial(cell, p), p.value, p.half_width)] for p in cal.predictions],
-            )
-        )
+        rows = [
+            [p.inclination_deg, *(p.no_interval or f"{v:.4g} +- {h:.2g}" for v, h in zip(p.value, p.half_width))]
+            for p in cal.predictions
+        ]
+        print(text_table(["predicted at deg", *(f"{m} (95 % +-)" for m in offered.PREDICTED)], rows))
     print("\n".join(f"- {f}" for f in cal.findings + ((front.sentence(),) if front else ())))
     print(f"wrote {path} and {out / calibration.REPORT_HTML}")
     return 0 if cal.reproduces else 1

@@ -729,6 +729,15 @@ class Prediction(NamedTuple):
     half_width: tuple[float, ...]  # 95 %
     climbs: bool
 
+    @property
+    def no_interval(self) -> str | None:
+        """Why the prediction has no interval (falls or peels; runs too short), or None."""
+        if not self.climbs:
+            return "falls or peels"
+        if not all(math.isfinite(h) for h in self.half_width):
+            return "not measured (the runs are too short for a measured gait cycle)"
+        return None
+
 
 class Calibration(NamedTuple):
     """A calibration's result (the sysid objects kept for the report)."""
@@ -1221,10 +1230,8 @@ def _findings(estimates, correlation, runs, suggestions, predictions, reproduces
 
 
 def _predicted(p: Prediction) -> str:
-    if not p.climbs:
-        return f"{p.inclination_deg:g} deg: falls or peels"
-    if not np.isfinite(p.half_width).all():
-        return f"{p.inclination_deg:g} deg: not measured (the runs are too short for a measured gait cycle)"
+    if p.no_interval:
+        return f"{p.inclination_deg:g} deg: {p.no_interval}"
     (speed, power), (speed_half, power_half) = p.value, p.half_width  # PREDICTED's order
     speed_mm_s = f"{1e3 * speed:.3g} +- {1e3 * speed_half:.2g} mm/s"
     return f"{p.inclination_deg:g} deg: {speed_mm_s}, {power:.3g} +- {power_half:.2g} W"
