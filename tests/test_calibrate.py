@@ -126,11 +126,12 @@ def test_an_overlay_replaces_the_entries_every_engine_reads(data_file):
     assert float(after.servo_kp_nm_rad) == pytest.approx(stall / math.radians(4.0), rel=1e-6)  # float32 Params
     assert float(after.friction) == pytest.approx(0.7, rel=1e-6) and float(before.friction) == pytest.approx(0.6)
     assert tables.calibration_stamp()["calibration"][0]["overlay"] == overlay
-    # a fit at its bound, rescaled from the lip gap to Ra, is a rounding off the range: accepted
+    # a fit at its bound, rescaled from the lip gap to Ra, can round a float off the range: accepted
     low, high = components.bounds("surface", "painted_wall", "ra_um")
-    scale = components.constant("cups", "lip_gap_over_ra")
-    components.apply_overlay({"surfaces": {"painted_wall": {"ra_um": low * scale / scale}}}, "cal.toml")
-    components.apply_overlay({"surfaces": {"painted_wall": {"ra_um": high * scale / scale}}}, "cal.toml")
+    for ra_um in (math.nextafter(low, 0.0), math.nextafter(high, math.inf)):
+        components.apply_overlay({"surfaces": {"painted_wall": {"ra_um": ra_um}}}, "cal.toml")
+    with pytest.raises(ValueError, match="outside its range"):  # beyond rounding: refused
+        components.apply_overlay({"surfaces": {"painted_wall": {"ra_um": high * 1.001}}}, "cal.toml")
     for bad, named in (
         (({"servos": {"mg99": {"mass_kg": 1.0}}}), "mg99"),
         (({"servos": {"mg996r": {"wingspan": 1.0}}}), "wingspan"),
