@@ -2,8 +2,10 @@
 
 Skipped where warp-lang is not installed. On a 2-core CPU the module takes 70-100 s (the
 2 x 2 fixture, Warp and MJX-JAX, 50-80 s, mostly compiles; the compile test ~20 s), plus
-~25 s of Warp kernel compiles the first time on a machine (Warp caches them on disk).
+~25 s of Warp kernel compiles (each process builds its own: engines/warp.py).
 """
+
+from pathlib import Path
 
 import jax
 import numpy as np
@@ -95,3 +97,11 @@ def test_two_design_batches_of_one_shape_share_one_compile(monkeypatch):
     warp.batched_rollout.cache_clear()  # the counting trace stays behind otherwise
     assert len(traces) == 1
     assert not np.allclose(a["mean_power_w"], b["mean_power_w"], rtol=1e-3)  # new designs reached the model
+
+
+def test_the_kernels_are_this_process_own(warp_runs):
+    """Kernels that Warp loads from an earlier process's cache broke the graph capture of the second
+    compiled shape on an H100 (docs/gpu.md): the engine's kernels live in a folder of its own."""
+    folder = Path(warp.wp.config.kernel_cache_dir)
+    assert folder.is_dir() and folder.is_relative_to(warp._KERNEL_CACHE.name)
+    assert any(folder.iterdir())  # warp_runs's kernels were built there

@@ -19,6 +19,7 @@ wall force comes from its contact sensor, never from the contact arrays.
 from __future__ import annotations
 
 import functools
+import tempfile
 import time
 from typing import NamedTuple
 
@@ -72,6 +73,11 @@ ENUM_OPTIONS = {
 }
 
 wp.config.quiet = True  # Warp's start-up banner and per-module load lines would mix into the CLI's output
+# Kernels that Warp 1.18 loads from an earlier process's cache break the graph capture of every jit
+# after a process's first ("Warp error: unknown stream"), where kernels this process built do not
+# (an H100, docs/gpu.md): each process builds its own, in a folder of its own, about 25 s more.
+_KERNEL_CACHE = tempfile.TemporaryDirectory(prefix="wallbot_warp_kernels_")
+wp.config.kernel_cache_dir = _KERNEL_CACHE.name
 
 
 class Options(NamedTuple):
