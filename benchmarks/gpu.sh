@@ -18,7 +18,7 @@
 # Each stage has its own time limit so that one slow stage leaves the others their time.
 set -u
 [ -d /tmp/site/mujoco ] || bash .gpu/b/install.sh || exit  # the site and warp-lang as stage-gpu.sh staged them
-export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 WALLBOT_JAX_CACHE=/tmp/jaxcache WARP_CACHE_PATH=/tmp/warpcache
+export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 WALLBOT_JAX_CACHE=/tmp/jaxcache
 with_warp="env PYTHONPATH=/tmp/warpsite:/tmp/site:$PWD XLA_FLAGS=--xla_gpu_graph_min_graph_size=1"
 OUT=${OUT:-/tmp/out}
 KNOB_BATCH=${KNOB_BATCH:-8192}
@@ -58,13 +58,12 @@ for stage in "$@"; do
       --out "$OUT/dense.json" ;;
     agreement) timeout 300 $with_warp python3 benchmarks/engine_agreement.py --engines mujoco_c mjx warp \
       --out "$OUT/agreement.json" ;;
-    # full: a cold Warp kernel cache; full_warm: a second process on the same caches;
-    # full_big: the whole sweep as one chunk of 4096 designs (28 672 worlds)
-    # clear: empty the kernel caches (the next full run is cold); full: the sweep as committed;
-    # full_big: as one chunk of 4096 designs (28 672 worlds). Each run's manifest and wall time.
+    # clear: empty the JAX compile cache (the next full run is cold; Warp's kernels are built by
+    # every process, engines/warp.py); full: the sweep as committed; full_big: as one chunk of 4096
+    # designs (28 672 worlds). Each run's manifest and wall time.
     agreement_cw) timeout 240 $with_warp python3 benchmarks/engine_agreement.py --engines mujoco_c warp \
       --out "$OUT/agreement_warp.json" ;;
-    clear) rm -rf /tmp/warpcache /tmp/jaxcache ;;
+    clear) rm -rf /tmp/jaxcache ;;
     full|full_big) toml=sweeps/full.toml; runs=$((${runs:-0} + 1)); name=${stage}_$runs
       [ $stage = full_big ] && sed 's/^chunk_size = .*/chunk_size = 4096/' sweeps/full.toml > /tmp/full_big.toml && toml=/tmp/full_big.toml
       t0=$(date +%s%N); timeout ${FULL_LIMIT:-400} $with_warp python3 -m wallbot_mjx.cli sweep $toml --engine warp --out /tmp/$name
