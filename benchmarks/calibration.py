@@ -14,6 +14,9 @@ model's climb speed and mean power, beside the data file's values' prediction.
 
 The JSON is rewritten after every draw (draws, the summary the docs quote, the generator's
 state): `--resume` continues a run that was stopped, with the draws it would have made.
+
+To spread the fits over the cores of a larger host: `--prepare DIR` draws only (cheap), `--from DIR --only K ...`
+fits those draws, one process each, and `--merge A.json B.json ... --out X.json` joins them.
 """
 
 from __future__ import annotations
@@ -38,6 +41,7 @@ NOISE = (5e-4, 0.05)
 SAMPLE_HZ = 50.0
 WITHIN = 0.03  # the issue's bar for the held-out prediction
 KEYS = calibrate.PREDICTED  # climb speed and mean power
+PREPARED = "prepared.json"  # --prepare's index: the setup, the draws written and the rejected count
 
 
 def draw(rng: np.random.Generator, design: Design) -> dict[str, float]:
@@ -109,6 +113,8 @@ def one(design: Design, truth: dict[str, float], measured, evaluate, duration_s:
 def spread(values) -> dict:
     """Median, 95th percentile and largest of `values`; NaN (a model fell at the held-out angle): infinite."""
     a = np.nan_to_num(np.asarray(values, float), nan=np.inf)
+    if not a.size:  # e.g. no draw with a held-out interval
+        return {"median": None, "p95": None, "max": None}
     return {
         "median": round(float(np.median(a)), 3),
         "p95": round(float(np.percentile(a, 95)), 3),
@@ -163,6 +169,26 @@ def summary(draws: list[dict], rejected: int) -> dict:
     }
 
 
+def accepted(args, design: Design, evaluate, rng_state=None):
+    """Yields (draw, generator) draw after draw: draw (truth, measured) where the robot climbs, else None.
+
+    rng_state: where a stopped run's generator was (--resume), or None for args.seed's start.
+    """
+    rng = np.random.default_rng(args.seed)
+    if rng_state is not None:
+        rng.bit_generator.state = rng_state
+    while True:
+        truth = draw(rng, design)
+        measured, metrics = calibrate.synthesize(
+            design, truth, list(FITTED), args.duration_s, NOISE, rng, evaluate, SAMPLE_HZ
+        )
+        if climbs(metrics) and climbs(predict(design, truth, evaluate, args.duration_s)):
+            yield (truth, measured), rng
+        else:
+            print(f"draw {truth}: does not climb, drawn again", flush=True)
+            yield None, rng
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--draws", type=int, default=20)
@@ -177,11 +203,15 @@ def main() -> None:
         action="store_true",
         help="continue the run in --out: its draws, rejected draws and the generator's state",
     )
+    parser.add_argument(
+        "--prepare", type=Path, metavar="DIR", help="only draw: each draw's measured folder and truth into DIR"
+    )
+    parser.add_argument(
+        "--from", dest="prepared", type=Path, metavar="DIR", help="fit the draws --prepare wrote in DIR"
+    )
+    parser.add_argument("--only", type=int, nargs="+", help="with --from: these draws (0-based)")
+    parser.add_argument("--merge", type=Path, nargs="+", help="join these --from runs' JSON into --out")
     args = parser.parse_args()
-    evaluate = engines.choose(args.engine)
-    design = Design.baseline()
-    rng = np.random.default_rng(args.seed)
-    draws, rejected = [], 0
     setup = {
         "estimates": ESTIMATES,
         "fitted_runs": FITTED,
@@ -192,36 +222,69 @@ def main() -> None:
         "seed": args.seed,
         "engine": args.engine,
     }
+    if args.merge:
+        parts = [json.loads(f.read_text()) for f in args.merge]
+        draws = sorted((d for part in parts for d in part["draws"]), key=lambda d: d["draw"])
+        save(args.out, parts[0]["setup"], draws, parts[0]["summary"]["rejected_draws"], None)
+        print(json.dumps(summary(draws, parts[0]["summary"]["rejected_draws"]), indent=1))
+        return
+    evaluate = engines.choose(args.engine)
+    design = Design.baseline()
+    if args.prepared:
+        prepared = json.loads((args.prepared / PREPARED).read_text())
+        draws = []
+        for k in args.only or range(prepared["draws"]):
+            folder = args.prepared / f"draw_{k:02d}"
+            truth = json.loads((folder / "truth.json").read_text())
+            draws.append({"draw": k, **one(design, truth, calibrate.read_measured(folder), evaluate, args.duration_s)})
+            report(draws[-1])
+            save(args.out, {**prepared["setup"], **setup}, draws, prepared["rejected"], None)
+        print(json.dumps(summary(draws, prepared["rejected"]), indent=1))
+        return
+    draws, rejected, rng_state = [], 0, None
     if args.resume:
         done = json.loads(args.out.read_text())
         if json.loads(json.dumps(setup)) != done["setup"]:
             raise SystemExit(f"{args.out}: another setup ({done['setup']}); run without --resume")
-        draws, rejected = done["draws"], done["summary"]["rejected_draws"]
-        rng.bit_generator.state = done["rng_state"]
+        draws, rejected, rng_state = done["draws"], done["summary"]["rejected_draws"], done["rng_state"]
+    stream = accepted(args, design, evaluate, rng_state)
     while len(draws) < args.draws:
-        truth = draw(rng, design)
-        measured, metrics = calibrate.synthesize(
-            design, truth, list(FITTED), args.duration_s, NOISE, rng, evaluate, SAMPLE_HZ
-        )
-        if not (climbs(metrics) and climbs(predict(design, truth, evaluate, args.duration_s))):
+        got, rng = next(stream)
+        if got is None:
             rejected += 1
-            print(f"draw {truth}: does not climb, drawn again", flush=True)
             continue
-        draws.append(one(design, truth, measured, evaluate, args.duration_s))
-        d = draws[-1]
-        print(
-            f"draw {len(draws)}: truth {truth} fitted {d['fitted']} covered {d['covered']} identified "
-            f"{d['identified']} held-out error {d['held_out_error']} in its interval {d['held_out_in_interval']} "
-            f"({d['fit_s']} s)",
-            flush=True,
-        )
+        truth, measured = got
+        k = len(draws)
+        if args.prepare:
+            folder = calibrate.write_measured(args.prepare / f"draw_{k:02d}", measured)
+            (folder / "truth.json").write_text(json.dumps(truth) + "\n")
+            draws.append(k)
+            (args.prepare / PREPARED).write_text(
+                json.dumps({"setup": setup, "draws": len(draws), "rejected": rejected}, indent=1) + "\n"
+            )
+            continue
+        draws.append({"draw": k, **one(design, truth, measured, evaluate, args.duration_s)})
+        report(draws[-1])
         save(args.out, setup, draws, rejected, rng)
-    print(json.dumps(summary(draws, rejected), indent=1))
+    if not args.prepare:
+        print(json.dumps(summary(draws, rejected), indent=1))
 
 
-def save(out: Path, setup: dict, draws: list[dict], rejected: int, rng: np.random.Generator) -> None:
-    """Writes the run so far: its setup, summary, draws and the generator's state (--resume reads them)."""
-    state = {"setup": setup, "summary": summary(draws, rejected), "draws": draws, "rng_state": rng.bit_generator.state}
+def report(d: dict) -> None:
+    print(
+        f"draw {d['draw']}: truth {d['truth']} fitted {d['fitted']} covered {d['covered']} identified "
+        f"{d['identified']} held-out error {d['held_out_error']} in its interval {d['held_out_in_interval']} "
+        f"({d['fit_s']} s)",
+        flush=True,
+    )
+
+
+def save(out: Path, setup: dict, draws: list[dict], rejected: int, rng: np.random.Generator | None) -> None:
+    """Writes the run so far: its setup, summary, draws and the generator's state (--resume reads them;
+    None for a run of prepared draws)."""
+    state = {"setup": setup, "summary": summary(draws, rejected), "draws": draws}
+    if rng is not None:
+        state["rng_state"] = rng.bit_generator.state
     out.write_text(json.dumps(state, indent=1) + "\n")
 
 
