@@ -64,3 +64,21 @@ def test_the_pumps_draw_more_the_harder_they_pull():
     free, full = (float(power.pump_power_w(p, load)) for load in (0.0, 1.0))
     assert full == pytest.approx(float(p.n_pumps * p.pump_power_w))
     assert free == pytest.approx(full * components.spec("pump", "diaphragm_12v_370")["free_flow_power_fraction"])
+
+
+@pytest.mark.parametrize("effectors", [("suction_cup",), ("suction_cup", "claw", "magnet")])
+def test_the_c_engines_numpy_block_steps_as_the_mjx_step(effectors):
+    """vacuum_steps (numpy, a block of k steps of R runs) against k calls of step_vacuum, the MJX
+    rollout's own step, over random valves, seals and vacuums; with claws and magnets among the
+    runs, whose engagement ramp numpy skips otherwise."""
+    rng = np.random.default_rng(0)
+    designs = [Design.baseline().replace(effector=effectors[i % len(effectors)]) for i in range(6)]
+    rates = adhesion.vacuum_rates(Params.from_designs(designs), 0.002)
+    rates = type(rates)(*(np.broadcast_to(x, (6,))[:, None] for x in rates))  # (R, 1), as the engine holds them
+    vacuum = rng.uniform(0.0, 1.0, (6, 4)).astype(np.float32)
+    valve_open, is_sealed = rng.random((6, 5, 4)) < 0.7, rng.random((6, 4)) < 0.7
+    block = adhesion.vacuum_steps(rates, vacuum, valve_open, is_sealed)
+    for j in range(5):
+        vacuum = adhesion.step_vacuum(rates, vacuum, valve_open[:, j], is_sealed)
+        # the same float32 operations in numpy and XLA: equal here, 1e-6 allows a fused rounding
+        np.testing.assert_allclose(block[:, j], vacuum, rtol=1e-6, atol=1e-7)

@@ -18,7 +18,7 @@ design's own compiled scene up to the builder's float32 rounding.
 The closed loop has no per-step Python: every SEAL_STEPS steps one Batch.rollout of every
 run (of each half of a chunk: two run side by side, `_chunk`) records its sensors alone into a
 preallocated buffer, and the seals (fold.seals)
-and vacuums (adhesion.step_vacuum) of all runs are stepped in numpy from what they recorded;
+and vacuums (adhesion.vacuum_steps) of all runs are stepped in numpy from what they recorded;
 only foothold feedback (gait.command's IK) calls JAX there. The metrics are the MJX ones: the
 sensor rows (`Recording`) become fold.Observation rows (`observations`), folded by the same
 fold.accumulate and fold.summarize, in one jitted program vmapped over the runs. An export's
@@ -518,7 +518,7 @@ def closed_loop(runs: Runs, cfg: RunConfig):
 
     Every SEAL_STEPS steps the rollout stops, each cup's seal is judged from its face
     (fold.seals on the recorded geometry) and its vacuum stepped through the next SEAL_STEPS
-    steps from it (adhesion.step_vacuum), as the suction actuators' controls; the servos follow the
+    steps from it (adhesion.vacuum_steps), as the suction actuators' controls; the servos follow the
     gait table, or with foothold feedback the body's measured place (gait.command).
 
     Returns (sensordata (R, n + 2, nsensordata) float32: at the start, in each step, of the final
@@ -544,10 +544,9 @@ def closed_loop(runs: Runs, cfg: RunConfig):
         k, last = rows.stop - rows.start, sensordata[:, c]  # the sensors of the last step's start state
         faces, axis_cos = last[:, faces_at].reshape(-1, ik.N_LEGS, 3), last[:, axes_at][:, 2::3]
         is_sealed = adhesion.sealed(faces[..., 2], axis_cos) if flat else fold.seals(band, faces, axis_cos)
-        for j in range(k):
-            vacuum[:, c + j + 1] = adhesion.step_vacuum(
-                rates, vacuum[:, c + j], tables.valve_open[:, c + j], is_sealed, np
-            )
+        vacuum[:, c + 1 : rows.stop + 1] = adhesion.vacuum_steps(
+            rates, vacuum[:, c], tables.valve_open[:, rows], is_sealed
+        )
         ctrl = np.empty((n_runs, k, b.model.nu))
         ctrl[..., : suction.start] = (
             servo_steps(runs.params, np.arange(c, rows.stop) * spec.TIMESTEP_S, last[:, torso_at][:, :2])
