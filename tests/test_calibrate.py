@@ -83,6 +83,7 @@ def test_measured_runs_read_back_as_written(tmp_path):
         (lambda d: d / calibrate.RUNS_TOML, "cup"),
         (lambda d: d / "wall90.csv", "time_s"),
         (lambda d: d / "wall90.csv", "longer than a run may last"),
+        (lambda d: d / "wall90.csv", "line 52 has 2 cells, the header 3"),  # the last line cut short
     ],
 )
 def test_a_bad_measured_folder_is_a_one_line_error_naming_it(tmp_path, edit, named):
@@ -101,6 +102,8 @@ def test_a_bad_measured_folder_is_a_one_line_error_naming_it(tmp_path, edit, nam
     elif named == "time_s":
         lines = text.splitlines()
         path.write_text("\n".join(lines[:3] + [lines[2]] + lines[3:]) + "\n")  # a time repeated
+    elif named.startswith("line"):
+        path.write_text(text.rstrip("\n").rsplit(",", 1)[0] + "\n")
     else:
         path.write_text(text + "5000.0,1.0,1.0\n")  # a sample after an hour and more
     with pytest.raises(ValueError) as err:

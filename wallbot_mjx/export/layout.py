@@ -50,7 +50,8 @@ def read_gait(path) -> tuple[list[str], np.ndarray, np.ndarray]:
     try:
         values = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
     except ValueError as err:  # a row cut short or a cell not a number
-        raise ValueError(f"{path}: {str(err).splitlines()[0]}") from None
+        reason = str(err).splitlines()[0].split("; use `usecols`")[0]  # numpy's advice is to a programmer
+        raise ValueError(f"{path}: {reason}") from None
     if values.shape[1] != len(header) or not np.isfinite(values).all():
         raise ValueError(f"{path}: every row must hold {len(header)} finite numbers")
     return header[1:-1], values[:, 1:-1], values[:, -1]

@@ -240,9 +240,19 @@ def to_csv(rows: list[dict], columns) -> str:
 
 
 def read_csv(path) -> list[dict]:
-    """Reads the rows of a CSV file, or of a gzipped one (name ending .gz)."""
+    """Reads the rows of a CSV file, or of a gzipped one (name ending .gz).
+
+    A row with more or fewer cells than the header (a line cut short by a logger stopped mid-write)
+    is a ValueError naming its line."""
     with (gzip.open if str(path).endswith(".gz") else open)(path, "rt", newline="") as f:
-        return list(csv.DictReader(f))
+        reader, rows = csv.DictReader(f), []
+        for row in reader:
+            if None in row or None in row.values():  # DictReader's key of extra cells, value of missing ones
+                cells = sum(v is not None for k, v in row.items() if k is not None) + len(row.get(None, ()))
+                header = len(reader.fieldnames)
+                raise ValueError(f"{path}: line {reader.line_num} has {cells} cells, the header {header}")
+            rows.append(row)
+    return rows
 
 
 def csv_cell(value) -> str:
