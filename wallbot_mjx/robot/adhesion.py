@@ -183,8 +183,7 @@ def vacuum_steps(r: VacuumRates, vacuum: np.ndarray, valve_open: np.ndarray, is_
 
     The valves' masks are formed once for the k steps, and the claws' and magnets' ramp only if a
     run has one: numpy's cost is per operation, ~1.2 us on (8, 4) arrays, so a block of 5 steps of
-    8 cups' runs takes 65 us against 90 us as 5 calls of step_vacuum. The floats are those of the
-    5 calls.
+    8 runs takes ~65 us against ~90 us as 5 calls of step_vacuum. The floats are those of the 5 calls.
 
     Args:
         r: the runs' VacuumRates, (R, 1) arrays.
