@@ -56,6 +56,8 @@ def compare(a: dict, b: dict, config) -> dict:
     diffs = {}
     for key, floor in (("climb_speed_m_s", 1e-3), ("mean_power_w", 0.0)):
         x, y = a[key].ravel()[stayed], b[key].ravel()[stayed]
+        measured = np.isfinite(x) & np.isfinite(y)  # a run too short for its gait cycle measures none
+        x, y = x[measured], y[measured]
         rel = np.abs(y - x) / np.maximum(np.abs(x), floor)
         diffs[key] = {"max": float(rel.max()), "p95": float(np.percentile(rel, 95)), "median": float(np.median(rel))}
     return {
