@@ -188,6 +188,26 @@ def test_a_run_that_goes_nan_is_a_flagged_row():
         np.testing.assert_array_equal(out[key][0], clean[key][0], err_msg=key)
 
 
+def test_rows_after_a_fall_are_not_read(monkeypatch):
+    """The fold stops at a fall: what the fallen robot does next, even NaN rows, changes none of its
+    metrics (it stays finite, and peels no later), and the run beside it is untouched."""
+    designs = [Design.baseline().replace(effector="magnet", surface="painted_steel"), Design.baseline()]
+    cfg = RunConfig(duration_s=3.0)  # the magnet falls at 90 deg at ~1.4 s (docs/commands.md)
+    closed_loop = mujoco_c.closed_loop
+
+    def nan_after(runs, cfg):
+        sensordata, vacuum = closed_loop(runs, cfg)
+        sensordata[runs.params.suction == 0, round(2.0 / spec.TIMESTEP_S) :] = np.nan
+        return sensordata, vacuum
+
+    clean = mujoco_c.simulate_batch(designs, [90.0], cfg)[0]
+    monkeypatch.setattr(mujoco_c, "closed_loop", nan_after)
+    garbled = mujoco_c.simulate_batch(designs, [90.0], cfg)[0]
+    assert list(clean["fell"][:, 0]) == [True, False] and clean["fell_at_s"][0, 0] < 2.0 and clean["finite"].all()
+    for key in clean:
+        np.testing.assert_array_equal(garbled[key], clean[key], err_msg=key)
+
+
 def test_hold_table_mirrors_hold_command():
     p = Params.from_designs(Design.baseline())
     table = open_loop.open_loop(p, 200, hold=True)

@@ -6,7 +6,8 @@ One robot, scalars and (4,)-per-cup arrays; the engines vmap it.
 
 A run that fell, or that measured no whole gait cycle, has no rates and no margins: every
 metric of WINDOW_METRICS is NaN there (None in metrics.json), never a best-case default;
-`fell_at_s` says when it fell.
+`fell_at_s` says when it fell. The fold stops at a fall: what a fallen robot does next (tumble,
+peel, go NaN) is not the design's, so its verdicts are those up to the fall.
 """
 
 from __future__ import annotations
@@ -213,6 +214,7 @@ def accumulate(p: Params, cfg: RunConfig, acc: Accumulator, obs: Observation):
     Returns:
         (accumulator, attached (4,), power W).
     """
+    was = acc
     start, end = window(p, cfg)
     after = obs.t + TIMESTEP_S
     measuring = (obs.t >= start) & (obs.t < end)
@@ -274,7 +276,8 @@ def accumulate(p: Params, cfg: RunConfig, acc: Accumulator, obs: Observation):
         cleared_s=jnp.minimum(acc.cleared_s, jnp.where(body_wall >= clear, after, jnp.inf)),
         fell_at_s=jnp.minimum(acc.fell_at_s, jnp.where(fell, after, jnp.inf)),
     )
-    return acc, attached, watts.total
+    # After a fall the run is over: the totals stay as they were (fell_at_s, the verdicts, finite).
+    return jax.tree.map(lambda now, before: jnp.where(was.fell, before, now), acc, was), attached, watts.total
 
 
 def trace_row(obs: Observation, attached, watts) -> Trace:
@@ -320,7 +323,7 @@ METRICS = {
     "cost_of_transport": "mean_power_w / (mass * g * speed_m_s) (inf if it does not advance)",
     "slip_m": "largest travel of one cup along the wall while it had to hold",
     "fell": "the body left the wall, slid 0.2 m below its path, tilted past 45 deg or went NaN",
-    "fell_at_s": "when it fell (None if it did not); after a fall every rate and margin is None",
+    "fell_at_s": "when it fell (None if it did not); then no rate or margin, and the verdicts are those up to it",
     "peeled": "a cup that had to hold lost its seal",
     "min_attached_cups": "fewest cups attached at any moment after the first 0.1 s",
     "peak_torque_ratio": "largest servo torque over its stall torque (1 = stalled)",
