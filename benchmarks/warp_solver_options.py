@@ -3,11 +3,12 @@ sweep's climbs, and what they cost.
 
 MuJoCo Warp steps its solver until the last world of the batch converges or the cap is hit
 (100 Newton / 50 line-search iterations by MuJoCo's default), so a few worlds that never converge
-set the pace of all. This times, in one process on the same worlds, a Sobol draw over
-sweeps/full.toml's space at its seven angles for its 16 s (every design x angle one world), once
-at the export's solver settings and once at each variant, and compares each variant's run against that
-reference as the engine-agreement panel compares engines: verdict flips (fell, peeled, feasible)
-and the relative differences of climb speed and mean power on the runs that stay on the wall.
+could set the pace of all (on one H200 they did not: docs/gpu.md). This times, in one process on
+the same worlds, a Sobol draw over sweeps/full.toml's space at its seven angles for its 16 s
+(every design x angle one world), once at the export's solver settings and once at each variant,
+and compares each variant's run against that reference as the engine-agreement panel compares
+engines: verdict flips (fell, peeled, feasible) and the relative differences of climb speed and
+mean power on the runs that stay on the wall.
 
     python benchmarks/warp_solver_options.py --designs 1170 \
         --variants iterations=8,ls_iterations=8 jacobian=dense --out solver.json
@@ -31,8 +32,6 @@ from wallbot_mjx.engines import warp
 from wallbot_mjx.engines.fold import RunConfig
 from wallbot_mjx.robot import spec
 from wallbot_mjx.robot.design import Params
-
-ROOT = Path(__file__).parents[1]
 
 
 def variant_options(variant: str) -> warp.Options:
@@ -90,13 +89,13 @@ def main() -> None:
     parser.add_argument("--out", type=Path)
     args = parser.parse_args()
     designs, config = panel(args.designs, args.seed)
-    full = json.loads(json.dumps(dataclasses.asdict(config), default=str))  # for the record
     angles = tuple(float(a) for a in (0, 15, 30, 45, 60, 75, 90))
     config = dataclasses.replace(config, inclinations_deg=angles, duration_s=args.duration_s)
     cfg = RunConfig(duration_s=args.duration_s)
     # Warp's kernels build at a process's first step: a short warm-up keeps that out of the first timing.
     warp.run_worlds(designs[:8], angles[:1], RunConfig(duration_s=1.0, warmup_cycles=0))
-    result = {"device": str(jax.devices()[0].device_kind), "designs": len(designs), "angles": angles, "runs": []}
+    result = {"device": str(jax.devices()[0].device_kind), "designs": len(designs), "angles": angles}
+    result |= {"config": config.name, "seed": args.seed, "runs": []}
     reference = None
     for variant in ["ref", *args.variants]:
         out, row = run(designs, angles, cfg, variant_options(variant))
@@ -107,7 +106,7 @@ def main() -> None:
         result["runs"].append(row)
         print(json.dumps(row), flush=True)
         if args.out:
-            args.out.write_text(json.dumps(result | {"config": full["name"]}, indent=1) + "\n")
+            args.out.write_text(json.dumps(result, indent=1) + "\n")
 
 
 if __name__ == "__main__":
