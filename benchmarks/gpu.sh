@@ -56,6 +56,12 @@ for stage in "$@"; do
         --out "$OUT/warp_glue.json" ;;
     dense) timeout 150 $with_warp $bench --engine warp --batch 32768 --steps 200 --c-batch 0 --jacobian dense \
       --out "$OUT/dense.json" ;;
+    # solver: warp_solver_options.py's climbs at the export's settings and at each of $VARIANTS;
+    # pace: warp_pace.py, every step's Newton iterations and rows, climb against bench
+    solver) timeout ${SOLVER_LIMIT:-330} $with_warp python3 benchmarks/warp_solver_options.py --designs 1170 \
+      --variants ${VARIANTS:-jacobian=dense} --out "$OUT/solver.json" ;;
+    pace) timeout ${PACE_LIMIT:-200} $with_warp python3 benchmarks/warp_pace.py --designs 1170 \
+      --options ${PACE_OPTIONS:-ref} --out "$OUT/pace.json" ;;
     agreement) timeout 300 $with_warp python3 benchmarks/engine_agreement.py --engines mujoco_c mjx warp \
       --out "$OUT/agreement.json" ;;
     # clear: empty the JAX compile cache (the next full run is cold; Warp's kernels are built by

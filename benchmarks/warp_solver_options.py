@@ -5,10 +5,11 @@ MuJoCo Warp steps its solver until the last world of the batch converges or the 
 (100 Newton / 50 line-search iterations by MuJoCo's default), so a few worlds that never converge
 could set the pace of all (on one H200 they did not: docs/gpu.md). This times, in one process on
 the same worlds, a Sobol draw over sweeps/full.toml's space at its seven angles for its 16 s
-(every design x angle one world), once at the export's solver settings and once at each variant,
-and compares each variant's run against that reference as the engine-agreement panel compares
-engines: verdict flips (fell, peeled, feasible) and the relative differences of climb speed and
-mean power on the runs that stay on the wall.
+(every design x angle one world), once at the engine's solver settings (the export's but for
+warp.SOLVER_TOLERANCE) and once at each variant, and compares each variant's run against that
+reference as the engine-agreement panel compares engines: verdict flips (fell, peeled, feasible)
+and the relative differences of climb speed and mean power on the runs that stay on the wall.
+Each run's time includes its batch shape's graph capture, as a sweep's chunk does.
 
     python benchmarks/warp_solver_options.py --designs 1170 \
         --variants iterations=8,ls_iterations=8 jacobian=dense --out solver.json
@@ -35,7 +36,7 @@ from wallbot_mjx.robot.design import Params
 
 
 def variant_options(variant: str) -> warp.Options:
-    """'iterations=8,ls_iterations=8' (warp.Options' fields) -> Options; 'ref' -> the export's settings."""
+    """'iterations=8,ls_iterations=8' (warp.Options' fields) -> Options; 'ref' -> the engine's settings."""
     if variant == "ref":
         return warp.Options()
     pairs = dict(item.split("=") for item in variant.split(","))

@@ -16,6 +16,7 @@ pytest.importorskip("warp", reason="the warp engine needs warp-lang (pip install
 from helpers import CARBON  # noqa: E402
 from wallbot_mjx.engines import mjx, mujoco_c, warp  # noqa: E402
 from wallbot_mjx.engines.fold import RunConfig  # noqa: E402
+from wallbot_mjx.robot import spec  # noqa: E402
 from wallbot_mjx.robot.design import Design  # noqa: E402
 
 DESIGNS = [Design.baseline(), CARBON]  # aluminium and carbon fibre with shorter links: far apart
@@ -105,3 +106,18 @@ def test_the_kernels_are_this_process_own(warp_runs):
     folder = Path(warp.wp.config.kernel_cache_dir)
     assert folder.is_dir() and folder.is_relative_to(warp._KERNEL_CACHE.name)
     assert any(folder.iterdir())  # warp_runs's kernels were built there
+
+
+def test_the_solver_stops_at_the_engine_tolerance():
+    """The engine stops Newton at SOLVER_TOLERANCE (docs/gpu.md measured it against the export's
+    1e-8 on a GPU); every other solver setting is the export's."""
+    host = warp.template().host
+    export = mujoco_c.instrument(spec.mujoco_c_spec(Design.baseline(), 90.0)).compile()
+    assert host.opt.tolerance == pytest.approx(warp.SOLVER_TOLERANCE)
+    assert export.opt.tolerance == pytest.approx(1e-8)
+    assert (host.opt.iterations, host.opt.ls_iterations, host.opt.cone) == (
+        export.opt.iterations,
+        export.opt.ls_iterations,
+        export.opt.cone,
+    )
+    assert warp.template(warp.Options(tolerance=None)).host.opt.tolerance == pytest.approx(1e-8)

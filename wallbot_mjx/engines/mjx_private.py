@@ -26,6 +26,7 @@ __all__ = [
     "with_geom_rbound_hfield",
     "line_search_loop",
     "solver_iterations",
+    "constraint_rows",
     "overflow",
     "clear_overflow",
 ]
@@ -76,6 +77,11 @@ def line_search_loop(loop) -> Iterator[None]:
 def solver_iterations(d: mjx.Data) -> jnp.ndarray:
     """Returns the Newton iterations of the last step (one world)."""
     return d._impl.solver_niter.astype(jnp.int32)
+
+
+def constraint_rows(d: mjx.Data) -> jnp.ndarray:
+    """Returns the constraint rows of the last step (one world)."""
+    return d._impl.nefc.astype(jnp.int32)
 
 
 def overflow(d: mjx.Data) -> tuple[jnp.ndarray, jnp.ndarray]:

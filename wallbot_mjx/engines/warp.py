@@ -72,6 +72,13 @@ ENUM_OPTIONS = {
     "jacobian": (mujoco.mjtJacobian, "mjJAC_"),
 }
 
+# The Newton solver's stopping tolerance on Warp, in place of the export's 1e-8, which is below
+# float32's resolution (eps 1.2e-7). Every world's batch runs until its last world stops, so the
+# tolerance paces all. Measured on one H100 (docs/gpu.md, benchmarks/warp_solver_options.py):
+# 7 % more steps/s on a sweep's climbs, with 14 / 18 / 8 verdict flips (fell / peeled / feasible)
+# of 8 190 runs against 1e-8, where the dense Jacobian, the same physics, flips 17 / 12 / 10.
+SOLVER_TOLERANCE = 1e-6
+
 wp.config.quiet = True  # Warp's start-up banner and per-module load lines would mix into the CLI's output
 # Kernels that Warp 1.18 loads from an earlier process's cache break the graph capture of every jit
 # after a process's first ("Warp error: unknown stream"), where kernels this process built do not
@@ -84,13 +91,13 @@ class Options(NamedTuple):
     """Overrides of the export's physics (None keeps it): mjOption's solver knobs as `wallbot
     bench` names them, the Jacobian ('dense' or 'sparse'; MuJoCo's auto picks sparse at nv > 32),
     and Warp's graph capture ('none', 'jax', 'warp', ...; put_model picks 'warp' on a GPU, 'jax'
-    on the CPU)."""
+    on the CPU). The tolerance is the engine's own, SOLVER_TOLERANCE, unless given."""
 
     iterations: int | None = None
     ls_iterations: int | None = None
     cone: str | None = None
     solver: str | None = None
-    tolerance: float | None = None
+    tolerance: float | None = SOLVER_TOLERANCE
     jacobian: str | None = None
     graph_mode: str | None = None
 
