@@ -102,6 +102,24 @@ def test_c_engine_equals_the_replay_loop_on_an_export():
         np.testing.assert_allclose(got[key], expected[key], rtol=1e-6, err_msg=key)
 
 
+def test_a_model_with_some_sensor_groups_reads_them_where_the_full_recording_does():
+    """The Warp engine's model carries the cup contact sensors alone (instrument's groups): the same
+    sensors, read through its own layout, give the same forces as in the full recording's model."""
+    scene = spec.mujoco_c_spec(Design.baseline(), 90.0)
+    full, cups = mujoco_c.instrument(scene).compile(), mujoco_c.instrument(scene, ("cup_force",)).compile()
+    assert (full.nsensor, cups.nsensor) == (47, ik.N_LEGS)
+    layouts = mujoco_c.sensor_layout(full), mujoco_c.sensor_layout(cups)
+    assert set(layouts[1]) == {"cup_force"} and "cup_force" in layouts[0] and len(layouts[0]) > 1
+    servo = open_loop.open_loop(Params.from_designs(Design.baseline()), 1).servo[0, 0]
+    forces = []
+    for m, at in zip((full, cups), layouts):
+        d = mujoco_c.start(m, servo)
+        mujoco.mj_step(m, d)
+        forces.append(d.sensordata[at["cup_force"]])
+    np.testing.assert_array_equal(forces[0], forces[1])  # the same model and step: the same floats
+    assert np.abs(forces[0]).max() > 0.1  # the cups press on the wall, N
+
+
 def test_runs_start_as_the_export_does():
     design = CARBON
     table = open_loop.open_loop(Params.from_designs(design), 10)

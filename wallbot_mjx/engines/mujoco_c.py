@@ -94,10 +94,13 @@ def _sensor_groups() -> list[tuple[str, list[tuple]]]:
     ]
 
 
-def instrument(spec: mujoco.MjSpec) -> mujoco.MjSpec:
-    """Returns a copy of a scene spec with the sensors `recording` reads (the physics is the scene's)."""
+def instrument(spec: mujoco.MjSpec, groups: tuple[str, ...] | None = None) -> mujoco.MjSpec:
+    """Returns a copy of a scene spec with the sensors `recording` reads, or those of the groups
+    named (`_sensor_groups`' fields); the physics is the scene's."""
     spec = spec.copy()
     for field, sensors in _sensor_groups():
+        if groups is not None and field not in groups:
+            continue
         for k, (kind, obj, name) in enumerate(sensors):
             sensor = spec.add_sensor(name=f"rec_{field}_{k}", type=kind, objtype=obj, objname=name)
             if kind == _SENS.mjSENS_CONTACT:
@@ -106,9 +109,11 @@ def instrument(spec: mujoco.MjSpec) -> mujoco.MjSpec:
 
 
 def sensor_layout(m: mujoco.MjModel) -> dict[str, slice]:
-    """Returns where each sensor group of `instrument` lies in sensordata."""
+    """Returns where each sensor group that `instrument` gave the model lies in sensordata."""
     out = {}
     for field, sensors in _sensor_groups():
+        if mujoco.mj_name2id(m, _OBJ.mjOBJ_SENSOR, f"rec_{field}_0") < 0:
+            continue
         first, last = m.sensor(f"rec_{field}_0"), m.sensor(f"rec_{field}_{len(sensors) - 1}")
         out[field] = slice(int(first.adr[0]), int(last.adr[0] + last.dim[0]))
     return out

@@ -1,9 +1,9 @@
 """The Warp engine: MJX's Warp backend (`impl="warp"`, MuJoCo Warp) under the MJX engine's closed loop.
 
 The physics is the export's, as the MuJoCo C engine runs it (spec.mujoco_c_spec: native
-adhesion actuators after the 16 servos with ctrl = vacuum fraction, MuJoCo's solver
-budget), with mujoco_c's sensors. Everything between two physics steps is the MJX
-engine's, in JAX: gait and IK, the closed-loop vacuum with the seal judged from the cup
+adhesion actuators after the 16 servos with ctrl = vacuum fraction, MuJoCo's solver budget,
+Newton stopped at SOLVER_TOLERANCE), with mujoco_c's cup contact sensors. Everything between two
+physics steps is the MJX engine's, in JAX: gait and IK, the closed-loop vacuum with the seal judged from the cup
 geometry, the let-go gravity ramp (on each world's opt.gravity), and the shared fold
 (fold.Observation -> fold.accumulate -> fold.summarize).
 
@@ -105,7 +105,7 @@ class Options(NamedTuple):
 class Template(NamedTuple):
     """The baseline's models, whose static fields every design shares."""
 
-    host: mujoco.MjModel  # the export's physics with mujoco_c's sensors
+    host: mujoco.MjModel  # the export's physics with mujoco_c's cup contact sensors
     warp: mjx.Model  # impl="warp"
     base: mjx.Model  # the MJX engine's template, which model_fields fills in
     base_idx: spec.Index  # of `base`
@@ -133,7 +133,9 @@ class State(NamedTuple):
 @functools.cache
 def template(options: Options = Options()) -> Template:
     """The baseline as the Warp engine's template, with `options`."""
-    physics = mujoco_c.instrument(spec.mujoco_c_spec(Design.baseline(), 90.0))
+    # The cup contact sensors alone: Warp computes every sensor of the model at every step, and the
+    # step reads no other (the same floats as with all of mujoco_c's, on Warp's CPU device).
+    physics = mujoco_c.instrument(spec.mujoco_c_spec(Design.baseline(), 90.0), groups=("cup_force",))
     for name, value in options._replace(graph_mode=None)._asdict().items():
         if value is not None:
             enum, prefix = ENUM_OPTIONS.get(name, (None, ""))
