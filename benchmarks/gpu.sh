@@ -56,7 +56,7 @@ for stage in "$@"; do
         --out "$OUT/warp_glue.json" ;;
     dense) timeout 150 $with_warp $bench --engine warp --batch 32768 --steps 200 --c-batch 0 --jacobian dense \
       --out "$OUT/dense.json" ;;
-    # solver: warp_solver_options.py's climbs at the export's settings and at each of $VARIANTS;
+    # solver: warp_solver_options.py's climbs at the engine's settings and at each of $VARIANTS;
     # pace: warp_pace.py, every step's Newton iterations and rows, climb against bench
     solver) timeout ${SOLVER_LIMIT:-330} $with_warp python3 benchmarks/warp_solver_options.py --designs 1170 \
       --variants ${VARIANTS:-jacobian=dense} --out "$OUT/solver.json" ;;

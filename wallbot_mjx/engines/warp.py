@@ -3,9 +3,9 @@
 The physics is the export's, as the MuJoCo C engine runs it (spec.mujoco_c_spec: native
 adhesion actuators after the 16 servos with ctrl = vacuum fraction, MuJoCo's solver budget,
 Newton stopped at SOLVER_TOLERANCE), with mujoco_c's cup contact sensors. Everything between two
-physics steps is the MJX engine's, in JAX: gait and IK, the closed-loop vacuum with the seal judged from the cup
-geometry, the let-go gravity ramp (on each world's opt.gravity), and the shared fold
-(fold.Observation -> fold.accumulate -> fold.summarize).
+physics steps is the MJX engine's, in JAX: gait and IK, the closed-loop vacuum with the seal
+judged from the cup geometry, the let-go gravity ramp (on each world's opt.gravity), and the
+shared fold (fold.Observation -> fold.accumulate -> fold.summarize).
 
 Every design x inclination is one Warp world. `mjx.step` batches through a custom vmap
 that flattens nested vmaps into n x k worlds but leaves the model's rows as they are
@@ -73,8 +73,8 @@ ENUM_OPTIONS = {
 }
 
 # The Newton solver's stopping tolerance on Warp, in place of the export's 1e-8, which is below
-# float32's resolution (eps 1.2e-7). Every world's batch runs until its last world stops, so the
-# tolerance paces all. Measured on one H100 (docs/gpu.md, benchmarks/warp_solver_options.py):
+# float32's resolution (eps 1.2e-7). A batch's solver iterates until its last world stops, so the
+# tolerance paces every world. Measured on one H100 (docs/gpu.md, benchmarks/warp_solver_options.py):
 # 7 % more steps/s on a sweep's climbs, with 14 / 18 / 8 verdict flips (fell / peeled / feasible)
 # of 8 190 runs against 1e-8, where the dense Jacobian, the same physics, flips 17 / 12 / 10.
 SOLVER_TOLERANCE = 1e-6
