@@ -44,9 +44,10 @@ def variant_options(variant: str) -> warp.Options:
     return warp.Options(**{k: cast.get(k, str)(v) for k, v in pairs.items()})
 
 
-def run(designs, angles, cfg: RunConfig, options: warp.Options) -> tuple[dict, dict]:
+def run(designs, angles, cfg: RunConfig, options: warp.Options, again: bool = False) -> tuple[dict, dict]:
     """(metrics of numpy (n, k), timings and solver statistics) of one run, world
-    w = design * k + angle as warp.run_worlds lays them out."""
+    w = design * k + angle as warp.run_worlds lays them out; `again` also times a second call of
+    the compiled program, whose graphs are captured: the climb alone."""
     worlds = len(designs) * len(angles)
     params = Params.from_designs([d for d in designs for _ in angles])
     inclinations = jnp.asarray(np.tile(np.asarray(angles, np.float32), len(designs)))
@@ -58,6 +59,10 @@ def run(designs, angles, cfg: RunConfig, options: warp.Options) -> tuple[dict, d
     out, stats, _ = jax.tree.map(np.asarray, jax.block_until_ready(compiled(data, params, inclinations)))
     seconds = time.perf_counter() - start
     n_steps = round(cfg.duration_s / spec.TIMESTEP_S)
+    if again:
+        start = time.perf_counter()
+        jax.block_until_ready(compiled(data, params, inclinations))
+        again_s = time.perf_counter() - start
     limited = stats.limited_steps / n_steps
     row = {
         "options": {k: v for k, v in options._asdict().items() if v is not None},
@@ -73,6 +78,8 @@ def run(designs, angles, cfg: RunConfig, options: warp.Options) -> tuple[dict, d
         "overflow": int(np.bitwise_or.reduce(stats.overflow)),
         "finite_fraction": float(np.mean(out["finite"])),
     }
+    if again:
+        row |= {"second_call_s": again_s, "second_call_steps_per_s": worlds * n_steps / again_s}
     return {k: np.asarray(v).reshape(len(designs), len(angles)) for k, v in out.items()}, row
 
 
@@ -83,10 +90,12 @@ def main() -> None:
     parser.add_argument("--duration-s", type=float, default=16.0)
     parser.add_argument(
         "--variants",
-        nargs="+",
+        nargs="*",
         default=["iterations=20,ls_iterations=10", "iterations=8,ls_iterations=8"],
-        help="warp.Options fields as k=v,k=v (iterations, ls_iterations, tolerance, cone, solver, jacobian)",
+        help="warp.Options fields as k=v,k=v (iterations, ls_iterations, tolerance, cone, solver, jacobian); "
+        "none: the reference alone",
     )
+    parser.add_argument("--again", action="store_true", help="also time a second call of each variant's program")
     parser.add_argument("--out", type=Path)
     args = parser.parse_args()
     designs, config = panel(args.designs, args.seed)
@@ -99,7 +108,7 @@ def main() -> None:
     result |= {"config": config.name, "seed": args.seed, "runs": []}
     reference = None
     for variant in ["ref", *args.variants]:
-        out, row = run(designs, angles, cfg, variant_options(variant))
+        out, row = run(designs, angles, cfg, variant_options(variant), args.again)
         if reference is None:
             reference = out
         else:
