@@ -62,14 +62,24 @@ for stage in "$@"; do
       --variants ${VARIANTS:-jacobian=dense} --out "$OUT/solver.json" ;;
     pace) timeout ${PACE_LIMIT:-200} $with_warp python3 benchmarks/warp_pace.py --designs 1170 \
       --options ${PACE_OPTIONS:-ref} --out "$OUT/pace.json" ;;
+    # kernels: warp_kernels.py, every kernel's device time in a chunk-shaped climb; again: the chunk's
+    # shape (4096 designs x 7 angles x 16 s) run twice, the second call the climb alone
+    kernels) timeout ${KERNELS_LIMIT:-240} $with_warp python3 benchmarks/warp_kernels.py --designs 4096 \
+      --duration-s ${KERNELS_S:-1} --out "$OUT/kernels.json" ;;
+    again) timeout ${AGAIN_LIMIT:-330} $with_warp python3 benchmarks/warp_solver_options.py --designs 4096 --again \
+      --variants --out "$OUT/again.json" ;;
+    # kernel_cache: warp_kernel_cache.py's probe, three processes on one kernel cache folder (the
+    # first builds, the second loads as Warp has it, the third loads as the engine has it)
+    kernel_cache) rm -rf /tmp/warp_kernels_shared
+      for flag in "" --warp-streams ""; do timeout ${CACHE_LIMIT:-150} $with_warp python3 benchmarks/warp_kernel_cache.py \
+        --cache /tmp/warp_kernels_shared $flag 2>&1 | grep '^{' | tee -a "$OUT/kernel_cache.jsonl"; done ;;
     agreement) timeout 300 $with_warp python3 benchmarks/engine_agreement.py --engines mujoco_c mjx warp \
       --out "$OUT/agreement.json" ;;
-    # clear: empty the JAX compile cache (the next full run is cold; Warp's kernels are built by
-    # every process, engines/warp.py); full: the sweep as committed; full_big: as one chunk of 4096
+    # clear: empty the JAX compile cache and Warp's kernel cache (the next full run is cold); full: the sweep as committed; full_big: as one chunk of 4096
     # designs (28 672 worlds). Each run's manifest and wall time.
     agreement_cw) timeout 240 $with_warp python3 benchmarks/engine_agreement.py --engines mujoco_c warp \
       --out "$OUT/agreement_warp.json" ;;
-    clear) rm -rf /tmp/jaxcache ;;
+    clear) rm -rf /tmp/jaxcache "$(python3 -c 'import platformdirs; print(platformdirs.user_cache_dir("warp", "NVIDIA"))')" ;;
     full|full_big) toml=sweeps/full.toml; runs=$((${runs:-0} + 1)); name=${stage}_$runs
       [ $stage = full_big ] && sed 's/^chunk_size = .*/chunk_size = 4096/' sweeps/full.toml > /tmp/full_big.toml && toml=/tmp/full_big.toml
       t0=$(date +%s%N); timeout ${FULL_LIMIT:-400} $with_warp python3 -m wallbot_mjx.cli sweep $toml --engine warp --out /tmp/$name

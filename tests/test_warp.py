@@ -2,16 +2,18 @@
 
 Skipped where warp-lang is not installed. On a 2-core CPU the module takes 70-100 s (the
 2 x 2 fixture, Warp and MJX-JAX, 50-80 s, mostly compiles; the compile test ~20 s), plus
-~25 s of Warp kernel compiles (each process builds its own: engines/warp.py).
+~25 s of Warp kernel compiles where Warp's kernel cache does not hold them yet.
 """
 
-from pathlib import Path
+import types
 
 import jax
 import numpy as np
 import pytest
 
 pytest.importorskip("warp", reason="the warp engine needs warp-lang (pip install warp-lang==1.18.0)")
+
+from warp._src import context as warp_context  # noqa: E402  (the runtime whose stream calls the test counts)
 
 from helpers import CARBON  # noqa: E402
 from wallbot_mjx.engines import mjx, mujoco_c, warp  # noqa: E402
@@ -100,12 +102,23 @@ def test_two_design_batches_of_one_shape_share_one_compile(monkeypatch):
     assert not np.allclose(a["mean_power_w"], b["mean_power_w"], rtol=1e-3)  # new designs reached the model
 
 
-def test_the_kernels_are_this_process_own(warp_runs):
-    """Kernels that Warp loads from an earlier process's cache broke the graph capture of the second
-    compiled shape on an H100 (docs/gpu.md): the engine's kernels live in a folder of its own."""
-    folder = Path(warp.wp.config.kernel_cache_dir)
-    assert folder.is_dir() and folder.is_relative_to(warp._KERNEL_CACHE.name)
-    assert any(folder.iterdir())  # warp_runs's kernels were built there
+def test_a_wrapper_of_jax_stream_leaves_it_registered(monkeypatch):
+    """Deleting a wp.Stream wrapper of a stream it does not own (JAX's, wrapped anew at each graph
+    capture) unregistered the stream under a newer wrapper and failed that capture on an H100 at a
+    process's second shape (docs/gpu.md): the engine's deletion leaves it registered, and still
+    destroys the streams Warp owns."""
+    calls = []
+    core = types.SimpleNamespace(
+        wp_cuda_stream_unregister=lambda *_: calls.append("unregister"),
+        wp_cuda_stream_destroy=lambda *_: calls.append("destroy"),
+    )
+    monkeypatch.setattr(warp_context.runtime, "core", core)
+    for owner in (False, True):
+        stream = warp.wp.Stream.__new__(warp.wp.Stream)  # a wrapper without a CUDA device behind it
+        stream.cuda_stream, stream.owner, stream.device = 1, owner, types.SimpleNamespace(context=None)
+        stream.__del__()
+        stream.cuda_stream = None  # nothing left to release when the object goes
+    assert calls == ["destroy"]
 
 
 def test_the_solver_stops_at_the_engine_tolerance():

@@ -19,7 +19,6 @@ wall force comes from its contact sensor, never from the contact arrays.
 from __future__ import annotations
 
 import functools
-import tempfile
 import time
 from typing import NamedTuple
 
@@ -80,11 +79,29 @@ ENUM_OPTIONS = {
 SOLVER_TOLERANCE = 1e-6
 
 wp.config.quiet = True  # Warp's start-up banner and per-module load lines would mix into the CLI's output
-# Kernels that Warp 1.18 loads from an earlier process's cache break the graph capture of every jit
-# after a process's first ("Warp error: unknown stream"), where kernels this process built do not
-# (an H100, docs/gpu.md): each process builds its own, in a folder of its own, about 25 s more.
-_KERNEL_CACHE = tempfile.TemporaryDirectory(prefix="wallbot_warp_kernels_")
-wp.config.kernel_cache_dir = _KERNEL_CACHE.name
+
+_delete_stream = wp.Stream.__del__
+
+
+def _delete_owned_stream(stream: wp.Stream) -> None:
+    """wp.Stream.__del__ for a stream the wrapper owns; a wrapper of JAX's leaves Warp's table of streams alone."""
+    if stream.owner:
+        _delete_stream(stream)
+
+
+def keep_foreign_streams_registered(keep: bool = True) -> None:
+    """Warp 1.18 wraps JAX's CUDA stream in a new wp.Stream at each graph capture and registers it by
+    its pointer in one native table. Deleting any wrapper removes the pointer's entry, though a newer
+    wrapper registered it again: a capture begun after an old wrapper's deletion (by the garbage
+    collector, presumably, whose timing depends on what the process did before) fails ("Warp error:
+    unknown stream"). On an H100 that happened at a process's second compiled shape where its
+    kernels came from an earlier process's cache; with this on, every shape ran
+    (benchmarks/warp_kernel_cache.py, docs/gpu.md). It is on at import, so the engine keeps
+    Warp's kernel cache between processes (Warp's default folder, or WARP_CACHE_PATH)."""
+    wp.Stream.__del__ = _delete_owned_stream if keep else _delete_stream
+
+
+keep_foreign_streams_registered()
 
 
 class Options(NamedTuple):
