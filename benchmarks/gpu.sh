@@ -13,8 +13,8 @@
 # /tmp/warpsite, kept off the path of the CPU stages), engines (MuJoCo C on every core, MJX and
 # Warp at 8 k / 32 k / 128 k worlds, solver iterations, bytes per world, compile), dense (Warp
 # with the dense Jacobian), agreement (the engine panel, all three), full (sweeps/full.toml end
-# to end on Warp); suite_cpu (the default test suite with JAX on this host's CPU), or
-# suite_fast (the same over 8 pytest-xdist workers).
+# to end on Warp), and the stages commented at their lines below; suite_cpu (the default test
+# suite with JAX on this host's CPU), or suite_fast (the same over 8 pytest-xdist workers).
 # Each stage has its own time limit so that one slow stage leaves the others their time.
 set -u
 [ -d /tmp/site/mujoco ] || bash .gpu/b/install.sh || exit  # the site and warp-lang as stage-gpu.sh staged them

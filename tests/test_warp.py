@@ -1,8 +1,8 @@
 """The Warp engine (MJX's Warp backend) on Warp's CPU device, against the MJX-JAX engine.
 
-Skipped where warp-lang is not installed. On a 2-core CPU the module takes 70-100 s (the
-2 x 2 fixture, Warp and MJX-JAX, 50-80 s, mostly compiles; the compile test ~20 s), plus
-~25 s of Warp kernel compiles where Warp's kernel cache does not hold them yet.
+Skipped where warp-lang is not installed. On a 2-core CPU the module takes 110 s (the 2 x 2
+fixture, Warp and MJX-JAX, 50-80 s, mostly compiles; the compile test ~20 s), and 155 s the
+first time, when Warp builds its kernels into its kernel cache.
 """
 
 import types
