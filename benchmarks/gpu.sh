@@ -75,8 +75,9 @@ for stage in "$@"; do
         --cache /tmp/warp_kernels_shared $flag 2>&1 | grep '^{' | tee -a "$OUT/kernel_cache.jsonl"; done ;;
     agreement) timeout 300 $with_warp python3 benchmarks/engine_agreement.py --engines mujoco_c mjx warp \
       --out "$OUT/agreement.json" ;;
-    # clear: empty the JAX compile cache and Warp's kernel cache (the next full run is cold); full: the sweep as committed; full_big: as one chunk of 4096
-    # designs (28 672 worlds). Each run's manifest and wall time.
+    # clear: empty the JAX compile cache and Warp's kernel cache (the next full run is cold); full:
+    # the sweep as committed; full_big: as one chunk of 4096 designs (28 672 worlds). Each run's
+    # manifest and wall time.
     agreement_cw) timeout 240 $with_warp python3 benchmarks/engine_agreement.py --engines mujoco_c warp \
       --out "$OUT/agreement_warp.json" ;;
     clear) rm -rf /tmp/jaxcache "$(python3 -c 'import platformdirs; print(platformdirs.user_cache_dir("warp", "NVIDIA"))')" ;;

@@ -39,12 +39,13 @@ from wallbot_mjx.robot.design import Params
 # Warp names a CUDA kernel <python name>_<module hash>_cuda_kernel_forward
 _WARP_KERNEL = re.compile(r"^(.*?)(?:_[0-9a-f]{7,})?_cuda_kernel_forward$")
 STEP_MARKER = "_kinematics_branch"  # launched once at each step's start (mj_kinematics)
+XLA = "XLA (the JAX glue, copies)"
 
 
 def kernel_group(name: str) -> str:
-    """A trace event's kernel name -> its group: the Warp kernel's Python name, else 'XLA'."""
+    """A trace event's kernel name -> its group: the Warp kernel's Python name, else XLA."""
     match = _WARP_KERNEL.match(name)
-    return match.group(1) if match else "XLA (the JAX glue, copies)"
+    return match.group(1) if match else XLA
 
 
 def device_kernels(trace_dir: str) -> list[tuple[str, float]]:
@@ -129,7 +130,7 @@ def main() -> None:
         for name, (s, n) in sorted(per_group.items(), key=lambda kv: -kv[1][0])
     ]
     repeated = {row["kernel"] for row in result["kernels"][: args.top] if row["launches_per_step"] > 1.5}
-    result["ms_by_launch_in_step"] = by_launch(events, repeated - {kernel_group("")})
+    result["ms_by_launch_in_step"] = by_launch(events, repeated - {XLA})
     print(json.dumps({k: v for k, v in result.items() if k != "kernels"}), flush=True)
     for row in result["kernels"][: args.top]:
         ms, share, launches = row["ms_per_step"], 100 * row["share"], row["launches_per_step"]
