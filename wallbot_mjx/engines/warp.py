@@ -97,8 +97,8 @@ def keep_foreign_streams_registered(keep: bool = True) -> None:
     unknown stream"). On an H100 that happened at a process's second compiled shape where its
     kernels came from an earlier process's cache; with this on, every shape ran
     (benchmarks/warp_kernel_cache.py, docs/gpu.md). It is on at import, so the engine keeps
-    Warp's kernel cache between processes (Warp's default folder, or WARP_CACHE_PATH). What it
-    keeps is one table entry and one CUDA event a capture."""
+    Warp's kernel cache between processes (Warp's default folder, or WARP_CACHE_PATH). The cost:
+    one CUDA event a capture, which each registration creates and the deletion no longer frees."""
     wp.Stream.__del__ = _delete_owned_stream if keep else _delete_stream
 
 
