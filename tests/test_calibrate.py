@@ -364,3 +364,44 @@ def test_a_prediction_carries_the_covariance_through_the_gentler_slope_and_adds_
         assert first.value[k] == pytest.approx(1.0) and first.half_width[k] == pytest.approx(expected, rel=1e-9)
     assert first.climbs and not second.climbs and np.isinf(second.half_width).all()
     assert calibration._number(float("nan")) == "nan"
+
+
+def test_an_export_and_a_report_of_a_calibrated_folder_run_on_its_numbers(tmp_path, data_file):
+    """A calibrated sweep's front exports on the folder's numbers, whatever this process applied:
+    the prediction is the sweep's row, metrics.json records the overlay and the replay runs on it;
+    the report names it; a --calibration beside --pareto is refused."""
+    path = tmp_path / "small.toml"
+    path.write_text(
+        "\n".join(f"{k} = {json.dumps(SMALL[k])}" for k in ("name", "sampler", "duration_s", "chunk_size"))
+        + '\nsamples = 2\ninclinations_deg = [45]\n[design]\nservo = "mg996r"\nstride_m = [0.03, 0.06]\n'
+        + "[constraints]\nshear_margin_at_least = 0.0\nrms_torque_ratio_at_most = 10.0\n"  # a front to export
+    )
+    overlay = tmp_path / "calibration.toml"
+    overlay.write_text("[overlay.servos.mg996r]\nfull_torque_error_deg = 5.0\n")
+    folder = tmp_path / "calibrated"
+    sweep = ["sweep", str(path), "--out", str(folder), "--engine", "mujoco_c", "--calibration", str(overlay)]
+    assert cli.main(sweep) == 0
+    components.reset()  # a new process: the data file as shipped
+    front = tables.read_csv(folder / "pareto.csv")
+    assert front, "the calibrated sweep's front is empty"
+    export = tmp_path / "export"
+    pareto = ["export", "--pareto", str(folder / "pareto.csv"), "--row", "0", "--duration", "8", "--inclination", "45"]
+    pareto += ["--out", str(export)]
+    assert cli.main([*pareto, "--calibration", str(overlay)]) == 2
+    assert cli.main(pareto) == 0
+    predicted = json.loads((export / "metrics.json").read_text())[0]
+    assert predicted["calibration"][0]["overlay"] == {"servos": {"mg996r": {"full_torque_error_deg": 5.0}}}
+    row = next(r for r in tables.read_csv(folder / "results.csv") if r["design_id"] == front[0]["design_id"])
+    # The same engine and numbers as the sweep's row: equal to the CSV's digits.
+    assert predicted["climb_speed_m_s"] == pytest.approx(float(row["climb_speed_m_s"]), rel=1e-6)
+    components.reset()
+    from wallbot_mjx.export import replay
+
+    assert replay.load(export).calibration == predicted["calibration"]
+    replay.replay_folder(export)
+    assert components.catalogue()["servos"]["mg996r"]["full_torque_error_deg"] == 5.0
+    components.reset()
+    assert cli.main(["report", str(folder), "--export", str(export)]) == 0
+    text = (folder / "report.md").read_text()
+    assert f"Run on the calibrated numbers of `{overlay}`" in text
+    assert "Export folder" in text  # the export holds the reported design: its replay check is shown

@@ -202,3 +202,20 @@ def test_every_option_has_its_own_help(command):
     options = [a for a in sub.choices[command]._actions if a.option_strings and a.dest != "help"]
     texts = [a.help for a in options]
     assert all(texts) and len(set(texts)) == len(texts), [a.dest for a in options]
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["bench", "--engine", "mujoco_c", "--solver", "cg"], "the MuJoCo C engine runs the export's solver"),
+        (["bench", "--engine", "mjx", "--iterations", "-3"], "--iterations: must be > 0"),
+        (["bench", "--engine", "mjx", "--c-engine", "--c-batch", "0"], "--c-engine needs at least 1"),
+        (["explore", "results/none", "--serve", "--port", "70000"], "--port: must be in [0, 65535]"),
+        (["simulate", "--set", "stride_m=0.05", "--turn", "3"], "--turn turns in place"),
+        (["report", "results/none", "--engine", "mjx"], "only with --robust"),
+    ],
+)
+def test_an_option_the_command_would_ignore_is_refused(argv, message, capsys):
+    """Each was run as if it were not given; now one line and status 2, before anything runs."""
+    assert cli.main(argv) == 2
+    assert message in capsys.readouterr().err

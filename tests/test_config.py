@@ -182,3 +182,9 @@ def test_a_duration_that_measures_nothing_is_refused_naming_the_shortest(space, 
         sweep.run_sweep(parse(text), tmp_path / "out", evaluate=_never)
     assert not (tmp_path / "out").exists()  # refused before anything is written
     config.check_duration(parse(text.replace(f"duration_s = {duration}", f"duration_s = {shortest}")))
+
+
+def test_a_config_json_of_another_shape_is_a_one_line_error(tmp_path):
+    (tmp_path / "config.json").write_text("{}")
+    with pytest.raises(ValueError, match="not the config.json"):
+        config.of_folder(tmp_path)

@@ -85,3 +85,17 @@ def test_simulate_bad_input_is_a_one_line_error(argv, field, tmp_path):
     lines = [line for line in run.stderr.splitlines() if line.strip() and "warp" not in line]
     assert len(lines) == 1 and field in lines[0] and "Traceback" not in run.stderr, run.stderr
     assert not (tmp_path / "metrics.json").exists()
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("a1_m = 0.08\n[design]\na2_m = 0.06\n", r"a1_m outside \[design\]"),  # dropped without a word before
+        ("design = 3\n", "design must be a table"),
+    ],
+)
+def test_a_design_file_outside_its_table_is_refused(tmp_path, text, message):
+    path = tmp_path / "d.toml"
+    path.write_text(text)
+    with pytest.raises(ValueError, match=message):
+        Design.from_toml(path)

@@ -9,6 +9,7 @@ against them.
 import json
 import os
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -337,3 +338,43 @@ def test_designs_keep_margins_and_payload_at_the_worst_angle():
     (design,) = tables.designs(rows, cfg)
     assert design["min_adhesion_margin"] == np.float32(1.6) and design["max_payload_kg"] == np.float32(0.25)
     assert design["climb_speed_m_s"] == np.float32(0.005)
+
+
+def test_a_report_checks_the_export_holds_its_design(tmp_path, exported):
+    """An export of another design (or a folder that is not an export) gives no replay check: the
+    report says so, and an --export that is no export is refused."""
+    folder = fake_results(tmp_path / "quick")
+    other = tmp_path / "other"
+    shutil.copytree(exported["baseline"], other)
+    (other / report.REPLAY_JSON).write_text(json.dumps(json.loads((other / layout.METRICS_JSON).read_text())))
+    text = report.render(folder, design_id=1, export=other)  # design 1 is CARBON, the export the baseline
+    assert "holds another design than this one" in text and "replay (plain MuJoCo C" not in text
+    assert cli.main(["report", str(folder), "--export", str(tmp_path / "nowhere")]) == 2
+
+
+def test_exporting_another_design_over_an_export_drops_its_replay_and_pictures(tmp_path, exported):
+    folder = tmp_path / "model"
+    shutil.copytree(exported["baseline"], folder)
+    for stale in (report.REPLAY_JSON, "climb.gif"):
+        (folder / stale).write_text("of the baseline")
+    layout.write(folder, {**{n: (folder / n).read_text() for n in layout.FILES}})  # the same design: kept
+    assert (folder / report.REPLAY_JSON).exists() and (folder / "climb.gif").exists()
+    contents = {n: (folder / n).read_text() for n in layout.FILES} | {layout.DESIGN_TOML: CARBON.to_toml()}
+    layout.write(folder, contents)
+    assert not (folder / report.REPLAY_JSON).exists() and not (folder / "climb.gif").exists()
+
+
+@pytest.mark.parametrize("rows, message", [(0, "empty"), (1001, "measures nothing")])
+def test_a_cut_gait_table_is_refused(tmp_path, exported, rows, message):
+    """An empty gait.csv, or one too short for a gait cycle (a negative measured time before), is one line."""
+    folder = tmp_path / "model"
+    shutil.copytree(exported["baseline"], folder)
+    lines = (folder / layout.GAIT_CSV).read_text().splitlines(keepends=True)
+    (folder / layout.GAIT_CSV).write_text("".join(lines[:rows]))
+    with pytest.raises(ValueError, match=message):
+        replay.replay_folder(folder)
+
+
+def test_a_row_without_a_front_is_refused():
+    with pytest.raises(ValueError, match="--row needs --pareto"):
+        mjcf.choose(design_toml="models/baseline/design.toml", row=3)

@@ -144,3 +144,14 @@ def test_a_mission_in_mujoco_c_takes_the_planned_time():
     assert out["leg_time_s"][0, 0] == pytest.approx(0.1 / planned, rel=0.03)
     assert out["leg_time_s"][0, 1] == pytest.approx(10.0 / 3.0, rel=0.1)
     assert out["leg_energy_j"][0] == pytest.approx(out["leg_time_s"][0] * out["mean_power_w"][0], rel=1e-6)
+
+
+def test_a_mission_folder_reads_back_and_refuses_the_robust_re_run(fake_mission):
+    """config.of_folder gives back the legs; report --robust's re-runs vary the climb angles,
+    which a mission's legs fix: refused in one line, not a traceback."""
+    from wallbot_mjx.study import search
+
+    cfg, out, _, _ = fake_mission
+    assert config.of_folder(out).mission == cfg.mission
+    with pytest.raises(ValueError, match="mission sweep"):
+        search.reevaluate_folder(out, fake_evaluate)

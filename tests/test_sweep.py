@@ -385,3 +385,13 @@ def test_manifest_of_a_source_tree_run(tmp_path, monkeypatch):
     monkeypatch.setattr(tables.metadata, "version", not_installed)
     tables.write_manifest(tmp_path, FAKE, {})
     assert set(json.loads((tmp_path / "manifest.json").read_text())["packages"].values()) == {None}
+
+
+def test_a_folder_resumes_on_its_own_engine_alone(tmp_path):
+    """A folder begun on one engine refuses another (its rows would mix two engines' physics) and
+    names the engine it was run on."""
+    out = tmp_path / "engine"
+    sweep.run_sweep(FAKE, out, fake_evaluate, engine="mujoco_c")
+    sweep.run_sweep(FAKE, out, fake_evaluate, engine="mujoco_c")  # the same engine resumes
+    with pytest.raises(ValueError, match="holds this sweep run on mujoco_c: resume it on that engine"):
+        sweep.run_sweep(FAKE, out, fake_evaluate, engine="mjx")

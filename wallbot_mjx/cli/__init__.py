@@ -121,16 +121,37 @@ def apply_calibration(path: Path | None) -> None:
         from wallbot_mjx.robot import components
 
         components.load_overlay(path)
-        replaced = components.overlay_record()[-1]["overlay"]
-        print(
-            f"on the calibrated numbers of {path}: "
-            + ", ".join(
-                f"{table}.{name}.{key} = {value:g}"
-                for table, entries in replaced.items()
-                for name, values in entries.items()
-                for key, value in values.items()
-            )
+        _say_calibrated(str(path), components.overlay_record()[-1:])
+
+
+def apply_folder_calibration(folder: Path, calibration: Path | None = None) -> None:
+    """Applies the calibration a results folder was run on (its config.json's record), before
+    anything is simulated: a report's re-runs or an export of its designs use the folder's numbers.
+    A --calibration given as well is refused: the folder's numbers are its own."""
+    import json
+
+    from wallbot_mjx.robot import components
+
+    stamp = Path(folder) / "config.json"
+    record = json.loads(stamp.read_text()).get("calibration", []) if stamp.is_file() else []
+    if calibration is not None:
+        raise ValueError(f"--calibration: a design of {folder} runs on the numbers the folder was run on; drop it")
+    if record:
+        components.apply_record(record)
+        _say_calibrated(f"{folder} (as it was run)", record)
+
+
+def _say_calibrated(where: str, record: list[dict]) -> None:
+    print(
+        f"on the calibrated numbers of {where}: "
+        + ", ".join(
+            f"{table}.{name}.{key} = {value:g}"
+            for entry in record
+            for table, entries in entry["overlay"].items()
+            for name, values in entries.items()
+            for key, value in values.items()
         )
+    )
 
 
 def _persistent_compile_cache() -> None:

@@ -62,6 +62,16 @@ def main(args) -> int:
 
     Each row is printed and, with --out, written as JSON as soon as it is measured; returns 0."""
     options = benchmark.solver_options(args)
+    if options and set(args.engine) == {"mujoco_c"}:
+        raise ValueError(
+            f"{', '.join('--' + k.replace('_', '-') for k in options)}: the MuJoCo C engine runs the export's "
+            "solver; the overrides are for --engine mjx and warp"
+        )
+    for name in ("iterations", "ls_iterations", "tolerance"):
+        if name in options and not options[name] > 0:
+            raise ValueError(f"--{name.replace('_', '-')}: must be > 0, got {options[name]:g}")
+    if args.c_batch < 0 or (args.c_engine and args.c_batch < 1):
+        raise ValueError(f"--c-batch: {args.c_batch} rollouts; --c-engine needs at least 1, and 0 skips the baseline")
     rows: list[dict] = []
 
     def emit(row: dict) -> None:

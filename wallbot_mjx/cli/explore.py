@@ -29,6 +29,8 @@ def add_arguments(parser) -> None:
 
 def main(args) -> int:
     """Writes the folder's explorer page, or serves it until Ctrl-C with --serve; returns the exit status."""
+    if not 0 <= args.port <= 65535:
+        raise ValueError(f"--port: must be in [0, 65535], got {args.port}")
     if args.serve:
         if args.out:
             raise ValueError("--serve writes <folder>/explorer.html: leave out --out")

@@ -21,6 +21,7 @@ def add_arguments(parser) -> None:
         "--duration", type=cli.positive, default=12.0, help="simulated seconds of gait.csv and the prediction"
     )
     cli.add_engine_argument(parser, "the prediction in metrics.json; ")
+    cli.add_calibration_argument(parser)
     parser.add_argument("--out", type=cli.folder, help="output folder (default models/<name>/)")
 
 
@@ -29,6 +30,10 @@ def main(args) -> int:
     from wallbot_mjx.engines import fold
     from wallbot_mjx.export import layout, mjcf
 
+    if args.pareto:  # the front's numbers: those its folder was run on
+        cli.apply_folder_calibration(Path(args.pareto).parent, args.calibration)
+    else:
+        cli.apply_calibration(args.calibration)
     design, name = mjcf.choose(args.design, args.pareto, args.row)
     if args.set:
         if not args.out:

@@ -31,10 +31,16 @@ def add_arguments(parser) -> None:
 
 def main(args) -> int:
     """Writes the Markdown report on one design, re-running the front first with --robust; returns the exit status."""
-    from wallbot_mjx import engines
+    if args.export is not None and not (args.export / "metrics.json").is_file():  # export/layout.py's METRICS_JSON
+        raise ValueError(f"--export: {args.export} is not an export folder of `wallbot export` (no metrics.json)")
+    if not args.robust and args.engine != "auto":
+        raise ValueError("--engine: the report simulates only with --robust")
+
+    from wallbot_mjx import cli, engines
     from wallbot_mjx.export.report import REPORT_MD, render
     from wallbot_mjx.study import search
 
+    cli.apply_folder_calibration(Path(args.folder))
     if args.robust:
         engine = engine_name(args.engine)
         starting(engine, "the front's designs off the nominal point")

@@ -9,6 +9,7 @@ from wallbot_mjx.cli import (
     add_cluster_argument,
     add_engine_argument,
     apply_calibration,
+    engine_name,
     folder,
 )
 from wallbot_mjx.study import config as sweep_config
@@ -74,7 +75,10 @@ def main(args) -> int:
         args.method, args.budget, args.members, args.pairs, args.sigma, args.learning_rate, args.robust
     )
     out = Path(args.out or Path("results") / f"{config.name}-search")
-    front = run_search(config, out, options, evaluate=engines.choose(args.engine), runner=cluster.runner(args.cluster))
+    engine = engine_name(args.engine)
+    front = run_search(
+        config, out, options, evaluate=engines.get(engine), runner=cluster.runner(args.cluster), engine=engine
+    )
     best = ", ".join(f"{key} {front[0][key]:.4g}" for key in config.objectives) if front else "none feasible"
     print(f"{len(front)} designs on the front; best in {next(iter(config.objectives))}: {best}")
     print(f"results in {out}/")

@@ -73,10 +73,13 @@ def main(args) -> int:
     """Simulates one design at each inclination, writes metrics.json and plots; returns the exit status."""
     cli.apply_calibration(args.calibration)
     design = Design.from_toml(args.design) if args.design else Design.baseline()
-    design = Design.from_dict(parse_overrides(args.set), base=design)
+    overrides = parse_overrides(args.set)
+    design = Design.from_dict(overrides, base=design)
     if args.heading is not None:
         design = design.replace(heading_deg=args.heading)
     if args.turn is not None:
+        if float(overrides.get("stride_m", 0)) != 0.0:
+            raise ValueError("--turn turns in place (stride_m = 0): drop --set stride_m, or --set turn_deg_s for both")
         design = design.replace(turn_deg_s=args.turn, stride_m=0.0)
     angles = list(dict.fromkeys(args.inclination))
 

@@ -9,6 +9,7 @@ from wallbot_mjx.cli import (
     add_cluster_argument,
     add_engine_argument,
     apply_calibration,
+    engine_name,
     folder,
 )
 from wallbot_mjx.study import config as sweep_config
@@ -39,7 +40,8 @@ def main(args) -> int:
 
     distributed.initialize(args.coordinator, args.processes, args.process_id)
     out = Path(args.out or Path("results") / config.name)
-    table = run_sweep(config, out, engines.choose(args.engine), cluster.runner(args.cluster))
+    engine = engine_name(args.engine)
+    table = run_sweep(config, out, engines.get(engine), cluster.runner(args.cluster), engine)
     if table is None:
         print(
             f"this host's chunks are in {out}/chunks/; the tables are written by the run that finishes "

@@ -17,6 +17,8 @@ import numpy as np
 
 from wallbot_mjx.engines.open_loop import OpenLoop
 
+REPLAY_JSON = "replay.json"  # what `wallbot replay FOLDER --out FOLDER/replay.json` writes into an export
+PICTURES = (".gif", ".png", ".mp4")  # `wallbot render`'s pictures
 ROBOT_XML, SCENE_XML, GAIT_CSV, DESIGN_TOML, METRICS_JSON = FILES = (
     "robot.xml",
     "scene.xml",
@@ -44,7 +46,9 @@ def gait_csv(actuator_names: list[str], table: OpenLoop) -> str:
 def read_gait(path) -> tuple[list[str], np.ndarray, np.ndarray]:
     """Reads gait.csv -> (actuator names, ctrl (n, nu), gravity_scale (n,))."""
     with open(path, newline="") as f:
-        header = next(csv.reader(f))
+        header = next(csv.reader(f), None)
+    if not header:
+        raise ValueError(f"{path}: empty; expected columns {TIME_COLUMN}, actuators..., {GRAVITY_COLUMN}")
     if header[0] != TIME_COLUMN or header[-1] != GRAVITY_COLUMN:
         raise ValueError(f"{path}: expected columns {TIME_COLUMN}, actuators..., {GRAVITY_COLUMN}")
     try:
@@ -58,9 +62,15 @@ def read_gait(path) -> tuple[list[str], np.ndarray, np.ndarray]:
 
 
 def write(folder, contents: dict[str, str]) -> Path:
-    """Writes `contents` (file name -> text) into `folder`, creating it; returns the folder."""
+    """Writes `contents` (file name -> text) into `folder`, creating it; returns the folder.
+
+    Over an export of another design, the replay check and the pictures made of that one go."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
+    earlier = folder / DESIGN_TOML
+    if earlier.is_file() and earlier.read_text() != contents.get(DESIGN_TOML):
+        for stale in [folder / REPLAY_JSON, *(p for p in folder.iterdir() if p.suffix in PICTURES)]:
+            stale.unlink(missing_ok=True)
     for name, text in contents.items():
         (folder / name).write_text(text)
     return folder

@@ -141,7 +141,11 @@ def files(
         SCENE_XML: scene_xml,
         GAIT_CSV: gait_csv([actuator.name for actuator in scene.actuators], table),
         DESIGN_TOML: design.to_toml(),
-        METRICS_JSON: json.dumps(fold.records(prediction, [inclination_deg], design, engine), indent=2) + "\n",
+        METRICS_JSON: json.dumps(
+            [row | tables.calibration_stamp() for row in fold.records(prediction, [inclination_deg], design, engine)],
+            indent=2,
+        )
+        + "\n",
     }
 
 
@@ -149,6 +153,8 @@ def choose(design_toml=None, pareto_csv=None, row=None) -> tuple[Design, str]:
     """Returns (design, default folder name) from a design TOML, a pareto.csv row, or the baseline."""
     if design_toml and pareto_csv:
         raise ValueError("give --design or --pareto, not both")
+    if row is not None and not pareto_csv:
+        raise ValueError("--row needs --pareto")
     if design_toml:
         return Design.from_toml(design_toml), Path(design_toml).stem
     if pareto_csv:
@@ -159,6 +165,4 @@ def choose(design_toml=None, pareto_csv=None, row=None) -> tuple[Design, str]:
             raise ValueError(f"--row: give a row of {pareto_csv}, 0 (fastest) to {len(rows) - 1}")
         chosen = rows[row]
         return tables.design_from_row(chosen), f"{Path(pareto_csv).parent.name}_{chosen.get('design_id', row)}"
-    if row is not None:
-        raise ValueError("--row needs --pareto")
     return Design.baseline(), "baseline"

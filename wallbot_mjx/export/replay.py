@@ -9,6 +9,7 @@ window, power model and checks): the state is recorded after each step
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import NamedTuple
 
@@ -19,7 +20,7 @@ from wallbot_mjx.engines import fold, mujoco_c
 from wallbot_mjx.engines.fold import RunConfig
 from wallbot_mjx.engines.open_loop import open_loop
 from wallbot_mjx.export import layout
-from wallbot_mjx.robot import spec
+from wallbot_mjx.robot import components, spec
 from wallbot_mjx.robot.design import Design, Params
 
 
@@ -30,6 +31,7 @@ class Export(NamedTuple):
     design: Design
     ctrl: np.ndarray  # (n, nu)
     gravity_scale: np.ndarray  # (n,)
+    calibration: list[dict]  # the overlays of the numbers the export was made on (components.overlay_record)
 
     def start(self) -> mujoco.MjData:
         """Returns the start state (mujoco_c.start; the scene's `start` keyframe holds the same)."""
@@ -44,7 +46,7 @@ def load(folder) -> Export:
     folder = Path(folder)
     missing = [
         name
-        for name in (layout.SCENE_XML, layout.ROBOT_XML, layout.GAIT_CSV, layout.DESIGN_TOML)
+        for name in (layout.SCENE_XML, layout.ROBOT_XML, layout.GAIT_CSV, layout.DESIGN_TOML, layout.METRICS_JSON)
         if not (folder / name).is_file()
     ]
     if missing:
@@ -57,7 +59,14 @@ def load(folder) -> Export:
     expected = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, i) for i in range(m.nu)]
     if names != expected:
         raise ValueError(f"{folder / layout.GAIT_CSV}: columns {names} are not the model's actuators {expected}")
-    return Export(m, Design.from_toml(folder / layout.DESIGN_TOML), ctrl, gravity_scale)
+    try:
+        predicted = json.loads((folder / layout.METRICS_JSON).read_text())
+        calibration = predicted[0].get("calibration", [])
+    except (ValueError, LookupError, AttributeError) as err:
+        raise ValueError(
+            f"{folder / layout.METRICS_JSON}: not the prediction `wallbot export` writes ({err})"
+        ) from None
+    return Export(m, Design.from_toml(folder / layout.DESIGN_TOML), ctrl, gravity_scale, calibration)
 
 
 def record(run: Export, inclination_deg: float) -> mujoco_c.Recording:
@@ -75,12 +84,15 @@ def record(run: Export, inclination_deg: float) -> mujoco_c.Recording:
 def replay_folder(folder, inclination_deg: float | None = None) -> list[dict]:
     """Runs an export folder in MuJoCo C, returning metrics.json records (one row).
 
-    By default it runs at the scene's own inclination.
+    By default it runs at the scene's own inclination, on the calibrated numbers the export was
+    made on where its metrics.json records them.
     """
     run = load(folder)
+    components.apply_record(run.calibration)
     angle = spec.inclination_of(run.model) if inclination_deg is None else inclination_deg
+    cfg = RunConfig(duration_s=len(run.ctrl) * spec.TIMESTEP_S)
+    fold.check_duration(run.design, cfg, f"{Path(folder) / layout.GAIT_CSV}'s rows")
     p = Params.from_designs(run.design)
-    table = open_loop(p, len(run.ctrl))
-    cfg = RunConfig(duration_s=len(table.time_s) * spec.TIMESTEP_S)
+    table = open_loop(p, cfg.n_steps)
     values = mujoco_c.recorded_metrics(p, cfg, *mujoco_c.observations(p, table, record(run, angle)))
     return fold.records({k: np.asarray(v)[None] for k, v in values.items()}, [angle], run.design, REPLAY_ENGINE)

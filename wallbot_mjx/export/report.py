@@ -11,6 +11,7 @@ are the worst angle's (tables.WORST_ALWAYS), never a mean.
 from __future__ import annotations
 
 import json
+import math
 import os
 from pathlib import Path
 
@@ -23,8 +24,7 @@ from wallbot_mjx.study import robust, tables
 from wallbot_mjx.study.config import Constraints, of_folder
 
 REPORT_MD = "report.md"
-REPLAY_JSON = "replay.json"  # what `wallbot replay FOLDER --out FOLDER/replay.json` writes into an export
-PICTURES = (".gif", ".png", ".mp4")
+REPLAY_JSON, PICTURES = layout.REPLAY_JSON, layout.PICTURES
 # Beside the runner-up and the baseline: the objectives' kind of figures, then the worst angle's margins.
 COMPARED = (
     "climb_speed_m_s",
@@ -195,13 +195,20 @@ def _robustness(folder: Path) -> list[str]:
     return out + _table(head, [[r[k] for k in head] for r in rows])
 
 
-def _export(export: Path | None, out: Path, command: str) -> list[str]:
+def _export(export: Path | None, out: Path, command: str, design: Design) -> list[str]:
     """The export's render and its replay in plain MuJoCo against its prediction, where they exist."""
     lines = ["## The export: render and replay check", ""]
     if export is None or not (export / layout.METRICS_JSON).exists():
         return lines + [
             f"Not exported yet: `{command}`, then `wallbot replay FOLDER --out FOLDER/{REPLAY_JSON}` "
             "and `wallbot render FOLDER --out FOLDER/climb.gif` put the check and the picture here.",
+            "",
+        ]
+    exported = Design.from_toml(export / layout.DESIGN_TOML) if (export / layout.DESIGN_TOML).is_file() else None
+    if exported is None or not _same_design(exported, design):
+        return lines + [
+            f"The export folder `{export}` holds another design than this one: no render or replay check. "
+            f"`{command}` exports this one.",
             "",
         ]
     lines += [f"Export folder `{export}`.", ""]
@@ -221,6 +228,14 @@ def _export(export: Path | None, out: Path, command: str) -> list[str]:
             ]
     engine = predicted[0].get("engine", "mjx")
     return lines + _table(["metric", f"prediction ({engine})", "replay (plain MuJoCo C, gait.csv)"], body)
+
+
+def _same_design(a: Design, b: Design) -> bool:
+    """Equal fields, numbers to the digits a CSV or TOML keeps of them."""
+    return all(
+        math.isclose(x, y, rel_tol=1e-6, abs_tol=1e-12) if isinstance(x, float) else x == y
+        for x, y in zip(a.to_dict().values(), b.to_dict().values())
+    )
 
 
 def _plots(folder: Path, out: Path) -> list[str]:
@@ -281,6 +296,13 @@ def render(folder, design_id: int | None = None, out: Path | None = None, export
         f"device {manifest.get('device', 'unknown')}, "
         f"engine {manifest.get('timings', {}).get('engine', 'unknown')}."
     )
+    calibration = json.loads((folder / "config.json").read_text()).get("calibration") if config else None
+    if calibration:
+        provenance += (
+            " Run on the calibrated numbers of "
+            + ", ".join(f"`{entry['source']}` ({entry['sha256']})" for entry in calibration)
+            + "."
+        )
     lines = [f"# Design {design_id} of `{folder.name}`", "", provenance, ""]
     explorer_link = Path(os.path.relpath(folder / EXPLORER_HTML, out.parent)).as_posix()
     lines += [
@@ -296,5 +318,5 @@ def render(folder, design_id: int | None = None, out: Path | None = None, export
     lines += _robustness(folder)
     lines += _parameters(design, varied) + _mass_budget(design)
     lines += _per_inclination(row, mine, config.aggregate if config else "mean")
-    lines += _export(export if export.exists() else None, out, command) + _plots(folder, out)
+    lines += _export(export if export.exists() else None, out, command, design) + _plots(folder, out)
     return "\n".join(lines)

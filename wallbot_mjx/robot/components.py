@@ -145,6 +145,15 @@ def load_overlay(path) -> None:
     apply_overlay(data["overlay"], str(path))
 
 
+def apply_record(record: list[dict]) -> None:
+    """Applies the overlays of an overlay_record (as a results folder's config.json or an export's
+    metrics.json keeps it), in order, but for those this process applied already."""
+    applied = {entry["sha256"] for entry in _APPLIED}
+    for entry in record:
+        if entry["sha256"] not in applied:
+            apply_overlay(entry["overlay"], entry["source"])
+
+
 def overlay_record() -> list[dict]:
     """Returns the overlays applied in this process (source, a digest of the values, the values).
 

@@ -126,7 +126,14 @@ class Design:
         """Reads a design from a TOML file's `[design]` table (or its top level), over the baseline."""
         with open(path, "rb") as f:
             data = tomllib.load(f)
-        return cls.from_dict(data.get("design", data))
+        if "design" not in data:
+            return cls.from_dict(data)
+        if not isinstance(data["design"], dict):
+            raise ValueError(f"{path}: design must be a table ([design]), got {data['design']!r}")
+        outside = sorted(set(data) - {"design"})
+        if outside:
+            raise ValueError(f"{path}: {', '.join(outside)} outside [design]: put every field inside the table")
+        return cls.from_dict(data["design"])
 
 
 FIELD_TYPES = {f.name: f.type for f in fields(Design)}

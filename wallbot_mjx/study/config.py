@@ -286,13 +286,17 @@ def of_folder(folder) -> SweepConfig:
     if "search" in data:  # a search's stamp holds its config and its options
         data = data["config"]
     known = {f.name for f in dataclasses.fields(SweepConfig)}
-    return dataclasses.replace(
-        SweepConfig(**{k: v for k, v in data.items() if k in known}),
-        inclinations_deg=tuple(data["inclinations_deg"]),
-        ranges={k: tuple(v) for k, v in data["ranges"].items()},
-        choices={k: tuple(v) for k, v in data["choices"].items()},
-        constraints=Constraints(**data["constraints"]),
-    )
+    try:
+        return dataclasses.replace(
+            SweepConfig(**{k: v for k, v in data.items() if k in known}),
+            inclinations_deg=tuple(data["inclinations_deg"]),
+            ranges={k: tuple(v) for k, v in data["ranges"].items()},
+            choices={k: tuple(v) for k, v in data["choices"].items()},
+            constraints=Constraints(**data["constraints"]),
+            mission=tuple(missions.Leg(**leg) for leg in data.get("mission", ())),
+        )
+    except (TypeError, KeyError, AttributeError) as err:
+        raise ValueError(f"{stamp}: not the config.json `wallbot sweep` or `search` writes ({err})") from None
 
 
 def _inclinations(inclinations) -> tuple[float, ...]:

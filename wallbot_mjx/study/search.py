@@ -203,6 +203,7 @@ def run_search(
     *,
     evaluate,
     runner: sweep.Runner = sweep.run_local,
+    engine: str | None = None,
 ) -> list[dict]:
     """Searches (or resumes a search of) the design space of `config` into out_dir; returns the Pareto front.
 
@@ -212,6 +213,7 @@ def run_search(
         options: the method and its settings, the budget, --robust.
         evaluate: the engine, an engine's simulate_batch.
         runner: runs each generation's chunks (sweep.run_local, or a cluster.Cluster).
+        engine: the engine's name, which the folder keeps (run_sweep's).
 
     Returns:
         The rows of pareto.csv.
@@ -223,7 +225,7 @@ def run_search(
     started = time.perf_counter()
     check_duration(config)
     out = Path(out_dir)
-    _claim(out, config, options)
+    _claim(out, config, options, engine)
     evaluator = Evaluator(config, evaluate, out, options, runner)
     initial = sampling.points(config)[: max(1, options.budget // options.variants)]
     problem = Problem(config, initial, evaluator(0, initial), options.batch, config.seed)
@@ -392,11 +394,13 @@ def reevaluate(
 def reevaluate_folder(folder, evaluate) -> list[dict]:
     """Runs reevaluate() on the front of a results folder (its pareto.csv), written into the folder."""
     config = of_folder(folder)
+    if config.mission:
+        raise ValueError(f"--robust: {folder} is a mission sweep; its legs fix the climb angles the re-runs would vary")
     front = [tables.typed(r) for r in tables.read_csv(Path(folder) / "pareto.csv")]
     return reevaluate(front, config, evaluate, folder)
 
 
-def _claim(out: Path, config: SweepConfig, options: SearchOptions) -> None:
+def _claim(out: Path, config: SweepConfig, options: SearchOptions, engine: str | None) -> None:
     """Marks out as this search's folder, or refuses one that holds another search or a sweep.
     The same search with a larger budget goes on from where it ended (the methods are not told
     the budget, so its first simulations are the same)."""
@@ -404,7 +408,12 @@ def _claim(out: Path, config: SweepConfig, options: SearchOptions) -> None:
 
     def text(budget: int) -> str:
         search = {**asdict(options), "budget": budget}
-        identity = {"config": config.to_dict(), "search": search, **tables.calibration_stamp()}
+        identity = {
+            "config": config.to_dict(),
+            "search": search,
+            **tables.calibration_stamp(),
+            **tables.engine_stamp(engine),
+        }
         return json.dumps(identity, indent=2) + "\n"
 
     if stamp.exists():
@@ -412,8 +421,9 @@ def _claim(out: Path, config: SweepConfig, options: SearchOptions) -> None:
             before = json.loads(stamp.read_text())["search"]["budget"]
         except (ValueError, KeyError, TypeError):  # not a search's stamp
             before = None
-        if stamp.read_text() != text(before):
-            raise ValueError(f"{out} holds another search or sweep ({stamp}); remove it or choose --out")
+        if before is None:
+            raise ValueError(f"{out} holds a sweep or another search ({stamp}); remove it or choose --out")
+        tables.refuse_other_stamp(stamp, text(before), "search")
         if options.budget < before:
             raise ValueError(
                 f"{out} holds this search to a budget of {before}; a smaller budget would "

@@ -108,7 +108,9 @@ class DamagedChunkWarning(UserWarning):
     """A chunk file that does not match its record or the sweep's shape; it is simulated again."""
 
 
-def run_sweep(config: SweepConfig, out_dir, evaluate, runner: Runner = run_local) -> list[dict] | None:
+def run_sweep(
+    config: SweepConfig, out_dir, evaluate, runner: Runner = run_local, engine: str | None = None
+) -> list[dict] | None:
     """Runs (or resumes) this process's chunks of the sweep into out_dir.
 
     Args:
@@ -117,6 +119,8 @@ def run_sweep(config: SweepConfig, out_dir, evaluate, runner: Runner = run_local
         evaluate: an engine's simulate_batch: (designs, inclinations_deg, RunConfig) ->
             (dict of metric -> (n_designs, n_inclinations) arrays, trace).
         runner: runs the chunks (run_local, or a cluster.Cluster).
+        engine: the engine's name (engines.ENGINES), which the folder then keeps: a folder
+            begun on one engine resumes on it alone.
 
     Returns:
         The rows of designs.csv, or None while chunks of other hosts (distributed.my_chunks) are missing.
@@ -125,7 +129,7 @@ def run_sweep(config: SweepConfig, out_dir, evaluate, runner: Runner = run_local
     sweep_config.check_duration(config)
     candidates = [candidate(p, config.mission) for p in sampling.points(config)]
     out = Path(out_dir)
-    _claim(out, config)
+    _claim(out, config, engine)
     n = len(candidates)
     chunks = [range(i, min(i + config.chunk_size, n)) for i in range(0, n, config.chunk_size)]
     paths = [out / "chunks" / f"chunk_{k:05d}.csv" for k in range(len(chunks))]
@@ -165,7 +169,7 @@ def run_sweep(config: SweepConfig, out_dir, evaluate, runner: Runner = run_local
         {
             "wall_s": round(time.perf_counter() - started, 3),
             "simulate_s": round(seconds, 3),
-            "engine": getattr(evaluate, "__module__", None) or type(evaluate).__name__,
+            "engine": engine or getattr(evaluate, "__module__", None) or type(evaluate).__name__,
             "designs": n,
             "designs_computed": computed,
             "designs_resumed": resumed,
@@ -273,14 +277,14 @@ def _per_s(count: int, seconds: float) -> float | None:
     return round(count / seconds, 4) if seconds else None
 
 
-def _claim(out: Path, config: SweepConfig) -> None:
-    """Marks out as this config's folder, or refuses one that holds another sweep."""
+def _claim(out: Path, config: SweepConfig, engine: str | None) -> None:
+    """Marks out as this config's folder on this engine, or refuses one that holds another sweep."""
     stamp = out / "config.json"
-    text = json.dumps(config.to_dict() | tables.calibration_stamp(), indent=2) + "\n"
+    text = json.dumps(config.to_dict() | tables.calibration_stamp() | tables.engine_stamp(engine), indent=2) + "\n"
     if not stamp.exists():
         files.write_atomic(stamp, text)
-    elif stamp.read_text() != text:
-        raise ValueError(f"{out} holds a sweep of another config ({stamp}); remove it or choose --out")
+    else:
+        tables.refuse_other_stamp(stamp, text, "sweep")
 
 
 def chunk_rows(ids: range, candidates: list[Candidate], config: SweepConfig, evaluate, shape: int) -> list[dict]:

@@ -337,6 +337,31 @@ def write_manifest(out: Path, config: SweepConfig, timings: dict, **sections) ->
     files.write_atomic(out / "manifest.json", json.dumps(manifest, indent=2) + "\n")
 
 
+def engine_stamp(engine: str | None) -> dict:
+    """Returns {"engine": engine} (a name of engines.ENGINES) where the command named one, else {}:
+    a results folder's config.json carries it, so that no folder mixes rows of two engines."""
+    return {"engine": engine} if engine else {}
+
+
+def refuse_other_stamp(stamp: Path, text: str, what: str) -> None:
+    """Raises a one-line ValueError where the results folder's config.json `stamp` is not `text`,
+    naming the engine where that alone differs."""
+    before = stamp.read_text()
+    if before == text:
+        return
+    try:
+        old, new = json.loads(before), json.loads(text)
+    except ValueError:
+        old, new = None, {}
+    if isinstance(old, dict) and old.get("engine") != new.get("engine"):
+        if {k: v for k, v in old.items() if k != "engine"} == {k: v for k, v in new.items() if k != "engine"}:
+            raise ValueError(
+                f"{stamp.parent} holds this {what} run on {old.get('engine')}: resume it on that engine "
+                f"(--engine), or choose --out for one on {new.get('engine')}"
+            )
+    raise ValueError(f"{stamp.parent} holds a {what} of another config ({stamp}); remove it or choose --out")
+
+
 def calibration_stamp() -> dict:
     """Returns {"calibration": the overlays over the data file (components.overlay_record)} where any is applied.
 
