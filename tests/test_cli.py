@@ -213,9 +213,12 @@ def test_every_option_has_its_own_help(command):
         (["explore", "results/none", "--serve", "--port", "70000"], "--port: must be in [0, 65535]"),
         (["simulate", "--set", "stride_m=0.05", "--turn", "3"], "--turn turns in place"),
         (["report", "results/none", "--engine", "mjx"], "only with --robust"),
+        (["report", "results/none"], "no designs.csv; not a results folder"),
+        (["search", "sweeps/quick.toml", "--learning-rate", "inf"], "learning_rate: must be a finite number > 0"),
     ],
 )
 def test_an_option_the_command_would_ignore_is_refused(argv, message, capsys):
-    """Each was run as if it were not given; now one line and status 2, before anything runs."""
+    """Each was run as if it were not given (or ran on with it: an infinite learning rate, a folder
+    that is none); now one line and status 2, before anything runs."""
     assert cli.main(argv) == 2
     assert message in capsys.readouterr().err

@@ -155,3 +155,13 @@ def test_a_mission_folder_reads_back_and_refuses_the_robust_re_run(fake_mission)
     assert config.of_folder(out).mission == cfg.mission
     with pytest.raises(ValueError, match="mission sweep"):
         search.reevaluate_folder(out, fake_evaluate)
+
+
+def test_a_mission_report_ranks_by_the_mission_objectives(fake_mission):
+    """The front was chosen by time and energy: the report says so, not by climb speed."""
+    from wallbot_mjx.export import report
+
+    _, out, _, _ = fake_mission
+    text = report.render(out)
+    assert "by `mission_time_s`" in text and "better on `mission_energy_j` (lower is better)" in text
+    assert "by climb speed" not in text

@@ -166,7 +166,7 @@ def test_a_larger_budget_goes_on_to_the_files_of_a_search_of_that_budget(method,
 
 def test_a_folder_of_another_search_is_refused(searched):
     folder, _ = searched
-    with pytest.raises(ValueError, match="holds a search of another config"):
+    with pytest.raises(ValueError, match="holds a search by es; give --method es"):
         run(folder, "tpe")
 
 

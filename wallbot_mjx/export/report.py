@@ -21,7 +21,7 @@ from wallbot_mjx.export.explorer import EXPLORER_HTML
 from wallbot_mjx.robot import mass
 from wallbot_mjx.robot.design import FIELD_TYPES, Design, Params
 from wallbot_mjx.study import robust, tables
-from wallbot_mjx.study.config import Constraints, of_folder
+from wallbot_mjx.study.config import OBJECTIVES, Constraints, of_folder
 
 REPORT_MD = "report.md"
 REPLAY_JSON, PICTURES = layout.REPLAY_JSON, layout.PICTURES
@@ -102,14 +102,22 @@ def _side_by_side(row: dict, front: list[dict], table: list[dict], varied: list[
     return ["## Beside the runner-up and the baseline", "", note, ""] + _table(head, body)
 
 
-def _front_section(row: dict, front: list[dict], table: list[dict], pareto_csv: Path) -> list[str]:
+# How the report says that a design beats others on an objective: the default pair in words
+BEATS = {"climb_speed_m_s": "is faster than {n}", "mean_power_w": "draws less power than {n}"}
+
+
+def _front_section(
+    row: dict, front: list[dict], table: list[dict], pareto_csv: Path, objectives: dict[str, str]
+) -> list[str]:
     feasible = [d for d in table if d["feasible"]]
     out = ["## Where it sits on the front", ""]
+    first = next(iter(objectives))
     if row["pareto_rank"] == 0:
         place = next(i for i, d in enumerate(front) if d["design_id"] == row["design_id"])
+        by = "climb speed" if first == "climb_speed_m_s" else f"`{first}`"
         out += [
             (
-                f"On the Pareto front (rank 0): number {place + 1} of {len(front)} by climb speed. "
+                f"On the Pareto front (rank 0): number {place + 1} of {len(front)} by {by}. "
                 f"Export it with `wallbot export --pareto {pareto_csv} --row {place}`."
             ),
             "",
@@ -117,15 +125,12 @@ def _front_section(row: dict, front: list[dict], table: list[dict], pareto_csv: 
     elif row["feasible"]:
         out += [f"Pareto rank {row['pareto_rank']} (0 is the front).", ""]
     if feasible and row["feasible"]:
-        slower = sum(d["climb_speed_m_s"] < row["climb_speed_m_s"] for d in feasible)
-        thirstier = sum(d["mean_power_w"] > row["mean_power_w"] for d in feasible)
-        out += [
-            (
-                f"Of {len(feasible)} feasible designs of {len(table)}, it is faster than {slower} "
-                f"and draws less power than {thirstier}."
-            ),
-            "",
-        ]
+        beats = []
+        for key, sense in objectives.items():
+            n = sum((d[key] < row[key]) if sense == "max" else (d[key] > row[key]) for d in feasible)
+            better = "higher" if sense == "max" else "lower"
+            beats.append(BEATS.get(key, f"is better on `{key}` ({better} is better) than {{n}}").format(n=n))
+        out += [f"Of {len(feasible)} feasible designs of {len(table)}, it {' and '.join(beats)}.", ""]
     rows = [
         [
             ("**→ %s**" if d["design_id"] == row["design_id"] else "%s") % d["design_id"],
@@ -264,6 +269,8 @@ def render(folder, design_id: int | None = None, out: Path | None = None, export
     """
     folder = Path(folder)
     out = out or folder / REPORT_MD
+    if not (folder / "designs.csv").is_file():
+        raise ValueError(f"{folder}: no designs.csv; not a results folder of wallbot sweep or search")
     table = [tables.typed(r) for r in tables.read_csv(folder / "designs.csv")]
     front = [tables.typed(r) for r in tables.read_csv(folder / "pareto.csv")]
     if design_id is None:
@@ -314,7 +321,7 @@ def render(folder, design_id: int | None = None, out: Path | None = None, export
     ]
     lines += _why(row, mine, constraints)
     lines += _side_by_side(row, front, table, varied)
-    lines += _front_section(row, front, table, folder / "pareto.csv")
+    lines += _front_section(row, front, table, folder / "pareto.csv", config.objectives if config else OBJECTIVES)
     lines += _robustness(folder)
     lines += _parameters(design, varied) + _mass_budget(design)
     lines += _per_inclination(row, mine, config.aggregate if config else "mean")

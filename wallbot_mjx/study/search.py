@@ -24,6 +24,7 @@ import csv
 import dataclasses
 import io
 import json
+import math
 import time
 import warnings
 from dataclasses import asdict, dataclass
@@ -71,8 +72,8 @@ class SearchOptions:
             if getattr(self, key) < 1:
                 raise ValueError(f"{key}: must be >= 1, got {getattr(self, key)}")
         for key in ("sigma", "learning_rate"):
-            if not getattr(self, key) > 0:
-                raise ValueError(f"{key}: must be > 0, got {getattr(self, key)}")
+            if not 0 < getattr(self, key) < math.inf:
+                raise ValueError(f"{key}: must be a finite number > 0, got {getattr(self, key)}")
         if self.method is None:
             # frozen: set once, here; robust, each design costs its variants too
             object.__setattr__(self, "method", default_method(self.budget // self.variants))
@@ -418,11 +419,15 @@ def _claim(out: Path, config: SweepConfig, options: SearchOptions, engine: str |
 
     if stamp.exists():
         try:
-            before = json.loads(stamp.read_text())["search"]["budget"]
+            searched = json.loads(stamp.read_text())["search"]
+            before = searched["budget"]
         except (ValueError, KeyError, TypeError):  # not a search's stamp
-            before = None
-        if before is None:
-            raise ValueError(f"{out} holds a sweep or another search ({stamp}); remove it or choose --out")
+            raise ValueError(f"{out} holds a sweep, not a search ({stamp}); remove it or choose --out") from None
+        if searched.get("method") != options.method:  # the default method depends on the budget
+            raise ValueError(
+                f"{out} holds a search by {searched.get('method')}; give --method {searched.get('method')} "
+                f"to go on with it (this budget's default is {options.method}), or choose --out"
+            )
         tables.refuse_other_stamp(stamp, text(before), "search")
         if options.budget < before:
             raise ValueError(
