@@ -378,3 +378,13 @@ def test_a_cut_gait_table_is_refused(tmp_path, exported, rows, message):
 def test_a_row_without_a_front_is_refused():
     with pytest.raises(ValueError, match="--row needs --pareto"):
         mjcf.choose(design_toml="models/baseline/design.toml", row=3)
+
+
+def test_osmesa_without_its_library_is_one_line(monkeypatch):
+    """It ended in an OpenGL traceback (and another from MuJoCo's context at exit) before."""
+    import ctypes.util
+
+    monkeypatch.setenv("MUJOCO_GL", "osmesa")
+    monkeypatch.setattr(ctypes.util, "find_library", lambda name: None)
+    with pytest.raises(ValueError, match="no OSMesa library"):
+        render.check_gl()

@@ -11,6 +11,7 @@ imported: run with MUJOCO_GL=egl (or osmesa).
 
 from __future__ import annotations
 
+import ctypes.util
 import math
 import os
 import shutil
@@ -138,7 +139,7 @@ def frames(run: Export, times_s, width: int, height: int, inclination_deg: float
     wanted = np.round(np.asarray(times_s) / spec.TIMESTEP_S).astype(int)
     if wanted.size and not 0 <= wanted.min() <= wanted.max() <= len(run.ctrl):
         raise ValueError(f"time: the gait lasts {len(run.ctrl) * spec.TIMESTEP_S:g} s")
-    with mujoco.Renderer(m, height, width) as renderer:
+    with _renderer(m, height, width) as renderer:
 
         def shot(step: int):
             renderer.update_scene(d)
@@ -205,7 +206,25 @@ def save(images, out: Path, fps: float) -> None:
             raise ValueError(f"ffmpeg failed writing {out}")
 
 
+def _renderer(m: mujoco.MjModel, height: int, width: int) -> mujoco.Renderer:
+    """mujoco.Renderer, or a one-line ValueError: a size beyond the model's framebuffer, or a
+    MUJOCO_GL whose library this machine lacks."""
+    try:
+        return mujoco.Renderer(m, height, width)
+    except ValueError as err:  # MuJoCo's advice on the framebuffer spans lines
+        raise ValueError("--width, --height: " + " ".join(str(err).split())) from None
+    except Exception as err:
+        if not type(err).__module__.startswith("OpenGL"):
+            raise
+        backend = os.environ.get("MUJOCO_GL")
+        raise ValueError(f"MUJOCO_GL={backend}: its OpenGL library does not start ({type(err).__name__})") from None
+
+
 def check_gl() -> None:
-    """Raises ValueError on POSIX where neither MUJOCO_GL nor DISPLAY is set: nothing to render with."""
-    if not os.environ.get("MUJOCO_GL") and not os.environ.get("DISPLAY") and os.name == "posix":
+    """Raises ValueError on POSIX where neither MUJOCO_GL nor DISPLAY is set (nothing to render
+    with), or where MUJOCO_GL=osmesa and the OSMesa library is not installed."""
+    backend = os.environ.get("MUJOCO_GL")
+    if not backend and not os.environ.get("DISPLAY") and os.name == "posix":
         raise ValueError("no display: set MUJOCO_GL=egl (or osmesa) to render offscreen")
+    if backend == "osmesa" and ctypes.util.find_library("OSMesa") is None:
+        raise ValueError("MUJOCO_GL=osmesa: no OSMesa library here (Debian: libosmesa6); try MUJOCO_GL=egl")
