@@ -395,3 +395,10 @@ def test_a_folder_resumes_on_its_own_engine_alone(tmp_path):
     sweep.run_sweep(FAKE, out, fake_evaluate, engine="mujoco_c")  # the same engine resumes
     with pytest.raises(ValueError, match="holds this sweep run on mujoco_c: resume it on that engine"):
         sweep.run_sweep(FAKE, out, fake_evaluate, engine="mjx")
+
+
+def test_the_summary_shows_the_second_objective_it_ranks_by(fake_run):
+    _, table, _ = fake_run
+    ranked = dataclasses.replace(FAKE, objectives={"climb_speed_m_s": "max", "climb_height_per_charge_m": "max"})
+    header = sweep.summary(table, ranked).splitlines()[1]
+    assert header.split()[:3] == ["design_id", "climb_speed_m_s", "climb_height_per_charge_m"]

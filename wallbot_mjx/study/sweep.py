@@ -337,7 +337,11 @@ def summary(table: list[dict], config: SweepConfig) -> str:
     """Formats the best designs as a text table: the front, best first, and the baseline."""
     best = pareto.front(table, config.objectives)[:SUMMARY_ROWS]
     shown = best + [d for d in table if d["design_id"] == 0 and d not in best]
-    figures = [*mission.MISSION_METRICS] if config.mission else ["climb_speed_m_s", "mean_power_w", "energy_per_m_j"]
+    figures = (
+        [*mission.MISSION_METRICS]
+        if config.mission
+        else list(dict.fromkeys([*config.objectives, "climb_speed_m_s", "mean_power_w", "energy_per_m_j"]))
+    )
     columns = ["design_id", *figures, "mass_kg", *config.varied]
     over = (
         f"{len(config.mission)} mission legs"
