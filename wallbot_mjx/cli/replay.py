@@ -25,12 +25,13 @@ def main(args) -> int:
     (row,) = replay_folder(args.folder, args.inclination)
     if args.out:
         Path(args.out).write_text(json.dumps([row], indent=2) + "\n")
-    predicted = json.loads((Path(args.folder) / layout.METRICS_JSON).read_text())
+    prediction = Path(args.folder) / layout.METRICS_JSON
+    predicted = json.loads(prediction.read_text()) if prediction.is_file() else []  # replay.load read it
     other = next((r for r in predicted if abs(r["inclination_deg"] - row["inclination_deg"]) < 1e-6), None)
     header = ["metric", "replay (MuJoCo C)"]
     if other:
         header.append(f"prediction ({other.get('engine', 'mjx')}, metrics.json)")
     else:
-        print(f"metrics.json has no prediction at {row['inclination_deg']:g} deg: the replay alone")
+        print(f"{prediction} has no prediction at {row['inclination_deg']:g} deg: the replay alone")
     print(text_table(header, [[key, row[key]] + ([other.get(key)] if other else []) for key in METRICS]))
     return 0

@@ -31,7 +31,7 @@ class Export(NamedTuple):
     design: Design
     ctrl: np.ndarray  # (n, nu)
     gravity_scale: np.ndarray  # (n,)
-    calibration: list[dict]  # the overlays of the numbers the export was made on (components.overlay_record)
+    calibration: list[dict]  # the overlays of the numbers the export was made on (metrics.json's; [] without one)
 
     def start(self) -> mujoco.MjData:
         """Returns the start state (mujoco_c.start; the scene's `start` keyframe holds the same)."""
@@ -46,7 +46,7 @@ def load(folder) -> Export:
     folder = Path(folder)
     missing = [
         name
-        for name in (layout.SCENE_XML, layout.ROBOT_XML, layout.GAIT_CSV, layout.DESIGN_TOML, layout.METRICS_JSON)
+        for name in (layout.SCENE_XML, layout.ROBOT_XML, layout.GAIT_CSV, layout.DESIGN_TOML)
         if not (folder / name).is_file()
     ]
     if missing:
@@ -59,13 +59,11 @@ def load(folder) -> Export:
     expected = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, i) for i in range(m.nu)]
     if names != expected:
         raise ValueError(f"{folder / layout.GAIT_CSV}: columns {names} are not the model's actuators {expected}")
+    prediction = folder / layout.METRICS_JSON
     try:
-        predicted = json.loads((folder / layout.METRICS_JSON).read_text())
-        calibration = predicted[0].get("calibration", [])
+        calibration = json.loads(prediction.read_text())[0].get("calibration", []) if prediction.is_file() else []
     except (ValueError, LookupError, AttributeError) as err:
-        raise ValueError(
-            f"{folder / layout.METRICS_JSON}: not the prediction `wallbot export` writes ({err})"
-        ) from None
+        raise ValueError(f"{prediction}: not the prediction `wallbot export` writes ({err})") from None
     return Export(m, Design.from_toml(folder / layout.DESIGN_TOML), ctrl, gravity_scale, calibration)
 
 
