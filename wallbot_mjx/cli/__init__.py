@@ -133,7 +133,11 @@ def apply_folder_calibration(folder: Path, calibration: Path | None = None) -> N
     from wallbot_mjx.robot import components
 
     stamp = Path(folder) / "config.json"
-    record = json.loads(stamp.read_text()).get("calibration", []) if stamp.is_file() else []
+    try:
+        data = json.loads(stamp.read_text()) if stamp.is_file() else {}
+    except ValueError as err:
+        raise ValueError(f"{stamp}: not valid JSON ({err})") from None
+    record = data.get("calibration", []) if isinstance(data, dict) else []
     if calibration is not None:
         raise ValueError(f"--calibration: a design of {folder} runs on the numbers the folder was run on; drop it")
     if record:
