@@ -214,6 +214,7 @@ def test_every_option_has_its_own_help(command):
         (["simulate", "--set", "stride_m=0.05", "--turn", "3"], "--turn turns in place"),
         (["report", "results/none", "--engine", "mjx"], "only with --robust"),
         (["report", "results/none"], "no designs.csv; not a results folder"),
+        (["sweep", "sweeps/quick.toml", "--processes", "0"], "processes: must be >= 1"),
         (["search", "sweeps/quick.toml", "--learning-rate", "inf"], "learning_rate: must be a finite number > 0"),
     ],
 )

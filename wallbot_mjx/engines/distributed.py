@@ -42,7 +42,9 @@ def replicate(tree, mesh: Mesh):
 
 def initialize(coordinator: str | None, processes: int, process_id: int) -> None:
     """Joins the multi-controller runtime when a sweep runs on several hosts (processes > 1)."""
-    if processes < 1 or not 0 <= process_id < processes:
+    if processes < 1:
+        raise ValueError(f"processes: must be >= 1 (the hosts taking part), got {processes}")
+    if not 0 <= process_id < processes:
         raise ValueError(f"process_id: must be in [0, {processes}), got {process_id}")
     if processes > 1:
         if not coordinator:
