@@ -392,8 +392,10 @@ def test_an_export_and_a_report_of_a_calibrated_folder_run_on_its_numbers(tmp_pa
     predicted = json.loads((export / "metrics.json").read_text())[0]
     assert predicted["calibration"][0]["overlay"] == {"servos": {"mg996r": {"full_torque_error_deg": 5.0}}}
     row = next(r for r in tables.read_csv(folder / "results.csv") if r["design_id"] == front[0]["design_id"])
-    # The same engine and numbers as the sweep's row: equal to the CSV's digits.
-    assert predicted["climb_speed_m_s"] == pytest.approx(float(row["climb_speed_m_s"]), rel=1e-6)
+    # The overlay moves this climb's speed by 19 % (the same export on the shipped numbers, measured);
+    # on the folder's numbers the export matched the sweep's row to 1e-8 here. 1e-3 leaves room for
+    # another CPU's float32 gait tables in another batch shape and still tells the two apart.
+    assert predicted["climb_speed_m_s"] == pytest.approx(float(row["climb_speed_m_s"]), rel=1e-3)
     components.reset()
     from wallbot_mjx.export import replay
 
